@@ -1,0 +1,189 @@
+"""The finite-time backstepping tracking law (pure numpy, no Drake).
+
+Equations, with the paper's notation made consistent (DESIGN.md section 2):
+
+* ``sig(x) = x ||x||^(alpha - 1)``, with ``sig(0) = 0`` exactly.
+* ``e = eta - eta_d`` with the yaw component wrapped to (-pi, pi].
+* ``Psi = Q (eta_d' - K_eta sig(e))`` (eq. ``virtualc``), ``z2 = nu - Psi``.
+* ``e' = Q^T nu - eta_d'``.
+* ``Psi' = Q' (eta_d' - K_eta sig(e)) + Q (eta_d'' - K_eta d/dt sig(e))`` (eq. ``tdpsi``).
+* ``tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2)`` (eq. ``actual controller``; the paper
+  prints ``-Q^T e``, which does not cancel the cross term ``e^T Q^T z2``).
+* Wheel torques ``tau = J^T M_q tau_bar``.
+
+With a matched model, ``V = (e.e + z2.z2) / 2`` then satisfies
+``V' = -e^T K_eta sig(e) - z2^T K_z sig(z2)`` exactly.
+
+All functions broadcast over leading batch dimensions (arrays of shape ``(..., 3)``), so
+that the Drake controller and a vectorized batch simulator share one implementation.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from functools import cached_property
+from typing import NamedTuple
+
+import numpy as np
+
+from fwmr_drake.model import MecanumDynamics, rotation_rate_times, to_body, to_inertial
+from fwmr_drake.validation import require_alpha, require_spd
+
+PAPER_GAIN = (2.0, 2.0, 1.0)
+
+
+@dataclass(frozen=True)
+class ControlGains:
+    """Gains of the law: ``alpha`` in (1/2, 1], and K_eta, K_z symmetric positive definite.
+
+    ``k_eta`` and ``k_z`` accept a 3x3 matrix or its 3 diagonal entries. The default is
+    the paper's inferred tuning: alpha = 0.75, K_eta = K_z = diag(2, 2, 1) (DESIGN.md
+    section 3). ``alpha = 1`` is the asymptotic (linear backstepping) controller.
+    """
+
+    alpha: float = 0.75
+    k_eta: tuple = PAPER_GAIN
+    k_z: tuple = PAPER_GAIN
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "alpha", require_alpha(self.alpha))
+        object.__setattr__(self, "k_eta", require_spd("k_eta", self.k_eta))
+        object.__setattr__(self, "k_z", require_spd("k_z", self.k_z))
+
+    @cached_property
+    def k_eta_matrix(self) -> np.ndarray:
+        return np.array(self.k_eta)
+
+    @cached_property
+    def k_z_matrix(self) -> np.ndarray:
+        return np.array(self.k_z)
+
+    @property
+    def is_finite_time(self) -> bool:
+        return self.alpha < 1.0
+
+
+class LawOutput(NamedTuple):
+    """Everything the law computes at one state; each field has shape ``(..., n)``."""
+
+    e: np.ndarray          # pose error eta - eta_d, yaw wrapped
+    z2: np.ndarray         # velocity error nu - Psi
+    psi: np.ndarray        # virtual control Psi
+    psi_dot: np.ndarray    # its time derivative Psi'
+    tau_bar: np.ndarray    # commanded body acceleration (3)
+    wheel_torque: np.ndarray  # wheel torque command J^T M_q tau_bar (4)
+
+
+def wrap_angle(angle):
+    """Wrap angles to (-pi, pi]."""
+    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+
+
+def sig(x, alpha: float):
+    """sig(x) = x ||x||^(alpha - 1) over the last axis, and exactly 0 at x = 0."""
+    x = np.asarray(x, dtype=float)
+    if alpha == 1.0:
+        return x
+    norm = np.linalg.norm(x, axis=-1, keepdims=True)
+    return x * _power_or_zero(norm, alpha - 1.0)
+
+
+def sig_rate(x, x_dot, alpha: float):
+    """d/dt sig(x) = ||x||^(alpha-1) x' + (alpha-1) ||x||^(alpha-3) (x.x') x.
+
+    At x = 0 with alpha < 1 the derivative is unbounded; it is taken as 0 there, which
+    is the value the closed loop has at its equilibrium (x' = 0).
+    """
+    x = np.asarray(x, dtype=float)
+    x_dot = np.asarray(x_dot, dtype=float)
+    if alpha == 1.0:
+        return x_dot
+    norm = np.linalg.norm(x, axis=-1, keepdims=True)
+    radial = np.sum(x * x_dot, axis=-1, keepdims=True)
+    return (_power_or_zero(norm, alpha - 1.0) * x_dot
+            + (alpha - 1.0) * _power_or_zero(norm, alpha - 3.0) * radial * x)
+
+
+def _power_or_zero(norm, exponent: float):
+    """norm ** exponent where norm > 0, else 0 (never 0 * inf)."""
+    positive = norm > 0.0
+    return np.where(positive, np.where(positive, norm, 1.0) ** exponent, 0.0)
+
+
+def tracking_errors(eta, nu, eta_d, eta_d_dot, gains: ControlGains):
+    """Return ``(e, z2, psi)``: the pose error, velocity error and virtual control."""
+    eta = np.asarray(eta, dtype=float)
+    e = np.asarray(eta - np.asarray(eta_d, dtype=float))
+    e = np.concatenate([e[..., :2], wrap_angle(e[..., 2:])], axis=-1)
+    psi = to_body(eta[..., 2], eta_d_dot - sig(e, gains.alpha) @ gains.k_eta_matrix.T)
+    return e, np.asarray(nu, dtype=float) - psi, psi
+
+
+def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
+            dynamics: MecanumDynamics) -> LawOutput:
+    """Evaluate the law (eqs. ``virtualc``, ``tdpsi``, ``actual controller``).
+
+    Args:
+        eta, nu: the measured pose (inertial) and velocity (body), shape ``(..., 3)``.
+        eta_d, eta_d_dot, eta_d_ddot: the reference and its two derivatives.
+        gains: alpha, K_eta and K_z.
+        dynamics: the controller's model; its drift ``f(nu)`` is cancelled.
+    """
+    eta = np.asarray(eta, dtype=float)
+    nu = np.asarray(nu, dtype=float)
+    theta, omega = eta[..., 2], nu[..., 2]
+    k_eta = gains.k_eta_matrix
+    e, z2, psi = tracking_errors(eta, nu, eta_d, eta_d_dot, gains)
+    inertial_virtual = eta_d_dot - sig(e, gains.alpha) @ k_eta.T
+    e_dot = to_inertial(theta, nu) - eta_d_dot
+    psi_dot = (rotation_rate_times(theta, omega, inertial_virtual)
+               + to_body(theta, eta_d_ddot - sig_rate(e, e_dot, gains.alpha) @ k_eta.T))
+    tau_bar = (-to_body(theta, e) - dynamics.drift(nu) + psi_dot
+               - sig(z2, gains.alpha) @ gains.k_z_matrix.T)
+    return LawOutput(e, z2, psi, psi_dot, tau_bar, dynamics.wheel_torques(tau_bar))
+
+
+def lyapunov(e, z2):
+    """V = (e.e + z2.z2) / 2 over the last axis."""
+    e, z2 = np.asarray(e, dtype=float), np.asarray(z2, dtype=float)
+    return 0.5 * (np.sum(e * e, axis=-1) + np.sum(z2 * z2, axis=-1))
+
+
+def lyapunov_rate_bound(e, z2, gains: ControlGains):
+    """-e^T K_eta sig(e) - z2^T K_z sig(z2): V' along the matched closed loop."""
+    return -(np.sum(e * (sig(e, gains.alpha) @ gains.k_eta_matrix.T), axis=-1)
+             + np.sum(z2 * (sig(z2, gains.alpha) @ gains.k_z_matrix.T), axis=-1))
+
+
+def settling_time_bound(v0: float, gains: ControlGains) -> float:
+    """Guaranteed settling time T <= V0^(1-beta) / (c (1-beta)) (eq. ``time``).
+
+    beta = (1 + alpha)/2 and c = 2^beta min(lambda_min(K_eta), lambda_min(K_z)). The
+    bound is infinite for the asymptotic law (alpha = 1) and 0 when V0 = 0.
+    """
+    if v0 <= 0.0:
+        return 0.0
+    if not gains.is_finite_time:
+        return math.inf
+    beta = 0.5 * (1.0 + gains.alpha)
+    c = 2.0**beta * min(_min_eigenvalue(gains.k_eta_matrix),
+                        _min_eigenvalue(gains.k_z_matrix))
+    return v0 ** (1.0 - beta) / (c * (1.0 - beta))
+
+
+def disturbance_bound(delta_eta: float, delta_z: float, gains: ControlGains) -> float:
+    """Upsilon, the tolerated ||tau_bar_d|| for the neighbourhood N (eq. ``normbound``).
+
+    Upsilon = (lambda_min(K_eta) D_eta^(1+alpha) + lambda_min(K_z) D_z^(1+alpha)) / D_z.
+    """
+    if not (delta_eta > 0.0 and delta_z > 0.0):
+        raise ValueError("delta_eta and delta_z must be > 0, "
+                         f"got {delta_eta!r} and {delta_z!r}")
+    exponent = 1.0 + gains.alpha
+    return (_min_eigenvalue(gains.k_eta_matrix) * delta_eta**exponent
+            + _min_eigenvalue(gains.k_z_matrix) * delta_z**exponent) / delta_z
+
+
+def _min_eigenvalue(matrix: np.ndarray) -> float:
+    return float(np.linalg.eigvalsh(matrix)[0])

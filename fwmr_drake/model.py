@@ -1,0 +1,280 @@
+"""Planar model of the four-wheeled mecanum robot (pure numpy, no Drake).
+
+Conventions (DESIGN.md section 2):
+
+* ``eta = (x, y, theta)`` is the pose in the inertial frame and ``nu = (u, v, omega)``
+  the velocity in the body frame, with ``nu = Q(theta) eta'`` (paper eq.
+  ``relation in speeds``).
+* Wheels are numbered as in the paper's ``J``: 1 front-left, 2 rear-left, 3 rear-right,
+  4 front-right (x forward, y left). The roller axes of diagonal wheels are parallel
+  (an "X" configuration); see :func:`roller_axis_directions`.
+* The body-frame dynamics follow from Lagrange-d'Alembert with the roller constraint
+  ``rho' = J+ nu``::
+
+      M_q nu' = J+^T (tau + tau_d - D rho') + m omega (v, -u, 0)
+
+  where ``M_q = diag(m, m, Iz) + Im J+^T J+``. The last term is the rotating-frame
+  (Coriolis) term of the chassis mass; the wheel spin inertia does not carry it.
+
+Every function broadcasts over leading batch dimensions: ``theta`` of shape ``(...)``
+gives ``Q`` of shape ``(..., 3, 3)``, and ``nu`` of shape ``(..., 3)`` gives the drift of
+shape ``(..., 3)``.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from fwmr_drake.validation import require_non_negative, require_positive
+
+
+@dataclass(frozen=True)
+class RobotParameters:
+    """Physical parameters of the robot, defaulting to the Nexus 4WD mecanum robot.
+
+    The values come from the Nexus description (DESIGN.md section 4). The centre of mass
+    sits 6.8 mm behind the geometric centre on the real robot; the planar model places it
+    at the centre, which changes no kinematics and shifts yaw inertia by m d^2 ~ 2e-4.
+
+    Attributes:
+        mass: total mass m [kg], wheels included.
+        yaw_inertia: Iz about the centre of mass [kg m^2], wheels included.
+        wheel_radius: r [m].
+        half_wheelbase: l1, longitudinal distance centre to wheel axle [m].
+        half_track: l2, lateral distance centre to wheel centre [m].
+        wheel_spin_inertia: Im, inertia of one wheel (and its drive train) about its axle
+            [kg m^2].
+        wheel_viscous_friction: D, viscous friction of each wheel joint [N m s/rad]. The
+            Nexus files give none. The default, 1e-3 N m s/rad, is the order of the
+            bearing and gearbox drag of a small geared DC motor reflected to the wheel: at
+            10 rad/s it costs 0.01 N m, about 1% of the motor's stall torque.
+    """
+
+    mass: float = 4.6016
+    yaw_inertia: float = 0.1530
+    wheel_radius: float = 0.050
+    half_wheelbase: float = 0.150
+    half_track: float = 0.150
+    wheel_spin_inertia: float = 4.80e-4
+    wheel_viscous_friction: float = 1.0e-3
+
+    def __post_init__(self) -> None:
+        for name in ("mass", "yaw_inertia", "wheel_radius", "half_wheelbase",
+                     "half_track", "wheel_spin_inertia"):
+            require_positive(name, getattr(self, name))
+        require_non_negative("wheel_viscous_friction", self.wheel_viscous_friction)
+
+    @property
+    def lever_arm(self) -> float:
+        """L = l1 + l2, the yaw lever arm of the wheel speeds [m]."""
+        return self.half_wheelbase + self.half_track
+
+    @property
+    def effective_mass(self) -> float:
+        """m_eff = m + 4 Im / r^2, the translational inertia seen by the wheels [kg]."""
+        return self.mass + 4.0 * self.wheel_spin_inertia / self.wheel_radius**2
+
+
+def rotation(theta):
+    """Q(theta), the inertial-to-body rotation: nu = Q eta' (eq. ``relation in speeds``).
+
+    Args:
+        theta: yaw angle(s), shape ``(...)``.
+
+    Returns:
+        array of shape ``(..., 3, 3)``.
+    """
+    theta = np.asarray(theta, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    zero, one = np.zeros_like(theta), np.ones_like(theta)
+    return np.stack([np.stack([c, s, zero], -1),
+                     np.stack([-s, c, zero], -1),
+                     np.stack([zero, zero, one], -1)], -2)
+
+
+def rotation_rate(theta, omega):
+    """Q'(theta, omega) = dQ/dtheta * omega, shape ``(..., 3, 3)``."""
+    theta = np.asarray(theta, dtype=float)
+    omega = np.asarray(omega, dtype=float)
+    c, s = np.cos(theta) * omega, np.sin(theta) * omega
+    zero = np.zeros_like(c)
+    return np.stack([np.stack([-s, c, zero], -1),
+                     np.stack([-c, -s, zero], -1),
+                     np.stack([zero, zero, zero], -1)], -2)
+
+
+def to_body(theta, vector):
+    """Q(theta) vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
+    vector = np.asarray(vector, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([c * vector[..., 0] + s * vector[..., 1],
+                     -s * vector[..., 0] + c * vector[..., 1],
+                     vector[..., 2]], -1)
+
+
+def to_inertial(theta, vector):
+    """Q(theta)^T vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
+    vector = np.asarray(vector, dtype=float)
+    c, s = np.cos(theta), np.sin(theta)
+    return np.stack([c * vector[..., 0] - s * vector[..., 1],
+                     s * vector[..., 0] + c * vector[..., 1],
+                     vector[..., 2]], -1)
+
+
+def rotation_rate_times(theta, omega, vector):
+    """Q'(theta, omega) vector, without forming Q'; the last row of Q' is zero."""
+    vector = np.asarray(vector, dtype=float)
+    c, s = np.cos(theta) * omega, np.sin(theta) * omega
+    return np.stack([-s * vector[..., 0] + c * vector[..., 1],
+                     -c * vector[..., 0] - s * vector[..., 1],
+                     np.zeros_like(c * vector[..., 2])], -1)
+
+
+def wheel_jacobian(params: RobotParameters) -> np.ndarray:
+    """J (3 x 4), body velocity from wheel speeds: nu = J rho' (paper, as printed)."""
+    k = 1.0 / params.lever_arm
+    return params.wheel_radius / 4.0 * np.array([[-1.0, 1.0, -1.0, 1.0],
+                                                 [1.0, 1.0, 1.0, 1.0],
+                                                 [k, -k, -k, k]])
+
+
+def wheel_jacobian_pinv(params: RobotParameters) -> np.ndarray:
+    """J+ = J^T (J J^T)^-1 (4 x 3), wheel speeds from body velocity: rho' = J+ nu.
+
+    This is the paper's ``J-dagger`` (eq. ``rho dot``) with the factor 1/r that the
+    printed matrix lacks.
+    """
+    lever = params.lever_arm
+    return np.array([[-1.0, 1.0, lever],
+                     [1.0, 1.0, -lever],
+                     [-1.0, 1.0, -lever],
+                     [1.0, 1.0, lever]]) / params.wheel_radius
+
+
+def wheel_positions(params: RobotParameters) -> np.ndarray:
+    """Wheel centres in the body frame (4 x 2): FL, RL, RR, FR."""
+    a, b = params.half_wheelbase, params.half_track
+    return np.array([[a, b], [-a, b], [-a, -b], [a, -b]])
+
+
+def roller_axis_directions(params: RobotParameters) -> np.ndarray:
+    """Unit axes (4 x 2) of the roller touching the ground, in the body frame.
+
+    Row i of ``r J+`` is ``(s_x, s_y, p_i x s)`` with ``s`` the roller axis scaled to
+    (+-1, +-1) and ``p_i`` the wheel centre: the constraint is that the hub velocity
+    along the roller axis equals the rim speed's projection on it.
+    """
+    scaled = params.wheel_radius * wheel_jacobian_pinv(params)[:, :2]
+    return scaled / np.linalg.norm(scaled, axis=1, keepdims=True)
+
+
+def body_inertia(params: RobotParameters) -> np.ndarray:
+    """M_q = diag(m, m, Iz) + Im J+^T J+ (3 x 3), the inertia in body coordinates."""
+    pinv = wheel_jacobian_pinv(params)
+    return (np.diag([params.mass, params.mass, params.yaw_inertia])
+            + params.wheel_spin_inertia * pinv.T @ pinv)
+
+
+def wheel_space_inertia(params: RobotParameters) -> np.ndarray:
+    """M = J^T diag(m, m, Iz) J + Im I4 (4 x 4), from the kinetic energy.
+
+    The kinetic energy is 0.5 nu^T diag(m, m, Iz) nu + 0.5 Im |rho'|^2 with nu = J rho'.
+    """
+    jac = wheel_jacobian(params)
+    return (jac.T @ np.diag([params.mass, params.mass, params.yaw_inertia]) @ jac
+            + params.wheel_spin_inertia * np.eye(4))
+
+
+def paper_printed_wheel_space_inertia(params: RobotParameters) -> np.ndarray:
+    """The paper's printed M (eq. ``equ of motion in rho``), kept for comparison.
+
+    It equals :func:`wheel_space_inertia` with wheels 3 and 4 swapped.
+    """
+    m1 = params.yaw_inertia * params.wheel_radius**2 / (16.0 * params.lever_arm**2)
+    m2 = params.mass * params.wheel_radius**2 / 8.0
+    gamma = m1 + m2 + params.wheel_spin_inertia
+    return np.array([[gamma, -m1, m1, m2 - m1],
+                     [-m1, gamma, m2 - m1, m1],
+                     [m1, m2 - m1, gamma, -m1],
+                     [m2 - m1, m1, -m1, gamma]])
+
+
+@dataclass(frozen=True)
+class MecanumDynamics:
+    """The body-frame dynamics nu' = f(nu) + B (tau + tau_d), with constant matrices.
+
+    ``f`` is the drift, the paper's ``F nu`` with the rotating-frame term added, and
+    ``B = M_q^-1 J+^T`` maps wheel torques to body accelerations, so that the paper's
+    ``tau_bar = J M^-1 tau`` equals ``B tau`` (DESIGN.md section 2).
+
+    The controller and the plant both use this class, so the model cancellation in the
+    control law is exact when the parameters match.
+    """
+
+    params: RobotParameters = field(default_factory=RobotParameters)
+
+    @cached_property
+    def wheel_speed_map(self) -> np.ndarray:
+        """J+ (4 x 3)."""
+        return wheel_jacobian_pinv(self.params)
+
+    @cached_property
+    def inertia(self) -> np.ndarray:
+        """M_q (3 x 3)."""
+        return body_inertia(self.params)
+
+    @cached_property
+    def torque_map(self) -> np.ndarray:
+        """B = M_q^-1 J+^T (3 x 4)."""
+        return np.linalg.solve(self.inertia, self.wheel_speed_map.T)
+
+    @cached_property
+    def damping_map(self) -> np.ndarray:
+        """-M_q^-1 J+^T D J+ (3 x 3), the viscous part of the drift."""
+        return -self.params.wheel_viscous_friction * self.torque_map @ self.wheel_speed_map
+
+    @cached_property
+    def coriolis_gain(self) -> np.ndarray:
+        """m / m_eff along body x and y: the rotating-frame term's weight."""
+        return self.params.mass / np.diag(self.inertia)[:2]
+
+    @cached_property
+    def torque_allocation(self) -> np.ndarray:
+        """J^T M_q (4 x 3), body acceleration to minimum-norm wheel torques."""
+        return wheel_jacobian(self.params).T @ self.inertia
+
+    def drift(self, nu):
+        """f(nu): the body acceleration with zero wheel torque, shape ``(..., 3)``.
+
+        f(nu) = -M_q^-1 J+^T D J+ nu + omega (m / m_eff) (v, -u, 0).
+        """
+        nu = np.asarray(nu, dtype=float)
+        omega = nu[..., 2]
+        rotating = np.stack([self.coriolis_gain[0] * omega * nu[..., 1],
+                             -self.coriolis_gain[1] * omega * nu[..., 0],
+                             np.zeros_like(omega)], -1)
+        return nu @ self.damping_map.T + rotating
+
+    def acceleration(self, nu, wheel_torque):
+        """nu' = f(nu) + B tau for wheel torques ``tau`` of shape ``(..., 4)``."""
+        return self.drift(nu) + np.asarray(wheel_torque, dtype=float) @ self.torque_map.T
+
+    def wheel_torques(self, tau_bar):
+        """tau = J^T M_q tau_bar, the minimum-norm solution of B tau = tau_bar."""
+        return np.asarray(tau_bar, dtype=float) @ self.torque_allocation.T
+
+    def wheel_speeds(self, nu):
+        """rho' = J+ nu, shape ``(..., 4)``."""
+        return np.asarray(nu, dtype=float) @ self.wheel_speed_map.T
+
+    def pose_rate(self, eta, nu):
+        """eta' = Q(theta)^T nu, shape ``(..., 3)``."""
+        return to_inertial(np.asarray(eta, dtype=float)[..., 2], nu)
+
+    def kinetic_energy(self, nu):
+        """0.5 nu^T M_q nu, shape ``(...)``."""
+        nu = np.asarray(nu, dtype=float)
+        return 0.5 * np.einsum("...i,ij,...j->...", nu, self.inertia, nu)

@@ -1,0 +1,83 @@
+"""Input checks shared by the math, the systems and the CLI.
+
+Every check raises ``ValueError`` with a message that names the parameter and the
+allowed range; the CLI turns that message into a one-line error and exit code 2.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+
+def require_positive(name: str, value: float) -> float:
+    """Return ``value`` as a float if it is finite and > 0."""
+    value = _as_float(name, value)
+    if not value > 0.0:
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return value
+
+
+def require_non_negative(name: str, value: float) -> float:
+    """Return ``value`` as a float if it is finite and >= 0."""
+    value = _as_float(name, value)
+    if not value >= 0.0:
+        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+    return value
+
+
+def require_alpha(alpha: float) -> float:
+    """The finite-time exponent must lie in (1/2, 1]; 1 is the asymptotic law."""
+    value = _as_float("alpha", alpha)
+    if not 0.5 < value <= 1.0:
+        raise ValueError(f"alpha must lie in (0.5, 1], got {value!r}")
+    return value
+
+
+def require_vector(name: str, value, length: int) -> tuple[float, ...]:
+    """Return ``value`` as a tuple of ``length`` finite floats."""
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be {length} finite numbers, got {value!r}") from None
+    if array.shape != (length,):
+        raise ValueError(
+            f"{name} must be {length} finite numbers, got shape {array.shape}")
+    if not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be {length} finite numbers, got {value!r}")
+    return tuple(float(x) for x in array)
+
+
+def require_spd(name: str, value) -> tuple[tuple[float, ...], ...]:
+    """Return a symmetric positive definite 3x3 gain as nested tuples.
+
+    A length-3 vector is read as the diagonal of the matrix.
+    """
+    try:
+        array = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a symmetric positive definite 3x3 matrix "
+                         f"or 3 positive diagonal entries, got {value!r}") from None
+    if array.shape == (3,):
+        array = np.diag(array)
+    if array.shape != (3, 3) or not np.all(np.isfinite(array)):
+        raise ValueError(f"{name} must be a symmetric positive definite 3x3 matrix "
+                         f"or 3 positive diagonal entries, got {value!r}")
+    if not np.allclose(array, array.T, rtol=0.0, atol=1e-12):
+        raise ValueError(f"{name} must be symmetric, got {array.tolist()}")
+    smallest = float(np.linalg.eigvalsh(array)[0])
+    if not smallest > 0.0:
+        raise ValueError(f"{name} must be positive definite (eigenvalues > 0); "
+                         f"its smallest eigenvalue is {smallest:g}")
+    return tuple(tuple(float(x) for x in row) for row in array)
+
+
+def _as_float(name: str, value) -> float:
+    try:
+        value = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+    if not math.isfinite(value):
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
+    return value
