@@ -27,7 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from fwmr_drake.model import MecanumDynamics, rotation_rate_times, to_body, to_inertial
+from fwmr_drake.components import matvec, pack, power_or_zero, rotate, rotate_back, unpack
+from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.validation import require_alpha, require_spd
 
 PAPER_GAIN = (2.0, 2.0, 1.0)
@@ -82,11 +83,7 @@ def wrap_angle(angle):
 
 def sig(x, alpha: float):
     """sig(x) = x ||x||^(alpha - 1) over the last axis, and exactly 0 at x = 0."""
-    x = np.asarray(x, dtype=float)
-    if alpha == 1.0:
-        return x
-    norm = np.linalg.norm(x, axis=-1, keepdims=True)
-    return x * _power_or_zero(norm, alpha - 1.0)
+    return pack(*_sig(alpha, *unpack(x)))
 
 
 def sig_rate(x, x_dot, alpha: float):
@@ -95,29 +92,54 @@ def sig_rate(x, x_dot, alpha: float):
     At x = 0 with alpha < 1 the derivative is unbounded; it is taken as 0 there, which
     is the value the closed loop has at its equilibrium (x' = 0).
     """
-    x = np.asarray(x, dtype=float)
-    x_dot = np.asarray(x_dot, dtype=float)
+    return pack(*_sig_rate(alpha, *unpack(x), *unpack(x_dot)))
+
+
+def _sig(alpha, x0, x1, x2):
     if alpha == 1.0:
-        return x_dot
-    norm = np.linalg.norm(x, axis=-1, keepdims=True)
-    radial = np.sum(x * x_dot, axis=-1, keepdims=True)
-    return (_power_or_zero(norm, alpha - 1.0) * x_dot
-            + (alpha - 1.0) * _power_or_zero(norm, alpha - 3.0) * radial * x)
+        return x0, x1, x2
+    scale = power_or_zero(np.sqrt(x0 * x0 + x1 * x1 + x2 * x2), alpha - 1.0)
+    return scale * x0, scale * x1, scale * x2
 
 
-def _power_or_zero(norm, exponent: float):
-    """norm ** exponent where norm > 0, else 0 (never 0 * inf)."""
-    positive = norm > 0.0
-    return np.where(positive, np.where(positive, norm, 1.0) ** exponent, 0.0)
+def _sig_rate(alpha, x0, x1, x2, d0, d1, d2):
+    if alpha == 1.0:
+        return d0, d1, d2
+    norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    tangential = power_or_zero(norm, alpha - 1.0)
+    radial = (alpha - 1.0) * power_or_zero(norm, alpha - 3.0) * (x0 * d0 + x1 * d1 + x2 * d2)
+    return (tangential * d0 + radial * x0, tangential * d1 + radial * x1,
+            tangential * d2 + radial * x2)
+
+
+class _Terms(NamedTuple):
+    """The first backstepping step, as components."""
+
+    cos: object
+    sin: object
+    e: tuple
+    virtual: tuple  # eta_d' - K_eta sig(e), the virtual velocity in the inertial frame
+    psi: tuple
+    z2: tuple
+
+
+def _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains: ControlGains) -> _Terms:
+    x, y, theta = unpack(eta)
+    u, v, omega = unpack(nu)
+    x_d, y_d, theta_d = unpack(eta_d)
+    x_d_dot, y_d_dot, theta_d_dot = unpack(eta_d_dot)
+    e = (x - x_d, y - y_d, wrap_angle(theta - theta_d))
+    k_sig_e = matvec(gains.k_eta, *_sig(gains.alpha, *e))
+    virtual = (x_d_dot - k_sig_e[0], y_d_dot - k_sig_e[1], theta_d_dot - k_sig_e[2])
+    cos, sin = np.cos(theta), np.sin(theta)
+    psi = rotate(cos, sin, *virtual)
+    return _Terms(cos, sin, e, virtual, psi, (u - psi[0], v - psi[1], omega - psi[2]))
 
 
 def tracking_errors(eta, nu, eta_d, eta_d_dot, gains: ControlGains):
     """Return ``(e, z2, psi)``: the pose error, velocity error and virtual control."""
-    eta = np.asarray(eta, dtype=float)
-    e = np.asarray(eta - np.asarray(eta_d, dtype=float))
-    e = np.concatenate([e[..., :2], wrap_angle(e[..., 2:])], axis=-1)
-    psi = to_body(eta[..., 2], eta_d_dot - sig(e, gains.alpha) @ gains.k_eta_matrix.T)
-    return e, np.asarray(nu, dtype=float) - psi, psi
+    terms = _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains)
+    return pack(*terms.e), pack(*terms.z2), pack(*terms.psi)
 
 
 def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
@@ -130,18 +152,23 @@ def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
         gains: alpha, K_eta and K_z.
         dynamics: the controller's model; its drift ``f(nu)`` is cancelled.
     """
-    eta = np.asarray(eta, dtype=float)
-    nu = np.asarray(nu, dtype=float)
-    theta, omega = eta[..., 2], nu[..., 2]
-    k_eta = gains.k_eta_matrix
-    e, z2, psi = tracking_errors(eta, nu, eta_d, eta_d_dot, gains)
-    inertial_virtual = eta_d_dot - sig(e, gains.alpha) @ k_eta.T
-    e_dot = to_inertial(theta, nu) - eta_d_dot
-    psi_dot = (rotation_rate_times(theta, omega, inertial_virtual)
-               + to_body(theta, eta_d_ddot - sig_rate(e, e_dot, gains.alpha) @ k_eta.T))
-    tau_bar = (-to_body(theta, e) - dynamics.drift(nu) + psi_dot
-               - sig(z2, gains.alpha) @ gains.k_z_matrix.T)
-    return LawOutput(e, z2, psi, psi_dot, tau_bar, dynamics.wheel_torques(tau_bar))
+    terms = _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains)
+    cos, sin, e = terms.cos, terms.sin, terms.e
+    u, v, omega = unpack(nu)
+    # e' = Q^T nu - eta_d'
+    e_dot = tuple(a - b for a, b in zip(rotate_back(cos, sin, u, v, omega),
+                                        unpack(eta_d_dot)))
+    # Psi' = Q' virtual + Q (eta_d'' - K_eta d/dt sig(e)), where Q' w = omega (Qw_y, -Qw_x, 0)
+    k_sig_rate = matvec(gains.k_eta, *_sig_rate(gains.alpha, *e, *e_dot))
+    accel = rotate(cos, sin, *(a - b for a, b in zip(unpack(eta_d_ddot), k_sig_rate)))
+    psi = terms.psi
+    psi_dot = (omega * psi[1] + accel[0], -omega * psi[0] + accel[1], accel[2])
+    # tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2)
+    k_sig_z2 = matvec(gains.k_z, *_sig(gains.alpha, *terms.z2))
+    tau_bar = pack(*(-a - b + c - d for a, b, c, d in zip(
+        rotate(cos, sin, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2)))
+    return LawOutput(pack(*e), pack(*terms.z2), pack(*psi), pack(*psi_dot),
+                     tau_bar, dynamics.wheel_torques(tau_bar))
 
 
 def lyapunov(e, z2):

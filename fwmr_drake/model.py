@@ -28,6 +28,7 @@ from functools import cached_property
 
 import numpy as np
 
+from fwmr_drake.components import matvec, pack, rotate, rotate_back, unpack
 from fwmr_drake.validation import require_non_negative, require_positive
 
 
@@ -108,29 +109,18 @@ def rotation_rate(theta, omega):
 
 def to_body(theta, vector):
     """Q(theta) vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    vector = np.asarray(vector, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * vector[..., 0] + s * vector[..., 1],
-                     -s * vector[..., 0] + c * vector[..., 1],
-                     vector[..., 2]], -1)
+    return pack(*rotate(np.cos(theta), np.sin(theta), *unpack(vector)))
 
 
 def to_inertial(theta, vector):
     """Q(theta)^T vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    vector = np.asarray(vector, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    return np.stack([c * vector[..., 0] - s * vector[..., 1],
-                     s * vector[..., 0] + c * vector[..., 1],
-                     vector[..., 2]], -1)
+    return pack(*rotate_back(np.cos(theta), np.sin(theta), *unpack(vector)))
 
 
 def rotation_rate_times(theta, omega, vector):
-    """Q'(theta, omega) vector, without forming Q'; the last row of Q' is zero."""
-    vector = np.asarray(vector, dtype=float)
-    c, s = np.cos(theta) * omega, np.sin(theta) * omega
-    return np.stack([-s * vector[..., 0] + c * vector[..., 1],
-                     -c * vector[..., 0] - s * vector[..., 1],
-                     np.zeros_like(c * vector[..., 2])], -1)
+    """Q'(theta, omega) vector = omega dQ/dtheta vector; the last row of Q' is zero."""
+    x, y, z = rotate(np.cos(theta), np.sin(theta), *unpack(vector))
+    return pack(omega * y, -omega * x, 0.0 * z)
 
 
 def wheel_jacobian(params: RobotParameters) -> np.ndarray:
@@ -232,14 +222,15 @@ class MecanumDynamics:
         return np.linalg.solve(self.inertia, self.wheel_speed_map.T)
 
     @cached_property
-    def damping_map(self) -> np.ndarray:
-        """-M_q^-1 J+^T D J+ (3 x 3), the viscous part of the drift."""
-        return -self.params.wheel_viscous_friction * self.torque_map @ self.wheel_speed_map
+    def damping_map(self) -> tuple:
+        """-M_q^-1 J+^T D J+ (3 x 3, as nested floats), the viscous part of the drift."""
+        matrix = -self.params.wheel_viscous_friction * self.torque_map @ self.wheel_speed_map
+        return tuple(tuple(float(x) for x in row) for row in matrix)
 
     @cached_property
-    def coriolis_gain(self) -> np.ndarray:
+    def coriolis_gain(self) -> tuple:
         """m / m_eff along body x and y: the rotating-frame term's weight."""
-        return self.params.mass / np.diag(self.inertia)[:2]
+        return tuple(float(x) for x in self.params.mass / np.diag(self.inertia)[:2])
 
     @cached_property
     def torque_allocation(self) -> np.ndarray:
@@ -251,16 +242,29 @@ class MecanumDynamics:
 
         f(nu) = -M_q^-1 J+^T D J+ nu + omega (m / m_eff) (v, -u, 0).
         """
-        nu = np.asarray(nu, dtype=float)
-        omega = nu[..., 2]
-        rotating = np.stack([self.coriolis_gain[0] * omega * nu[..., 1],
-                             -self.coriolis_gain[1] * omega * nu[..., 0],
-                             np.zeros_like(omega)], -1)
-        return nu @ self.damping_map.T + rotating
+        return pack(*self.drift_components(*unpack(nu)))
+
+    def drift_components(self, u, v, omega):
+        """:meth:`drift` on the components of nu; returns its three components."""
+        damp_u, damp_v, damp_omega = matvec(self.damping_map, u, v, omega)
+        gain_u, gain_v = self.coriolis_gain
+        return damp_u + gain_u * omega * v, damp_v - gain_v * omega * u, damp_omega
 
     def acceleration(self, nu, wheel_torque):
         """nu' = f(nu) + B tau for wheel torques ``tau`` of shape ``(..., 4)``."""
-        return self.drift(nu) + np.asarray(wheel_torque, dtype=float) @ self.torque_map.T
+        return pack(*self._acceleration_components(*unpack(nu), wheel_torque))
+
+    def state_rate(self, state, wheel_torque):
+        """The derivative of the state ``(eta, nu)`` (shape ``(..., 6)``): the kinematics
+        eta' = Q^T nu and the dynamics nu' = f(nu) + B tau together."""
+        theta, u, v, omega = unpack(state)[2:]
+        return pack(*rotate_back(np.cos(theta), np.sin(theta), u, v, omega),
+                    *self._acceleration_components(u, v, omega, wheel_torque))
+
+    def _acceleration_components(self, u, v, omega, wheel_torque):
+        drift = self.drift_components(u, v, omega)
+        actuation = unpack(np.asarray(wheel_torque, dtype=float) @ self.torque_map.T)
+        return tuple(a + b for a, b in zip(drift, actuation))
 
     def wheel_torques(self, tau_bar):
         """tau = J^T M_q tau_bar, the minimum-norm solution of B tau = tau_bar."""

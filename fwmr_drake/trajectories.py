@@ -14,6 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fwmr_drake.components import pack
 from fwmr_drake.validation import require_positive, require_vector
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -37,10 +38,10 @@ class PointReference(Trajectory):
         object.__setattr__(self, "pose", require_vector("pose", self.pose, 3))
 
     def evaluate(self, t) -> Reference:
-        t = np.asarray(t, dtype=float)
-        eta_d = np.broadcast_to(np.array(self.pose), t.shape + (3,)).copy()
-        zero = np.zeros(t.shape + (3,))
-        return eta_d, zero, zero.copy()
+        zero = 0.0 * np.asarray(t, dtype=float)
+        x, y, theta = self.pose
+        return pack(x + zero, y + zero, theta + zero), pack(zero, zero, zero), \
+            pack(zero, zero, zero)
 
 
 class TangentPath(Trajectory):
@@ -52,22 +53,20 @@ class TangentPath(Trajectory):
     """
 
     @abstractmethod
-    def path(self, t) -> tuple[np.ndarray, ...]:
-        """Return ``(p, p', p'', p''')``, each of shape ``(..., 2)``."""
+    def path(self, t) -> tuple:
+        """Return the components of p, p', p'' and p''' at ``t``, in that order:
+        ``(x, y, dx, dy, ddx, ddy, dddx, dddy)``."""
 
     def evaluate(self, t) -> Reference:
         t = np.asarray(t, dtype=float)
-        p, dp, ddp, dddp = self.path(t)
-        speed_sq = np.sum(dp * dp, axis=-1)
-        cross = dp[..., 0] * ddp[..., 1] - dp[..., 1] * ddp[..., 0]
-        cross_dot = dp[..., 0] * dddp[..., 1] - dp[..., 1] * dddp[..., 0]
-        speed_sq_dot = 2.0 * np.sum(dp * ddp, axis=-1)
-        theta = np.arctan2(dp[..., 1], dp[..., 0])
+        x, y, dx, dy, ddx, ddy, dddx, dddy = self.path(t)
+        speed_sq = dx * dx + dy * dy
+        cross = dx * ddy - dy * ddx
         theta_dot = cross / speed_sq
-        theta_ddot = (cross_dot * speed_sq - cross * speed_sq_dot) / speed_sq**2
-        return (np.concatenate([p, theta[..., None]], -1),
-                np.concatenate([dp, theta_dot[..., None]], -1),
-                np.concatenate([ddp, theta_ddot[..., None]], -1))
+        theta_ddot = ((dx * dddy - dy * dddx) * speed_sq
+                      - cross * 2.0 * (dx * ddx + dy * ddy)) / speed_sq**2
+        return (pack(x, y, np.arctan2(dy, dx)), pack(dx, dy, theta_dot),
+                pack(ddx, ddy, theta_ddot))
 
 
 @dataclass(frozen=True)
@@ -87,12 +86,10 @@ class SCurveReference(TangentPath):
     def path(self, t):
         w = 2.0 * math.pi / self.period
         a, v = self.amplitude, self.speed
-        zero = np.zeros_like(t)
         sin, cos = np.sin(w * t), np.cos(w * t)
-        return (np.stack([v * t, a * sin], -1),
-                np.stack([np.full_like(t, v), a * w * cos], -1),
-                np.stack([zero, -a * w**2 * sin], -1),
-                np.stack([zero, -a * w**3 * cos], -1))
+        zero = 0.0 * t
+        return (v * t, a * sin, v + zero, a * w * cos,
+                zero, -a * w**2 * sin, zero, -a * w**3 * cos)
 
 
 @dataclass(frozen=True)
@@ -108,8 +105,6 @@ class StraightLineReference(TangentPath):
         require_positive("speed |velocity|", math.hypot(*self.velocity))
 
     def path(self, t):
-        ones = np.ones(np.shape(t) + (1,))
-        velocity = np.array(self.velocity) * ones
-        zero = np.zeros_like(velocity)
-        return (np.array(self.start) + velocity * np.asarray(t)[..., None],
-                velocity, zero, zero.copy())
+        (vx, vy), (x0, y0) = self.velocity, self.start
+        zero = 0.0 * t
+        return (x0 + vx * t, y0 + vy * t, vx + zero, vy + zero, zero, zero, zero, zero)

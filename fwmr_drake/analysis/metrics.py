@@ -1,0 +1,105 @@
+"""Performance metrics of a run (pure numpy): settling, total variation, bounds."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass
+
+import numpy as np
+
+from fwmr_drake.control_law import (ControlGains, disturbance_bound, lyapunov,
+                                    settling_time_bound)
+
+SETTLING_THRESHOLD = 1e-6
+NEIGHBOURHOOD_SIZE = 0.1  # default Delta_eta = Delta_z2 for the Upsilon bound
+
+
+def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD):
+    """First time after which every sample of ``signal`` stays within ``threshold``.
+
+    Args:
+        t: sample times, shape ``(N,)``.
+        signal: samples, shape ``(N,)`` or ``(N, k)``; for several components the
+            settling time is that of the slowest one.
+
+    Returns:
+        the settling time [s], or ``None`` if the signal is outside the band at the last
+        sample (it never settles within the run).
+    """
+    t = np.asarray(t, dtype=float)
+    outside = np.abs(np.asarray(signal, dtype=float)) > threshold
+    if outside.ndim > 1:
+        outside = outside.any(axis=tuple(range(1, outside.ndim)))
+    if not outside.any():
+        return float(t[0])
+    last = int(np.flatnonzero(outside)[-1])
+    return None if last == len(t) - 1 else float(t[last + 1])
+
+
+def component_settling_times(t, signal, threshold: float = SETTLING_THRESHOLD):
+    """:func:`settling_time` of each column of ``signal`` (shape ``(N, k)``)."""
+    signal = np.asarray(signal, dtype=float)
+    return [settling_time(t, signal[:, i], threshold) for i in range(signal.shape[1])]
+
+
+def total_variation(samples) -> np.ndarray:
+    """TV = sum_k |x_k - x_(k-1)| of each column (the paper's control-effort measure)."""
+    return np.sum(np.abs(np.diff(np.asarray(samples, dtype=float), axis=0)), axis=0)
+
+
+@dataclass(frozen=True)
+class TrackingMetrics:
+    """The metrics of one run; ``None`` marks a settling that did not happen."""
+
+    bound_T: float
+    settling_time_eta: float | None
+    settling_time_z2: float | None
+    settling_time_eta_components: list
+    settling_time_z2_components: list
+    tv_tau_bar: list
+    max_abs_tau_bar: list
+    max_abs_wheel_torque: float
+    settled_within_bound: bool
+    final_abs_eta_error: list
+    upsilon: float
+    upsilon_neighbourhood: list
+
+    def to_json(self) -> dict:
+        """A JSON-ready dict; an infinite bound becomes ``None``."""
+        data = asdict(self)
+        if math.isinf(self.bound_T):
+            data["bound_T"] = None
+        return data
+
+
+def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
+                     threshold: float = SETTLING_THRESHOLD,
+                     neighbourhood: float = NEIGHBOURHOOD_SIZE) -> TrackingMetrics:
+    """Compute every metric of a run from its sampled errors and controls.
+
+    Args:
+        t: the control sample times (N,).
+        e, z2: the pose and velocity errors at those times (N, 3).
+        tau_bar: the commanded body accelerations at those times (N, 3).
+        wheel_torque: the applied wheel torques (N, 4).
+        gains: the controller's gains (for the bounds).
+    """
+    bound = settling_time_bound(float(lyapunov(e[0], z2[0])), gains)
+    eta_settle = settling_time(t, e, threshold)
+    z2_settle = settling_time(t, z2, threshold)
+    settled = (eta_settle is not None and z2_settle is not None
+               and max(eta_settle, z2_settle) <= bound)
+    return TrackingMetrics(
+        bound_T=bound,
+        settling_time_eta=eta_settle,
+        settling_time_z2=z2_settle,
+        settling_time_eta_components=component_settling_times(t, e, threshold),
+        settling_time_z2_components=component_settling_times(t, z2, threshold),
+        tv_tau_bar=total_variation(tau_bar).tolist(),
+        max_abs_tau_bar=np.max(np.abs(tau_bar), axis=0).tolist(),
+        max_abs_wheel_torque=float(np.max(np.abs(wheel_torque))),
+        settled_within_bound=bool(settled),
+        final_abs_eta_error=np.abs(e[-1]).tolist(),
+        upsilon=disturbance_bound(neighbourhood, neighbourhood, gains),
+        upsilon_neighbourhood=[neighbourhood, neighbourhood],
+    )

@@ -1,0 +1,216 @@
+"""Assembles the closed loop from a :class:`SimulationConfig`, simulates it, and
+returns a :class:`Result`.
+
+Closed loop::
+
+    TrajectorySource --(eta_d, eta_d', eta_d'')--> FiniteTimeController
+        --wheel_torque_command--> DcMotorStage --wheel_torque--> plant
+    plant --state--> FiniteTimeController,  plant --wheel_speed--> DcMotorStage
+
+The plant is chosen by ``config.plant`` from :data:`PLANTS`; every plant variant offers
+the ports of :class:`fwmr_drake.systems.plant.MecanumPlant`.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Callable
+
+import numpy as np
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
+from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+
+from fwmr_drake.analysis.metrics import TrackingMetrics, tracking_metrics
+from fwmr_drake.cases import SimulationConfig
+from fwmr_drake.control_law import control, tracking_errors
+from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.systems.controller import DEFAULT_PERIOD, FiniteTimeController
+from fwmr_drake.systems.motor import DcMotorStage
+from fwmr_drake.systems.plant import MecanumPlant
+from fwmr_drake.systems.reference import TrajectorySource
+
+# Fixed-step RK3 at the control period: between samples the torque is held and the
+# plant is smooth, so one third-order step per period keeps the integration error
+# (measured: < 1e-9 in e against an error-controlled run at 1e-12) far below the 1e-6
+# settling band, at three derivative evaluations per period. Continuous control
+# (period 0) takes 1 ms steps.
+INTEGRATION_SCHEME = "runge_kutta3"
+CONTINUOUS_CONTROL_STEP = 1e-3
+
+
+@dataclass
+class PlantPorts:
+    """What the closed loop needs of a plant variant.
+
+    Attributes:
+        state: output port of ``(x, y, theta, u, v, omega)``.
+        wheel_speed: output port of the four wheel speeds.
+        wheel_torque: input port of the four applied wheel torques.
+        disturbance_torque: input port of a wheel-torque disturbance, or ``None``.
+        set_initial_state: ``f(root_context, eta, nu)`` that sets the plant's state.
+        monitor: an optional Simulator monitor the plant needs at every step.
+    """
+
+    state: object
+    wheel_speed: object
+    wheel_torque: object
+    disturbance_torque: object | None
+    set_initial_state: Callable
+    monitor: Callable | None = None
+
+
+def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
+    """Add a :class:`MecanumPlant` with the config's robot parameters."""
+    plant = builder.AddNamedSystem("plant", MecanumPlant(config.robot))
+
+    def set_initial_state(root_context, eta, nu):
+        plant.set_state(plant.GetMyMutableContextFromRoot(root_context), eta, nu)
+
+    return PlantPorts(plant.GetOutputPort("state"), plant.GetOutputPort("wheel_speed"),
+                      plant.GetInputPort("wheel_torque"),
+                      plant.GetInputPort("disturbance_torque"), set_initial_state)
+
+
+PLANTS: dict[str, Callable[[DiagramBuilder, SimulationConfig], PlantPorts]] = {
+    "planar": add_planar_plant,
+}
+
+
+@dataclass
+class ClosedLoop:
+    """A built closed-loop diagram and the handles a simulation needs."""
+
+    diagram: Diagram
+    plant: PlantPorts
+    controller: FiniteTimeController
+    loggers: dict
+    config: SimulationConfig
+
+
+def build_closed_loop(config: SimulationConfig,
+                      builder: DiagramBuilder | None = None) -> ClosedLoop:
+    """Build plant, motor stage, controller, reference and loggers for ``config``.
+
+    Args:
+        config: the run's configuration.
+        builder: a builder to add to (for example one that already holds a visualizer);
+            a new one by default.
+    """
+    if config.plant not in PLANTS:
+        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {config.plant!r}")
+    builder = builder or DiagramBuilder()
+    plant = PLANTS[config.plant](builder, config)
+    reference = builder.AddNamedSystem("reference", TrajectorySource(config.trajectory))
+    controller = builder.AddNamedSystem("controller", FiniteTimeController(
+        config.gains, config.model_robot, config.period))
+    motors = builder.AddNamedSystem("motors", DcMotorStage(config.motor))
+
+    for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
+        builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))
+    builder.Connect(plant.state, controller.GetInputPort("state"))
+    builder.Connect(controller.GetOutputPort("wheel_torque_command"),
+                    motors.GetInputPort("torque_command"))
+    builder.Connect(plant.wheel_speed, motors.GetInputPort("wheel_speed"))
+    builder.Connect(motors.GetOutputPort("wheel_torque"), plant.wheel_torque)
+    if plant.disturbance_torque is not None and any(config.disturbance_torque):
+        disturbance = builder.AddNamedSystem(
+            "disturbance", ConstantVectorSource(np.array(config.disturbance_torque)))
+        builder.Connect(disturbance.get_output_port(), plant.disturbance_torque)
+
+    log_period = config.period or DEFAULT_PERIOD
+    loggers = {
+        "state": LogVectorOutput(plant.state, builder, log_period),
+        "tau_bar": LogVectorOutput(controller.GetOutputPort("tau_bar"), builder, log_period),
+        "wheel_torque": LogVectorOutput(motors.GetOutputPort("wheel_torque"), builder,
+                                        log_period),
+    }
+    for name, logger in loggers.items():
+        logger.set_name(f"log_{name}")
+    return ClosedLoop(builder.Build(), plant, controller, loggers, config)
+
+
+def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """eta(0) = eta_d(0) + e(0) and nu(0) = z2(0) + Psi(0)."""
+    eta_d, eta_d_dot, _ = config.trajectory.evaluate(0.0)
+    eta = eta_d + np.array(config.initial_error)
+    _, _, psi = tracking_errors(eta, np.zeros(3), eta_d, eta_d_dot, config.gains)
+    return eta, np.array(config.initial_z2) + psi
+
+
+@dataclass
+class Result:
+    """The time series and metrics of one run, sampled at the control period.
+
+    ``e``, ``z2``, ``tau_bar`` and ``wheel_torque_command`` are the law evaluated at the
+    logged states (what the controller computes at each sample); ``wheel_torque`` is
+    what the motors applied, logged at the same times.
+    """
+
+    config: SimulationConfig
+    t: np.ndarray
+    eta: np.ndarray
+    nu: np.ndarray
+    eta_d: np.ndarray
+    e: np.ndarray
+    z2: np.ndarray
+    tau_bar: np.ndarray
+    wheel_torque_command: np.ndarray
+    wheel_torque: np.ndarray
+    logged_tau_bar: np.ndarray
+    wall_time: float
+    metrics: TrackingMetrics = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
+                                        self.wheel_torque, self.config.gains)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.config.duration / self.wall_time
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """The columns of ``timeseries.csv``: name -> (N,) array."""
+        columns = {"t": self.t}
+        groups = {"eta": self.eta, "eta_d": self.eta_d, "e": self.e, "nu": self.nu,
+                  "z2": self.z2, "tau_bar": self.tau_bar, "tau": self.wheel_torque}
+        for name, values in groups.items():
+            for i in range(values.shape[1]):
+                columns[f"{name}_{i + 1}"] = values[:, i]
+        return columns
+
+
+def simulate(config: SimulationConfig) -> Result:
+    """Build the closed loop for ``config``, run it for ``config.duration`` and return the
+    :class:`Result`."""
+    loop = build_closed_loop(config)
+    simulator = Simulator(loop.diagram)
+    ApplySimulatorConfig(SimulatorConfig(
+        integration_scheme=INTEGRATION_SCHEME,
+        max_step_size=config.period or CONTINUOUS_CONTROL_STEP,
+        use_error_control=False), simulator)
+    context = simulator.get_mutable_context()
+    loop.plant.set_initial_state(context, *initial_state(config))
+    if loop.plant.monitor is not None:
+        simulator.set_monitor(loop.plant.monitor)
+    start = time.perf_counter()
+    simulator.Initialize()
+    simulator.AdvanceTo(config.duration)
+    wall_time = time.perf_counter() - start
+    return _result(loop, context, wall_time)
+
+
+def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
+    config = loop.config
+    logs = {name: logger.FindLog(context) for name, logger in loop.loggers.items()}
+    t = logs["state"].sample_times()
+    state = logs["state"].data().T
+    eta, nu = state[:, :3], state[:, 3:]
+    eta_d, eta_d_dot, eta_d_ddot = config.trajectory.evaluate(t)
+    law = control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, config.gains,
+                  MecanumDynamics(config.model_robot))
+    return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=law.e, z2=law.z2,
+                  tau_bar=law.tau_bar, wheel_torque_command=law.wheel_torque,
+                  wheel_torque=logs["wheel_torque"].data().T,
+                  logged_tau_bar=logs["tau_bar"].data().T, wall_time=wall_time)

@@ -1,0 +1,267 @@
+"""The mecanum robot as a discrete MultibodyPlant, and its adapter to the planar state.
+
+``add_multibody_robot`` loads ``package://fwmr_drake/mecanum_robot.sdf`` and
+``package://fwmr_drake/ground.sdf`` (plus an optional :class:`Hump`) into a discrete
+MultibodyPlant and adds a :class:`MultibodyToPlanarAdapter`, whose ports look like those
+of the planar ``MecanumPlant``: the controller and the motor stage connect unchanged.
+
+Contact approximation. All four of Drake's discrete approximations run this model at a
+1 ms step; ``tests/test_multibody.py`` holds every one of them to the kinematics.
+``benchmarks/multibody_contact.py`` measures them (see its output for the figures).
+TAMSI is the default: it is the fastest here, and its only drawback, a regularized
+friction that creeps below the stiction tolerance (1e-4 m/s), is irrelevant for a robot
+that rolls. SAP is the convex alternative, kept selectable for comparison.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from pydrake.multibody.math import SpatialVelocity
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
+from pydrake.math import RigidTransform, RollPitchYaw
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from fwmr_drake.model import RobotParameters, wheel_positions
+from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
+from fwmr_drake.multibody.terrain import Hump, add_hump, require_hump_below_axle
+from fwmr_drake.validation import require_positive
+
+MODELS_PACKAGE_XML = Path(__file__).resolve().parents[2] / "models" / "package.xml"
+ROBOT_URL = "package://fwmr_drake/mecanum_robot.sdf"
+GROUND_URL = "package://fwmr_drake/ground.sdf"
+CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
+WHEEL_PREFIXES = ("fl", "rl", "rr", "fr")   # paper order: 1 FL, 2 RL, 3 RR, 4 FR
+NUM_WHEELS = 4
+
+
+def make_parser(plant) -> Parser:
+    """A Parser for ``plant`` that resolves ``package://fwmr_drake/...`` URLs."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(MODELS_PACKAGE_XML))
+    return parser
+
+
+class MultibodyToPlanarAdapter(LeafSystem):
+    """Maps the multibody robot's state to the planar plant's outputs.
+
+    .. pydrake_system::
+
+        name: MultibodyToPlanarAdapter
+        input_ports:
+        - multibody_state
+        output_ports:
+        - state
+        - wheel_speed
+
+    ``multibody_state`` is the MultibodyPlant's full state [q; v]. ``state`` is
+    (x, y, theta, u, v, omega): the chassis origin, its heading and the velocity in the
+    heading frame (:func:`fwmr_drake.multibody.kinematics.planar_state`); ``theta`` is
+    wrapped to (-pi, pi]. ``wheel_speed`` holds the four spin-joint rates rho' [rad/s]
+    in the order front-left, rear-left, rear-right, front-right, signed so that
+    nu = J rho' on level ground.
+    """
+
+    def __init__(self, plant, model_instance):
+        super().__init__()
+        chassis = plant.GetBodyByName("chassis", model_instance)
+        nq = plant.num_positions()
+        q0 = chassis.floating_positions_start()
+        v0 = nq + chassis.floating_velocities_start_in_v()
+        self._quaternion = slice(q0, q0 + 4)
+        self._position = slice(q0 + 4, q0 + 7)
+        self._angular_velocity = slice(v0, v0 + 3)
+        self._velocity = slice(v0 + 3, v0 + 6)
+        self._spin = np.array([nq + plant.GetJointByName(f"{w}_spin", model_instance)
+                               .velocity_start() for w in WHEEL_PREFIXES])
+        self.multibody_state_input = self.DeclareVectorInputPort(
+            "multibody_state", plant.num_multibody_states())
+        prerequisite = {self.multibody_state_input.ticket()}
+        self.DeclareVectorOutputPort("state", 6, self._calc_state,
+                                     prerequisites_of_calc=prerequisite)
+        self.DeclareVectorOutputPort("wheel_speed", NUM_WHEELS, self._calc_wheel_speed,
+                                     prerequisites_of_calc=prerequisite)
+
+    def _calc_state(self, context, output: BasicVector):
+        x = self.multibody_state_input.Eval(context)
+        output.SetFromVector(planar_state(x[self._quaternion], x[self._position],
+                                          x[self._angular_velocity], x[self._velocity]))
+
+    def _calc_wheel_speed(self, context, output: BasicVector):
+        output.SetFromVector(self.multibody_state_input.Eval(context)[self._spin])
+
+
+@dataclass
+class MultibodyRobot:
+    """Handles to the multibody robot inside a DiagramBuilder.
+
+    Attributes:
+        plant: the discrete MultibodyPlant (finalized).
+        scene_graph: its SceneGraph.
+        model_instance: the robot's model instance.
+        adapter: the :class:`MultibodyToPlanarAdapter`.
+        params: the parameters the planar model shares with this robot.
+        time_step: the plant's step [s].
+    """
+
+    plant: object
+    scene_graph: object
+    model_instance: object
+    adapter: MultibodyToPlanarAdapter
+    params: RobotParameters
+    time_step: float
+
+    def __post_init__(self) -> None:
+        self._rollers = [self.plant.GetJointByName(f"{w}_roller", self.model_instance)
+                         for w in WHEEL_PREFIXES]
+        self._spins = [self.plant.GetJointByName(f"{w}_spin", self.model_instance)
+                       for w in WHEEL_PREFIXES]
+        self._roller_q = np.array([j.position_start() for j in self._rollers])
+
+    def wheel_torque_input_port(self):
+        """The wheel spin actuators' torque input (4, N m, paper wheel order)."""
+        return self.plant.get_actuation_input_port(self.model_instance)
+
+    def state_output_port(self):
+        """Planar state (x, y, theta, u, v, omega), as ``MecanumPlant``'s ``state``."""
+        return self.adapter.GetOutputPort("state")
+
+    def wheel_speed_output_port(self):
+        """Spin rates rho' (4), as ``MecanumPlant``'s ``wheel_speed``."""
+        return self.adapter.GetOutputPort("wheel_speed")
+
+    def set_state(self, plant_context, eta, nu) -> None:
+        """Place the robot at pose ``eta`` on level ground, rolling at body velocity ``nu``.
+
+        The chassis sits at axle height with every joint angle zero; the spin and roller
+        rates are those of rolling without slip (``rolling_joint_rates``), so the run
+        starts without a contact transient beyond settling into the ground by a fraction
+        of a millimetre.
+        """
+        eta = np.asarray(eta, dtype=float)
+        nu = np.asarray(nu, dtype=float)
+        plant, chassis = self.plant, self.plant.GetBodyByName("chassis", self.model_instance)
+        pose = RigidTransform(RollPitchYaw(0.0, 0.0, eta[2]),
+                              [eta[0], eta[1], self.params.wheel_radius])
+        plant.SetFreeBodyPose(plant_context, chassis, pose)
+        c, s = np.cos(eta[2]), np.sin(eta[2])
+        plant.SetFreeBodySpatialVelocity(plant_context, chassis, SpatialVelocity(
+            w=[0.0, 0.0, nu[2]], v=[c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], 0.0]))
+        spin, roller = rolling_joint_rates(self.params, nu)
+        for joint, rate in zip(self._spins, spin):
+            joint.set_angle(plant_context, 0.0)
+            joint.set_angular_rate(plant_context, rate)
+        for joint, rate in zip(self._rollers, roller):
+            joint.set_angle(plant_context, 0.0)
+            joint.set_angular_rate(plant_context, rate)
+
+    def reset_rollers(self, plant_context) -> None:
+        """Set the four passive roller angles to zero, keeping every rate.
+
+        The roller angle tilts the spin axis out of the horizontal plane; the next
+        roller in contact on a real wheel has its axis back at 45 degrees. The wheel's
+        collision shape is a sphere about its centre, on the roller axis, so the reset
+        changes no contact geometry and no velocity.
+        """
+        q = self.plant.GetPositions(plant_context)
+        q[self._roller_q] = 0.0
+        self.plant.SetPositions(plant_context, q)
+
+
+def add_multibody_robot(builder, params: RobotParameters | None = None,
+                        hump: Hump | None = None, time_step: float = 1e-3,
+                        contact_approximation: str = "tamsi") -> MultibodyRobot:
+    """Add the discrete multibody robot on flat ground (and an optional hump) to ``builder``.
+
+    Args:
+        builder: the DiagramBuilder.
+        params: the planar model's parameters. The SDFormat model carries the Nexus
+            values; these must match it (checked), and the spin joints take their
+            viscous damping D from ``params.wheel_viscous_friction``.
+        hump: a :class:`Hump` on the ground, or None for flat ground.
+        time_step: the plant's discrete step [s], > 0.
+        contact_approximation: one of ``CONTACT_APPROXIMATIONS``.
+
+    Returns:
+        the :class:`MultibodyRobot` handles. Simulate it with
+        :func:`advance_with_roller_reset`.
+    """
+    params = params or RobotParameters()
+    require_positive("time_step", time_step)
+    if contact_approximation not in CONTACT_APPROXIMATIONS:
+        raise ValueError(f"contact_approximation must be one of "
+                         f"{', '.join(CONTACT_APPROXIMATIONS)}, got {contact_approximation!r}")
+    if hump is not None:
+        require_hump_below_axle(hump, params.wheel_radius)
+    plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
+        time_step=time_step, contact_model="point",
+        discrete_contact_approximation=contact_approximation), builder)
+    parser = make_parser(plant)
+    (robot,) = parser.AddModels(url=ROBOT_URL)
+    (ground,) = parser.AddModels(url=GROUND_URL)
+    if hump is not None:
+        ground_body = plant.GetBodyByName("ground", ground)
+        (ground_geometry,) = plant.GetCollisionGeometriesForBody(ground_body)
+        add_hump(plant, scene_graph, ground_geometry, hump)
+    for wheel in WHEEL_PREFIXES:
+        plant.GetJointByName(f"{wheel}_spin", robot).set_default_damping(
+            params.wheel_viscous_friction)
+    plant.Finalize()
+    _check_model_matches(plant, scene_graph, robot, params)
+    adapter = builder.AddSystem(MultibodyToPlanarAdapter(plant, robot))
+    adapter.set_name("multibody_to_planar")
+    builder.Connect(plant.get_state_output_port(), adapter.GetInputPort("multibody_state"))
+    return MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step)
+
+
+def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) -> None:
+    """Advance ``simulator`` to ``t_final``, resetting the roller angles every step.
+
+    A stepping loop rather than a Simulator monitor: a monitor receives the context
+    after a step as read-only (``const`` in C++), and changing state from it would
+    bypass the Simulator's bookkeeping. Here each ``AdvanceTo`` stops on a plant step
+    boundary, before the discrete update scheduled there, so the update always starts
+    from a reset roller angle. The cost is one Python round trip per step.
+    """
+    context = simulator.get_mutable_context()
+    plant_context = robot.plant.GetMyMutableContextFromRoot(context)
+    step = robot.time_step
+    n = int(np.floor((context.get_time() + 0.5 * step) / step))
+    while (n + 1) * step <= t_final + 1e-9 * step:
+        n += 1
+        simulator.AdvanceTo(n * step)
+        robot.reset_rollers(plant_context)
+    if simulator.get_context().get_time() < t_final:
+        simulator.AdvanceTo(t_final)
+
+
+def _check_model_matches(plant, scene_graph, robot, params: RobotParameters) -> None:
+    """Raise ValueError unless the loaded model carries ``params``' values."""
+    context = plant.CreateDefaultContext()
+    chassis = plant.GetBodyByName("chassis", robot)
+    bodies = plant.GetBodyIndices(robot)
+    inertia = plant.CalcSpatialInertia(context, chassis.body_frame(), bodies)
+    about_com = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
+    inspector = scene_graph.model_inspector()
+    wheels = [plant.GetBodyByName(f"{w}_wheel", robot) for w in WHEEL_PREFIXES]
+    radii = [inspector.GetShape(plant.GetCollisionGeometriesForBody(w)[0]).radius()
+             for w in wheels]
+    centres = np.array([plant.CalcRelativeTransform(context, chassis.body_frame(),
+                                                    w.body_frame()).translation()[:2]
+                        for w in wheels])
+    spin_inertia = [w.default_rotational_inertia().get_moments()[1] for w in wheels]
+    checks = {
+        "mass": (inertia.get_mass(), params.mass),
+        "yaw_inertia": (about_com[2, 2], params.yaw_inertia),
+        "wheel_radius": (np.array(radii), params.wheel_radius),
+        "half_wheelbase and half_track": (centres, wheel_positions(params)),
+        "wheel_spin_inertia": (np.array(spin_inertia), params.wheel_spin_inertia),
+    }
+    for name, (model_value, value) in checks.items():
+        if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
+            raise ValueError(f"{name} must match the multibody model "
+                             f"({ROBOT_URL}): {np.round(model_value, 6).tolist()}, "
+                             f"got {value!r}")

@@ -1,0 +1,63 @@
+"""MecanumPlant: the planar rigid-body model of the robot as a continuous LeafSystem."""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.systems.framework import BasicVector, LeafSystem
+
+from fwmr_drake.model import MecanumDynamics, RobotParameters
+
+STATE_SIZE = 6
+NUM_WHEELS = 4
+
+
+class MecanumPlant(LeafSystem):
+    """Planar mecanum robot: eta' = Q^T nu, nu' = f(nu) + M_q^-1 J+^T (tau + tau_d).
+
+    The continuous state is ``(x, y, theta, u, v, omega)``: the pose in the inertial
+    frame and the velocity in the body frame. The dynamics are those of
+    :class:`fwmr_drake.model.MecanumDynamics`, the complete Lagrange-d'Alembert model
+    (paper eq. ``final dynamics`` with the rotating-frame term restored).
+
+    .. pydrake_system::
+
+        name: MecanumPlant
+        input_ports:
+        - wheel_torque
+        - disturbance_torque
+        output_ports:
+        - state
+        - wheel_speed
+
+    ``wheel_torque`` and ``disturbance_torque`` (tau_d, optional: zero when unconnected)
+    are the four wheel torques [N m] in the order front-left, rear-left, rear-right,
+    front-right. ``state`` is the 6-vector above and ``wheel_speed`` is rho' = J+ nu
+    [rad/s]. Neither output depends on an input, so the plant closes loops freely.
+    """
+
+    def __init__(self, params: RobotParameters | None = None):
+        super().__init__()
+        self.dynamics = MecanumDynamics(params or RobotParameters())
+        state_index = self.DeclareContinuousState(3, 3, 0)
+        self.wheel_torque_input = self.DeclareVectorInputPort("wheel_torque", NUM_WHEELS)
+        self.disturbance_input = self.DeclareVectorInputPort(
+            "disturbance_torque", NUM_WHEELS)
+        self.DeclareStateOutputPort("state", state_index)
+        self.DeclareVectorOutputPort(
+            "wheel_speed", NUM_WHEELS, self._calc_wheel_speed,
+            prerequisites_of_calc={self.xc_ticket()})
+
+    def set_state(self, context, eta, nu) -> None:
+        """Set the pose ``eta`` and the body velocity ``nu`` in this plant's context."""
+        context.SetContinuousState(np.concatenate([eta, nu]))
+
+    def DoCalcTimeDerivatives(self, context, derivatives):
+        x = context.get_continuous_state_vector().CopyToVector()
+        torque = self.wheel_torque_input.Eval(context)
+        if self.disturbance_input.HasValue(context):
+            torque = torque + self.disturbance_input.Eval(context)
+        derivatives.SetFromVector(self.dynamics.state_rate(x, torque))
+
+    def _calc_wheel_speed(self, context, output: BasicVector):
+        nu = context.get_continuous_state_vector().CopyToVector()[3:]
+        output.SetFromVector(self.dynamics.wheel_speeds(nu))
