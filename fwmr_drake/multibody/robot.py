@@ -5,12 +5,17 @@
 MultibodyPlant and adds a :class:`MultibodyToPlanarAdapter`, whose ports look like those
 of the planar ``MecanumPlant``: the controller and the motor stage connect unchanged.
 
-Contact approximation. All four of Drake's discrete approximations run this model at a
-1 ms step; ``tests/test_multibody.py`` holds every one of them to the kinematics.
-``benchmarks/multibody_contact.py`` measures them (see its output for the figures).
-TAMSI is the default: it is the fastest here, and its only drawback, a regularized
-friction that creeps below the stiction tolerance (1e-4 m/s), is irrelevant for a robot
-that rolls. SAP is the convex alternative, kept selectable for comparison.
+Contact approximation. Drake's discrete approximations all run this model at a 1 ms
+step, and TAMSI and SAP both hold it to nu = J rho' within 0.3%
+(``tests/test_multibody.py``). TAMSI is the default because it is about twice as fast
+here (open loop: real-time factor ~17 against ~7 for SAP on this machine;
+``benchmarks/multibody.py`` measures it), which is what lets Case 3 run at more than ten
+times real time. Its drawback, friction regularized below a stiction tolerance of
+1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in Drake (removal
+announced for 2026-09-01; the project pins drake 1.51), so SAP stays selectable and
+tested. SAP runs with ``sap_near_rigid_threshold = 0``: its near-rigid regularization is
+estimated from the diagonal of the Delassus operator, which the light roller degree of
+freedom makes large, and at the default threshold it shows as slip (4% of the speed).
 """
 
 from __future__ import annotations
@@ -198,7 +203,8 @@ def add_multibody_robot(builder, params: RobotParameters | None = None,
         require_hump_below_axle(hump, params.wheel_radius)
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=time_step, contact_model="point",
-        discrete_contact_approximation=contact_approximation), builder)
+        discrete_contact_approximation=contact_approximation,
+        sap_near_rigid_threshold=0.0), builder)
     parser = make_parser(plant)
     (robot,) = parser.AddModels(url=ROBOT_URL)
     (ground,) = parser.AddModels(url=GROUND_URL)
@@ -252,7 +258,11 @@ def _check_model_matches(plant, scene_graph, robot, params: RobotParameters) -> 
     centres = np.array([plant.CalcRelativeTransform(context, chassis.body_frame(),
                                                     w.body_frame()).translation()[:2]
                         for w in wheels])
-    spin_inertia = [w.default_rotational_inertia().get_moments()[1] for w in wheels]
+    # Spin inertia: the wheel body's own about the axle plus the actuator's rotor inertia.
+    spin_inertia = [w.default_rotational_inertia().get_moments()[1]
+                    + plant.GetJointActuatorByName(f"{name}_spin", robot)
+                    .default_reflected_inertia()
+                    for name, w in zip(WHEEL_PREFIXES, wheels)]
     checks = {
         "mass": (inertia.get_mass(), params.mass),
         "yaw_inertia": (about_com[2, 2], params.yaw_inertia),

@@ -1,0 +1,163 @@
+"""The multibody robot against the planar model: kinematics, dynamics, bad input.
+
+(a) open loop on flat ground, wheel-speed patterns give nu = J rho' within 2%;
+(c) a run turning while translating follows the planar model with its rotating-frame
+    term, and not the model without it.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, LogVectorOutput
+
+from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
+                              wheel_jacobian_pinv)
+from fwmr_drake.multibody import Hump, add_multibody_robot, advance_with_roller_reset
+
+PARAMS = RobotParameters()
+SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
+
+
+def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump=None):
+    """Robot driven by constant torques, or by a wheel-speed servo toward ``servo_speeds``."""
+    builder = DiagramBuilder()
+    robot = add_multibody_robot(builder, PARAMS, hump=hump,
+                                contact_approximation=contact_approximation)
+    if servo_speeds is None:
+        source = builder.AddSystem(ConstantVectorSource(np.asarray(torque_source)))
+        builder.Connect(source.get_output_port(), robot.wheel_torque_input_port())
+    else:
+        # tau = k (rho'_target - rho'), from stock systems.
+        target = builder.AddSystem(ConstantVectorSource(SERVO_GAIN * np.asarray(servo_speeds)))
+        feedback = builder.AddSystem(Gain(-SERVO_GAIN, 4))
+        adder = builder.AddSystem(Adder(2, 4))
+        builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
+        builder.Connect(target.get_output_port(), adder.get_input_port(0))
+        builder.Connect(feedback.get_output_port(), adder.get_input_port(1))
+        builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
+    state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
+    speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), [0, 0, 0], [0, 0, 0])
+    simulator.Initialize()
+    return simulator, robot, state_log, speed_log
+
+
+def _run(duration, **kwargs):
+    simulator, robot, state_log, speed_log = _build(**kwargs)
+    advance_with_roller_reset(simulator, robot, duration)
+    context = simulator.get_context()
+    return (state_log.FindLog(context).sample_times(), state_log.FindLog(context).data().T,
+            speed_log.FindLog(context).data().T)
+
+
+MOTIONS = {"body_x": [0.3, 0.0, 0.0], "body_y": [0.0, 0.3, 0.0], "rotation": [0.0, 0.0, 1.0]}
+
+
+@pytest.mark.parametrize("contact_approximation", ["tamsi", "sap"])
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximation):
+    """(a) After the servo settles, nu is J rho' within 2%, with no cross-motion."""
+    nu_target = np.array(MOTIONS[motion])
+    _, state, speed = _run(3.0, torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS)
+                           @ nu_target, contact_approximation=contact_approximation)
+    steady = slice(len(state) // 2, None)
+    nu = state[steady, 3:].mean(axis=0)
+    kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
+    main = np.argmax(np.abs(nu_target))
+    assert abs(kinematic[main]) > 0.9 * abs(nu_target[main])   # the servo really drives it
+    # Scale rotation by the lever arm, so that all three components are speeds [m/s].
+    scale = np.array([1.0, 1.0, PARAMS.lever_arm])
+    error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
+    assert error < 0.02
+
+
+def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
+    """Without the reset the roller angle grows, the axle tilts and sideways motion fails."""
+    nu_target = np.array(MOTIONS["body_y"])
+    simulator, robot, state_log, speed_log = _build(
+        torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
+    simulator.AdvanceTo(3.0)
+    context = simulator.get_context()
+    state = state_log.FindLog(context).data().T
+    speed = speed_log.FindLog(context).data().T
+    steady = slice(len(state) // 2, None)
+    nu = state[steady, 3:].mean(axis=0)
+    kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
+    assert np.linalg.norm(nu - kinematic) > 0.1 * np.linalg.norm(kinematic)
+
+
+def _planar_run(dynamics, torque, times, rotating_frame_term):
+    """nu(t) of the planar model from rest under constant torque (RK4 at 1 ms)."""
+    gain_u, gain_v = np.asarray(dynamics.coriolis_gain, dtype=float)
+
+    def rate(nu):
+        acceleration = np.asarray(dynamics.acceleration(nu, torque), dtype=float)
+        if rotating_frame_term:
+            return acceleration
+        u, v, omega = nu
+        return acceleration - omega * np.array([gain_u * v, -gain_v * u, 0.0])
+
+    step, nu, out, t = 1e-3, np.zeros(3), [], 0.0
+    for sample in times:
+        while t < sample - 1e-12:
+            k1 = rate(nu)
+            k2 = rate(nu + 0.5 * step * k1)
+            k3 = rate(nu + 0.5 * step * k2)
+            k4 = rate(nu + step * k3)
+            nu = nu + step / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4)
+            t += step
+        out.append(nu)
+    return np.array(out)
+
+
+def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
+    """(c) Constant torques that accelerate forward and in yaw at once.
+
+    With the rotating-frame term the planar model predicts a sideways velocity
+    v' = -(m / m_eff) omega u; without it, none. The MultibodyPlant must side with the
+    complete model.
+    """
+    dynamics = MecanumDynamics(PARAMS)
+    torque = dynamics.wheel_torques([0.5, 0.0, 2.0])
+    times, state, _ = _run(1.2, torque_source=torque)
+    nu = state[:, 3:]
+    with_term = _planar_run(dynamics, torque, times, rotating_frame_term=True)
+    without_term = _planar_run(dynamics, torque, times, rotating_frame_term=False)
+    assert nu[-1, 1] < -0.2                       # a large sideways velocity develops
+    error_with = np.sqrt(np.mean(np.sum((nu - with_term) ** 2, axis=1)))
+    error_without = np.sqrt(np.mean(np.sum((nu - without_term) ** 2, axis=1)))
+    assert error_with < 0.1 * error_without
+
+
+def test_model_matches_planar_parameters_and_rejects_others():
+    builder = DiagramBuilder()
+    robot = add_multibody_robot(builder, PARAMS)
+    assert robot.plant.num_actuators() == 4
+    with pytest.raises(ValueError, match="mass"):
+        add_multibody_robot(DiagramBuilder(), RobotParameters(mass=5.0))
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"hump": Hump(height=0.05)}, r"hump_height must lie in \(0, 0.05\)"),
+    ({"time_step": -1e-3}, "time_step must be finite and > 0"),
+    ({"contact_approximation": "pgs"}, "contact_approximation must be one of"),
+])
+def test_builder_rejects_bad_input(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        add_multibody_robot(DiagramBuilder(), PARAMS, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [
+    ({"height": -0.01}, "hump_height must be finite and > 0"),
+    ({"length": -0.3}, "hump_length must be finite and > 0"),
+    ({"height": 0.02, "length": 0.03}, "hump_length must be > 2 \\* hump_height"),
+    ({"x": float("nan")}, "hump_x must be a finite number"),
+])
+def test_hump_rejects_bad_sizes(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        Hump(**kwargs)
