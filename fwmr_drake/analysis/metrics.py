@@ -12,6 +12,7 @@ from fwmr_drake.control_law import (ControlGains, disturbance_bound, lyapunov,
 
 SETTLING_THRESHOLD = 1e-6
 NEIGHBOURHOOD_SIZE = 0.1  # default Delta_eta = Delta_z2 for the Upsilon bound
+STEADY_TAIL_FRACTION = 0.1  # the end of a run that measures the residual band
 
 
 def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD):
@@ -47,6 +48,14 @@ def total_variation(samples) -> np.ndarray:
     return np.sum(np.abs(np.diff(np.asarray(samples, dtype=float), axis=0)), axis=0)
 
 
+def steady_band(signal, tail_fraction: float = STEADY_TAIL_FRACTION) -> float:
+    """The largest |component| over the last ``tail_fraction`` of the samples: the
+    residual band a sampled finite-time law chatters in at the end of a run."""
+    signal = np.asarray(signal, dtype=float)
+    tail = max(1, int(round(tail_fraction * len(signal))))
+    return float(np.max(np.abs(signal[-tail:])))
+
+
 @dataclass(frozen=True)
 class TrackingMetrics:
     """The metrics of one run; ``None`` marks a settling that did not happen."""
@@ -61,6 +70,8 @@ class TrackingMetrics:
     max_abs_wheel_torque: float
     settled_within_bound: bool
     final_abs_eta_error: list
+    steady_band_eta: float
+    steady_band_z2: float
     upsilon: float
     upsilon_neighbourhood: list
 
@@ -100,6 +111,8 @@ def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
         max_abs_wheel_torque=float(np.max(np.abs(wheel_torque))),
         settled_within_bound=bool(settled),
         final_abs_eta_error=np.abs(e[-1]).tolist(),
+        steady_band_eta=steady_band(e),
+        steady_band_z2=steady_band(z2),
         upsilon=disturbance_bound(neighbourhood, neighbourhood, gains),
         upsilon_neighbourhood=[neighbourhood, neighbourhood],
     )

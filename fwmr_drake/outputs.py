@@ -1,0 +1,112 @@
+"""Files a run leaves behind: metrics.json, timeseries.csv, PNG plots, summary.md."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+
+from fwmr_drake.cases import CASES
+from fwmr_drake.viz.plots import result_figures
+
+
+def metrics_record(result) -> dict:
+    """The content of ``metrics.json`` for a :class:`fwmr_drake.diagrams.Result`."""
+    config = result.config
+    return {
+        "case": config.case,
+        "alpha": config.gains.alpha,
+        "k_eta": [list(row) for row in config.gains.k_eta],
+        "k_z": [list(row) for row in config.gains.k_z],
+        "period": config.period,
+        "motor": config.motor,
+        "plant": config.plant,
+        "duration": config.duration,
+        "initial_error": list(config.initial_error),
+        "initial_z2": list(config.initial_z2),
+        **result.metrics.to_json(),
+        "wall_time": result.wall_time,
+        "real_time_factor": result.real_time_factor,
+    }
+
+
+def write_json(record: dict, path: Path) -> None:
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(record, indent=2) + "\n")
+
+
+def write_run(result, directory: Path) -> dict:
+    """Write metrics.json, timeseries.csv and the PNG plots of a run; return the record."""
+    directory.mkdir(parents=True, exist_ok=True)
+    record = metrics_record(result)
+    write_json(record, directory / "metrics.json")
+    columns = result.timeseries()
+    np.savetxt(directory / "timeseries.csv", np.column_stack(list(columns.values())),
+               delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
+    for stem, figure in result_figures(result).items():
+        figure.savefig(directory / f"{stem}.png", dpi=110)
+    return record
+
+
+def _seconds(value) -> str:
+    if value is None:
+        return "never"
+    return "inf" if math.isinf(value) else f"{value:.2f} s"
+
+
+def _summary_rows(finite: dict, asymptotic: dict | None, paper) -> list[tuple]:
+    rows = [("guaranteed bound T", _seconds(finite["bound_T"]),
+             f"{paper.bound_T:.4f} s" if paper else "", "inf (alpha = 1)", "")]
+    for key, label, paper_ft, paper_as in (
+            ("settling_time_eta", "settling e (1e-6)", "settling_time_eta",
+             "asymptotic_settling_time_eta"),
+            ("settling_time_z2", "settling z2 (1e-6)", "settling_time_z2",
+             "asymptotic_settling_time_z2")):
+        rows.append((label, _seconds(finite[key]),
+                     f"{getattr(paper, paper_ft):.2f} s" if paper else "",
+                     _seconds(asymptotic[key]) if asymptotic else "",
+                     f"{getattr(paper, paper_as):.2f} s" if paper else ""))
+    for i in range(3):
+        rows.append((f"TV tau_bar({i + 1})", f"{finite['tv_tau_bar'][i]:.2f}",
+                     f"{paper.tv_tau_bar[i]:.2f}" if paper else "",
+                     f"{asymptotic['tv_tau_bar'][i]:.2f}" if asymptotic else "",
+                     f"{paper.asymptotic_tv_tau_bar[i]:.2f}" if paper else ""))
+    for key, label in (("steady_band_eta", "final band max|e|"),
+                       ("steady_band_z2", "final band max|z2|")):
+        rows.append((label, f"{finite[key]:.1e}", "",
+                     f"{asymptotic[key]:.1e}" if asymptotic else "", ""))
+    return rows
+
+
+def write_summary(records: list[dict], path: Path) -> None:
+    """A Markdown table per case: finite time against asymptotic, beside the paper's
+    Tables 1 and 2 (which the paper measured in Gazebo)."""
+    lines = ["# Summary", "",
+             "Our runs beside the paper's Tables 1 and 2. The paper's figures were measured "
+             "in Gazebo; ours come from the Drake diagram with the controller sampled at "
+             "the stated period. \"never\" means the error was still outside the 1e-6 band "
+             "at the end of the run; the final band is max |.| over the last 10% of it.",
+             ""]
+    by_case: dict[str, dict] = {}
+    for record in records:
+        kind = "finite" if record["alpha"] < 1.0 else "asymptotic"
+        by_case.setdefault(record["case"], {})[kind] = record
+    for case, runs in by_case.items():
+        finite = runs.get("finite")
+        if finite is None:
+            continue
+        definition = CASES.get(case)
+        paper = definition.paper if definition else None
+        asymptotic = runs.get("asymptotic")
+        lines += [f"## {definition.title if definition else case}", "",
+                  f"alpha = {finite['alpha']:g} against 1, period {finite['period']:g} s, "
+                  f"plant {finite['plant']}, motors {finite['motor']}.", "",
+                  "| metric | ours, finite time | paper, finite time | ours, asymptotic "
+                  "| paper, asymptotic |",
+                  "|---|---|---|---|---|"]
+        lines += [f"| {' | '.join(row)} |" for row in _summary_rows(finite, asymptotic, paper)]
+        lines.append("")
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))

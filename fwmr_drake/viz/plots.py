@@ -1,0 +1,83 @@
+"""Matplotlib figures of a run. Each function returns a ``Figure`` (no pyplot state)."""
+
+from __future__ import annotations
+
+import numpy as np
+from matplotlib.figure import Figure
+
+from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD
+
+POSE_LABELS = ("x [m]", "y [m]", "theta [rad]")
+VELOCITY_LABELS = ("u [m/s]", "v [m/s]", "omega [rad/s]")
+CONTROL_LABELS = ("tau_bar 1 [m/s^2]", "tau_bar 2 [m/s^2]", "tau_bar 3 [rad/s^2]")
+
+
+def error_figure(t, error, labels, title: str) -> Figure:
+    """Each error component against time (top), and its magnitude on a log scale against
+    the settling band (bottom)."""
+    figure = Figure(figsize=(8, 6), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    for i, label in enumerate(labels):
+        top.plot(t, error[:, i], label=label)
+        bottom.semilogy(t, np.maximum(np.abs(error[:, i]), 1e-16), label=label)
+    bottom.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8,
+                   label="settling band 1e-6")
+    top.set_ylabel("error")
+    top.legend(loc="upper right")
+    top.grid(True)
+    bottom.set_ylabel("|error|")
+    bottom.set_xlabel("t [s]")
+    bottom.set_ylim(1e-12, None)
+    bottom.legend(loc="upper right", fontsize="small")
+    bottom.grid(True, which="both", alpha=0.3)
+    figure.suptitle(title)
+    return figure
+
+
+def control_figure(t, tau_bar, wheel_torque, title: str) -> Figure:
+    """The commanded body accelerations tau_bar and the applied wheel torques."""
+    figure = Figure(figsize=(8, 6), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    for i, label in enumerate(CONTROL_LABELS):
+        top.plot(t, tau_bar[:, i], label=label)
+    for i in range(wheel_torque.shape[1]):
+        bottom.plot(t, wheel_torque[:, i], label=f"wheel {i + 1}")
+    top.set_ylabel("tau_bar")
+    top.legend(loc="upper right")
+    top.grid(True)
+    bottom.set_ylabel("wheel torque [N m]")
+    bottom.set_xlabel("t [s]")
+    bottom.legend(loc="upper right")
+    bottom.grid(True)
+    figure.suptitle(title)
+    return figure
+
+
+def path_figure(eta, eta_d, title: str) -> Figure:
+    """The travelled path in the XY plane beside its reference."""
+    figure = Figure(figsize=(7, 5), layout="constrained")
+    axes = figure.subplots()
+    axes.plot(eta_d[:, 0], eta_d[:, 1], "k--", label="reference")
+    axes.plot(eta[:, 0], eta[:, 1], label="robot")
+    axes.plot(eta[0, 0], eta[0, 1], "o", label="start")
+    axes.set_xlabel("x [m]")
+    axes.set_ylabel("y [m]")
+    axes.set_aspect("equal", adjustable="datalim")
+    axes.grid(True)
+    axes.legend()
+    axes.set_title(title)
+    return figure
+
+
+def result_figures(result) -> dict[str, Figure]:
+    """The standard figures of a :class:`fwmr_drake.diagrams.Result`, by file stem."""
+    name = f"{result.config.case}, alpha = {result.config.gains.alpha:g}"
+    return {
+        "pose_errors": error_figure(result.t, result.e, POSE_LABELS,
+                                    f"Pose errors e ({name})"),
+        "velocity_errors": error_figure(result.t, result.z2, VELOCITY_LABELS,
+                                        f"Velocity errors z2 ({name})"),
+        "control": control_figure(result.t, result.tau_bar, result.wheel_torque,
+                                  f"Control forces and torque ({name})"),
+        "xy_path": path_figure(result.eta, result.eta_d, f"XY path ({name})"),
+    }
