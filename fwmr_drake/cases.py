@@ -7,6 +7,7 @@ from dataclasses import dataclass, field, replace
 
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.model import RobotParameters
+from fwmr_drake.multibody.terrain import Hump
 from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import MOTOR_MODES
 from fwmr_drake.trajectories import PointReference, SCurveReference, Trajectory
@@ -49,6 +50,7 @@ class SimulationConfig:
         controller_robot: the controller's model of the robot; ``None`` means the
             plant's (a matched model).
         disturbance_torque: a constant wheel-torque disturbance tau_d [N m] (4).
+        hump: a hump on the ground (multibody plant only), or ``None`` for flat ground.
     """
 
     case: str
@@ -63,6 +65,7 @@ class SimulationConfig:
     robot: RobotParameters = field(default_factory=RobotParameters)
     controller_robot: RobotParameters | None = None
     disturbance_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    hump: Hump | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "initial_error",
@@ -73,6 +76,8 @@ class SimulationConfig:
                            require_vector("disturbance_torque", self.disturbance_torque, 4))
         object.__setattr__(self, "duration", require_positive("duration", self.duration))
         object.__setattr__(self, "period", require_non_negative("period", self.period))
+        if self.hump is not None and self.plant != "multibody":
+            raise ValueError(f"hump needs plant 'multibody', got plant {self.plant!r}")
         if self.motor not in MOTOR_MODES:
             raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
                              f"got {self.motor!r}")
@@ -134,7 +139,6 @@ def case_config(case: str, **overrides) -> SimulationConfig:
     gains = overrides.pop("gains", ControlGains())
     if "alpha" in overrides:
         gains = replace(gains, alpha=overrides.pop("alpha"))
-    return SimulationConfig(case=case, trajectory=definition.trajectory,
-                            initial_error=definition.initial_error,
-                            initial_z2=definition.initial_z2,
-                            duration=definition.duration, gains=gains, **overrides)
+    fields = {"trajectory": definition.trajectory, "initial_error": definition.initial_error,
+              "initial_z2": definition.initial_z2, "duration": definition.duration}
+    return SimulationConfig(case=case, gains=gains, **{**fields, **overrides})

@@ -1,0 +1,137 @@
+"""The closed loop: initial state, sample timing, the paper's cases, determinism."""
+
+import numpy as np
+import pytest
+
+from fwmr_drake.cases import CASES, case_config
+from fwmr_drake.control_law import lyapunov, lyapunov_rate_bound
+from fwmr_drake.diagrams import build_closed_loop, simulate
+from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.systems.motor import DcMotorParameters
+
+
+@pytest.fixture(scope="module")
+def case1_runs():
+    return {alpha: simulate(case_config("case1", alpha=alpha)) for alpha in (0.75, 1.0)}
+
+
+def test_the_run_starts_at_the_configured_errors(case1_runs):
+    result = case1_runs[0.75]
+    np.testing.assert_allclose(result.e[0], CASES["case1"].initial_error, atol=1e-12)
+    np.testing.assert_allclose(result.z2[0], CASES["case1"].initial_z2, atol=1e-12)
+
+
+def test_logged_commands_are_the_law_held_over_each_period(case1_runs):
+    """The controller output logged at t_k is the command computed at t_(k-1): the law
+    evaluated at the logged state, which proves the zero-order-hold timing."""
+    result = case1_runs[0.75]
+    np.testing.assert_allclose(result.logged_tau_bar[1:], result.tau_bar[:-1], atol=1e-12)
+    np.testing.assert_allclose(result.logged_tau_bar[0], result.tau_bar[0], atol=1e-12)
+
+
+def test_case1_finite_time_settles_near_4_s_within_the_bound(case1_runs):
+    metrics = case1_runs[0.75].metrics
+    assert metrics.bound_T == pytest.approx(6.4031, abs=5e-5)
+    assert 3.8 <= metrics.settling_time_eta <= 4.3
+    assert metrics.settling_time_eta < metrics.bound_T
+    assert max(metrics.final_abs_eta_error) < 1e-6
+
+
+def test_case1_z2_ends_in_a_limit_cycle_under_the_hold(case1_runs):
+    """Near the origin the sampled finite-time law chatters (DESIGN.md section 3)."""
+    metrics = case1_runs[0.75].metrics
+    assert metrics.settling_time_z2 is None
+    assert 1e-6 < metrics.steady_band_z2 < 1e-4
+    assert not metrics.settled_within_bound
+
+
+def test_case1_asymptotic_settles_near_13_s(case1_runs):
+    metrics = case1_runs[1.0].metrics
+    assert metrics.bound_T == float("inf")
+    assert 12.5 <= metrics.settling_time_eta <= 13.5
+    assert metrics.settling_time_z2 is not None
+    assert metrics.steady_band_z2 < 1e-9
+
+
+def test_continuous_control_follows_the_lyapunov_identity():
+    """With period 0 the measured V(t) decreases at the rate the identity predicts."""
+    result = simulate(case_config("case1", period=0.0, duration=3.0))
+    v = lyapunov(result.e, result.z2)
+    assert np.all(np.diff(v) < 0.0)
+    rate = np.gradient(v, result.t)
+    predicted = lyapunov_rate_bound(result.e, result.z2, result.config.gains)
+    np.testing.assert_allclose(rate[5:-5], predicted[5:-5], rtol=2e-3)
+
+
+def test_continuous_control_settles_both_errors_within_the_bound():
+    result = simulate(case_config("case1", period=0.0, duration=6.0))
+    metrics = result.metrics
+    assert metrics.settling_time_eta is not None and metrics.settling_time_z2 is not None
+    assert metrics.settled_within_bound
+    assert max(metrics.settling_time_eta, metrics.settling_time_z2) < 4.5
+
+
+def test_case2_tracks_the_s_curve():
+    result = simulate(case_config("case2", duration=12.0))
+    assert result.metrics.bound_T == pytest.approx(5.4350, abs=5e-5)
+    assert np.abs(result.e[result.t > 6.0]).max() < 1e-5
+    assert np.ptp(result.eta_d[:, 1]) > 1.5  # the reference really swings
+
+
+def test_runs_are_deterministic():
+    config = case_config("case2", alpha=0.7, duration=3.0)
+    first, second = simulate(config), simulate(config)
+    np.testing.assert_array_equal(first.eta, second.eta)
+    np.testing.assert_array_equal(first.tau_bar, second.tau_bar)
+
+
+def test_disturbance_port_reaches_the_plant():
+    quiet = simulate(case_config("case1", duration=2.0))
+    pushed = simulate(case_config("case1", duration=2.0,
+                                  disturbance_torque=(0.2, 0.2, 0.2, 0.2)))
+    assert np.abs(pushed.e - quiet.e).max() > 1e-3
+
+
+def test_limited_motors_saturate_and_slow_case1_but_still_stabilize(case1_runs):
+    """The voltage limit binds in Case 1's large transient: the applied torque stays in
+    the band k (+-V_s - N k_t rho') / R the supply allows, the command leaves it, settling
+    takes longer, and the law still brings e to the origin."""
+    result = simulate(case_config("case1", motor="limited"))
+    motor = DcMotorParameters()
+    back_emf = motor.back_emf_per_wheel_speed * (
+        result.nu @ MecanumDynamics(result.config.robot).wheel_speed_map.T)
+    scale = motor.wheel_torque_per_amp / motor.armature_resistance
+    lowest, highest = scale * (-motor.supply_voltage - back_emf), \
+        scale * (motor.supply_voltage - back_emf)
+    assert np.all((result.wheel_torque >= lowest - 1e-9)
+                  & (result.wheel_torque <= highest + 1e-9))
+    command = result.wheel_torque_command
+    assert np.any((command > highest + 0.1) | (command < lowest - 0.1))
+    assert result.metrics.settling_time_eta > case1_runs[0.75].metrics.settling_time_eta + 2
+    assert max(result.metrics.final_abs_eta_error) < 1e-6
+
+
+def test_the_diagram_has_no_algebraic_loop_and_names_its_blocks():
+    loop = build_closed_loop(case_config("case1"))
+    names = {loop.diagram.GetSubsystemByName(n).get_name()
+             for n in ("plant", "controller", "motors", "reference")}
+    assert names == {"plant", "controller", "motors", "reference"}
+    assert "controller" in loop.diagram.GetGraphvizString()
+
+
+@pytest.mark.parametrize("overrides, match", [
+    ({"duration": 0.0}, "duration must be finite and > 0"),
+    ({"period": -1.0}, "period must be finite and >= 0"),
+    ({"initial_error": (1.0, float("nan"), 0.0)}, "initial_error must be 3 finite numbers"),
+    ({"initial_z2": (1.0, 2.0)}, "initial_z2 must be 3 finite numbers"),
+    ({"alpha": 0.4}, r"alpha must lie in \(0.5, 1\]"),
+    ({"plant": "lego"}, "plant must be one of"),
+])
+def test_bad_configurations_are_rejected_with_the_range(overrides, match):
+    with pytest.raises(ValueError, match=match):
+        simulate(case_config("case1", **overrides))
+
+
+def test_unknown_case_is_rejected():
+    with pytest.raises(ValueError, match="case must be one of case1, case2"):
+        case_config("case9")

@@ -1,0 +1,137 @@
+"""The Drake LeafSystems against the numpy math they wrap."""
+
+import numpy as np
+import pytest
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from fwmr_drake import DcMotorStage, FiniteTimeController, MecanumPlant, TrajectorySource
+from fwmr_drake.control_law import ControlGains, control
+from fwmr_drake.model import MecanumDynamics, RobotParameters
+from fwmr_drake.systems.motor import DcMotorParameters
+from fwmr_drake.trajectories import SCurveReference
+
+STATE = np.array([0.3, -0.2, 0.5, 0.4, -0.1, 0.2])
+
+
+def test_plant_derivatives_and_outputs_match_the_model():
+    plant = MecanumPlant()
+    context = plant.CreateDefaultContext()
+    plant.set_state(context, STATE[:3], STATE[3:])
+    torque, disturbance = np.array([0.1, -0.2, 0.3, 0.05]), np.array([0.0, 0.1, 0.0, -0.1])
+    plant.GetInputPort("wheel_torque").FixValue(context, torque)
+    derivatives = plant.AllocateTimeDerivatives()
+    plant.CalcTimeDerivatives(context, derivatives)
+    dynamics = MecanumDynamics(RobotParameters())
+    np.testing.assert_allclose(derivatives.CopyToVector(), dynamics.state_rate(STATE, torque))
+    plant.GetInputPort("disturbance_torque").FixValue(context, disturbance)
+    plant.CalcTimeDerivatives(context, derivatives)
+    np.testing.assert_allclose(derivatives.CopyToVector(),
+                               dynamics.state_rate(STATE, torque + disturbance))
+    np.testing.assert_allclose(plant.GetOutputPort("state").Eval(context), STATE)
+    np.testing.assert_allclose(plant.GetOutputPort("wheel_speed").Eval(context),
+                               dynamics.wheel_speeds(STATE[3:]))
+    for output in range(plant.num_output_ports()):
+        for port in range(plant.num_input_ports()):
+            assert not plant.HasDirectFeedthrough(port, output)
+
+
+def test_ideal_motor_passes_the_command_without_feedthrough_from_speed():
+    motors = DcMotorStage("ideal")
+    context = motors.CreateDefaultContext()
+    command = np.array([2.0, -3.0, 0.1, 0.0])
+    motors.GetInputPort("torque_command").FixValue(context, command)
+    np.testing.assert_array_equal(motors.GetOutputPort("wheel_torque").Eval(context), command)
+    assert not motors.HasDirectFeedthrough(1, 0)
+
+
+def test_limited_motor_saturates_with_back_emf():
+    parameters = DcMotorParameters()
+    motors = DcMotorStage("limited", parameters)
+    context = motors.CreateDefaultContext()
+    small, huge = 0.3, 50.0
+    motors.GetInputPort("torque_command").FixValue(context, [small, huge, -huge, huge])
+    no_load = parameters.no_load_speed
+    motors.GetInputPort("wheel_speed").FixValue(context, [5.0, 0.0, 0.0, no_load])
+    torque = motors.GetOutputPort("wheel_torque").Eval(context)
+    assert torque[0] == pytest.approx(small)              # below saturation: unchanged
+    assert torque[1] == pytest.approx(parameters.stall_torque)
+    assert torque[2] == pytest.approx(-parameters.stall_torque)
+    assert torque[3] == pytest.approx(0.0, abs=1e-12)     # no torque left at no-load speed
+    assert parameters.stall_torque == pytest.approx(1.0146, rel=1e-3)
+    assert motors.HasDirectFeedthrough(1, 0)
+
+
+def test_motor_mode_is_validated():
+    with pytest.raises(ValueError, match="motor mode must be one of ideal, limited"):
+        DcMotorStage("magic")
+    with pytest.raises(ValueError, match="gearbox_efficiency"):
+        DcMotorParameters(gearbox_efficiency=1.5)
+
+
+def test_trajectory_source_outputs_the_reference_and_its_derivatives():
+    trajectory = SCurveReference()
+    source = TrajectorySource(trajectory)
+    context = source.CreateDefaultContext()
+    context.SetTime(3.7)
+    for port, expected in zip(("eta_d", "eta_d_dot", "eta_d_ddot"),
+                              trajectory.evaluate(3.7)):
+        np.testing.assert_allclose(source.GetOutputPort(port).Eval(context), expected)
+
+
+def _controller_loop(period):
+    """Controller fed by a constant state and the S-curve, simulated alone."""
+    builder = DiagramBuilder()
+    controller = builder.AddSystem(FiniteTimeController(ControlGains(), period=period))
+    source = builder.AddSystem(TrajectorySource(SCurveReference()))
+    state = builder.AddSystem(ConstantVectorSource(STATE))
+    builder.Connect(state.get_output_port(), controller.GetInputPort("state"))
+    for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
+        builder.Connect(source.GetOutputPort(name), controller.GetInputPort(name))
+    return builder.Build(), controller
+
+
+def _law_at(t):
+    return control(STATE[:3], STATE[3:], *SCurveReference().evaluate(t), ControlGains(),
+                   MecanumDynamics(RobotParameters()))
+
+
+def test_sampled_controller_holds_the_law_between_samples():
+    diagram, controller = _controller_loop(period=0.1)
+    simulator = Simulator(diagram)
+    simulator.Initialize()
+    context = controller.GetMyContextFromRoot(simulator.get_context())
+    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(context),
+                               _law_at(0.0).tau_bar)
+    simulator.AdvanceTo(0.25)  # last sample at t = 0.2
+    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(context),
+                               _law_at(0.2).tau_bar)
+    np.testing.assert_allclose(controller.GetOutputPort("wheel_torque_command").Eval(context),
+                               _law_at(0.2).wheel_torque)
+    assert not controller.HasDirectFeedthrough(0, 0)
+
+
+def test_continuous_controller_evaluates_the_law_at_the_current_time():
+    diagram, controller = _controller_loop(period=0.0)
+    context = diagram.CreateDefaultContext()
+    context.SetTime(1.234)
+    sub = controller.GetMyContextFromRoot(context)
+    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(sub),
+                               _law_at(1.234).tau_bar)
+    assert controller.HasDirectFeedthrough(0, 0)
+
+
+def test_controller_refuses_to_output_non_finite_commands():
+    controller = FiniteTimeController(period=0.0)
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("state").FixValue(context, [np.nan, 0, 0, 0, 0, 0])
+    for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
+        controller.GetInputPort(name).FixValue(context, np.zeros(3))
+    with pytest.raises(RuntimeError, match="non-finite command"):
+        controller.GetOutputPort("tau_bar").Eval(context)
+
+
+def test_negative_period_is_rejected():
+    with pytest.raises(ValueError, match="period must be finite and >= 0"):
+        FiniteTimeController(period=-0.01)
