@@ -1,0 +1,175 @@
+"""A vectorized batch simulator of the planar closed loop, for sweeps.
+
+It integrates many runs at once, as arrays of shape ``(B, 6)``, and calls the same
+functions as the Drake systems: :func:`fwmr_drake.control_law.control` (the
+``FiniteTimeController``), :meth:`MecanumDynamics.state_rate` (the ``MecanumPlant``),
+:meth:`Trajectory.evaluate` (the ``TrajectorySource``) and
+:meth:`DcMotorParameters.delivered_torque` (the ``DcMotorStage``). It reproduces the
+integration of :func:`fwmr_drake.diagrams.simulate`:
+
+* zero-order-hold control (``period > 0``): the law is sampled at t_k = k * period and
+  held; the plant takes one fixed step of Drake's ``RungeKutta3Integrator`` per period;
+* continuous control (``period = 0``): the law is evaluated at every stage of the fixed
+  1 ms RK3 steps, and the run is logged every ``DEFAULT_PERIOD``.
+
+Drake's RK3 is Kutta's third-order scheme (Butcher tableau c = (0, 1/2, 1);
+a21 = 1/2, a31 = -1, a32 = 2; b = (1/6, 2/3, 1/6)); its embedded error estimate plays no
+part in fixed steps. ``tests/test_batch.py`` checks the batch against the Drake diagram.
+
+A batch shares everything that the code paths take as scalars (reference, duration,
+period, alpha, motor mode, robot and controller model); its members may differ in the
+gains K_eta and K_z, the initial errors and the wheel-torque disturbance.
+:func:`simulate_many` groups an arbitrary list of configurations into such batches.
+"""
+
+from __future__ import annotations
+
+import time
+from typing import NamedTuple, Sequence
+
+import numpy as np
+
+from fwmr_drake.cases import SimulationConfig
+from fwmr_drake.control_law import control
+from fwmr_drake.diagrams import CONTINUOUS_CONTROL_STEP, Result, initial_state
+from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.systems.controller import DEFAULT_PERIOD
+from fwmr_drake.systems.motor import DcMotorParameters
+
+
+class _StackedGains(NamedTuple):
+    """Gains of a batch, in the form :func:`control` reads: ``alpha`` a float, and
+    ``k_eta``, ``k_z`` 3x3 nested tuples whose entries are arrays of shape ``(B,)``."""
+
+    alpha: float
+    k_eta: tuple
+    k_z: tuple
+
+
+def batch_key(config: SimulationConfig) -> tuple:
+    """What the members of one batch must share (see the module docstring)."""
+    return (config.trajectory, config.duration, config.period, config.gains.alpha,
+            config.motor, config.plant, config.robot, config.model_robot)
+
+
+def rk3_step(rate, t: float, x: np.ndarray, h: float) -> np.ndarray:
+    """One step of Kutta's third-order method, as Drake's ``RungeKutta3Integrator``."""
+    k1 = rate(t, x)
+    k2 = rate(t + h / 2, x + h / 2 * k1)
+    k3 = rate(t + h, x + -h * k1 + 2 * h * k2)
+    h6 = h / 6.0
+    return x + h6 * k1 + 4 * h6 * k2 + h6 * k3
+
+
+def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
+    """Simulate a batch of planar closed loops and return one :class:`Result` each.
+
+    Args:
+        configs: configurations that share :func:`batch_key` and use the planar plant.
+
+    Returns:
+        the results in the order of ``configs``; each ``wall_time`` is the batch's wall
+        time divided by its size.
+    """
+    configs = list(configs)
+    if not configs:
+        raise ValueError("simulate_batch needs at least one configuration")
+    first = configs[0]
+    if first.plant != "planar":
+        raise ValueError(f"the batch simulator integrates the planar plant only, "
+                         f"got plant {first.plant!r}")
+    if any(batch_key(config) != batch_key(first) for config in configs):
+        raise ValueError("a batch must share reference, duration, period, alpha, motor, "
+                         "plant and robot models; use simulate_many for mixed lists")
+    start = time.perf_counter()
+    plant = MecanumDynamics(first.robot)
+    model = MecanumDynamics(first.model_robot)
+    gains = _stack_gains(configs)
+    motor = DcMotorParameters() if first.motor == "limited" else None
+    disturbance = np.array([config.disturbance_torque for config in configs])
+    x = np.array([np.concatenate(initial_state(config)) for config in configs])
+    trajectory = first.trajectory
+
+    def law(t, state):
+        return control(state[:, :3], state[:, 3:], *trajectory.evaluate(t), gains, model)
+
+    def applied(command, state):
+        """The wheel torque the motor stage delivers at ``state``."""
+        if motor is None:
+            return command
+        return motor.delivered_torque(command, plant.wheel_speeds(state[:, 3:]))
+
+    def plant_rate(state, command):
+        return plant.state_rate(state, applied(command, state) + disturbance)
+
+    if first.period > 0.0:
+        step, steps_per_sample = first.period, 1
+    else:
+        step = CONTINUOUS_CONTROL_STEP
+        steps_per_sample = int(round(DEFAULT_PERIOD / step))
+    period = step * steps_per_sample
+    samples = int(np.floor(first.duration / period + 1e-9))
+
+    times, states, laws, torques = [], [], [], []
+    held = None
+    for k in range(samples + 1):
+        t_k = k * period
+        sampled = law(t_k, x)
+        times.append(t_k)
+        states.append(x)
+        laws.append(sampled)
+        # Drake publishes (logs) after integrating to t_k and before the discrete update
+        # at t_k, so the logged motor output uses the command held over the last period.
+        torques.append(applied((held or sampled).wheel_torque, x))
+        if k == samples:
+            break
+        held = sampled if first.period > 0.0 else None
+        if first.period > 0.0:
+            x = rk3_step(lambda t, s: plant_rate(s, sampled.wheel_torque), t_k, x, step)
+        else:
+            for j in range(steps_per_sample):
+                x = rk3_step(lambda t, s: plant_rate(s, law(t, s).wheel_torque),
+                             t_k + j * step, x, step)
+
+    wall_time = (time.perf_counter() - start) / len(configs)
+    t = np.array(times)
+    state = np.stack(states, axis=1)
+    eta_d = trajectory.evaluate(t)[0]
+    fields = {name: np.stack([getattr(out, name) for out in laws], axis=1)
+              for name in ("e", "z2", "tau_bar", "wheel_torque")}
+    applied_torque = np.stack(torques, axis=1)
+    return [Result(config=config, t=t, eta=state[i, :, :3], nu=state[i, :, 3:],
+                   eta_d=eta_d, e=fields["e"][i], z2=fields["z2"][i],
+                   tau_bar=fields["tau_bar"][i],
+                   wheel_torque_command=fields["wheel_torque"][i],
+                   wheel_torque=applied_torque[i], logged_tau_bar=fields["tau_bar"][i],
+                   wall_time=wall_time)
+            for i, config in enumerate(configs)]
+
+
+def simulate_many(configs: Sequence[SimulationConfig]) -> list[Result]:
+    """Simulate any list of planar configurations, batching those that share
+    :func:`batch_key`; the results come back in the order of ``configs``."""
+    configs = list(configs)
+    groups: dict[tuple, list[int]] = {}
+    for index, config in enumerate(configs):
+        groups.setdefault(batch_key(config), []).append(index)
+    results: list[Result | None] = [None] * len(configs)
+    for indices in groups.values():
+        for index, result in zip(indices, simulate_batch([configs[i] for i in indices])):
+            results[index] = result
+    return results
+
+
+def _stack_gains(configs: Sequence[SimulationConfig]):
+    """The batch's gains: the shared :class:`ControlGains` if all are equal, else
+    :class:`_StackedGains` with one entry per member."""
+    first = configs[0].gains
+    if all(config.gains == first for config in configs):
+        return first
+
+    def stacked(name):
+        matrices = np.array([getattr(config.gains, name) for config in configs])
+        return tuple(tuple(matrices[:, i, j] for j in range(3)) for i in range(3))
+
+    return _StackedGains(first.alpha, stacked("k_eta"), stacked("k_z"))
