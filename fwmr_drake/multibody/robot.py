@@ -270,6 +270,9 @@ def _check_model_matches(plant, scene_graph, robot, params: RobotParameters) -> 
         "half_wheelbase and half_track": (centres, wheel_positions(params)),
         "wheel_spin_inertia": (np.array(spin_inertia), params.wheel_spin_inertia),
     }
+    if np.linalg.norm(inertia.get_com()[:2]) > 1e-4:
+        raise ValueError(f"the multibody model's centre of mass must lie on the chassis "
+                         f"z axis, as the planar model's does, got {inertia.get_com()}")
     for name, (model_value, value) in checks.items():
         if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
             raise ValueError(f"{name} must match the multibody model "
