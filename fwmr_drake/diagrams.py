@@ -51,6 +51,8 @@ class PlantPorts:
         disturbance_torque: input port of a wheel-torque disturbance, or ``None``.
         set_initial_state: ``f(root_context, eta, nu)`` that sets the plant's state.
         monitor: an optional Simulator monitor the plant needs at every step.
+        scene_graph: the SceneGraph that holds the plant's own geometry (to draw it),
+            or ``None`` for a plant without geometry.
     """
 
     state: object
@@ -59,6 +61,7 @@ class PlantPorts:
     disturbance_torque: object | None
     set_initial_state: Callable
     monitor: Callable | None = None
+    scene_graph: object | None = None
 
 
 def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
@@ -89,14 +92,16 @@ class ClosedLoop:
     config: SimulationConfig
 
 
-def build_closed_loop(config: SimulationConfig,
-                      builder: DiagramBuilder | None = None) -> ClosedLoop:
+def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None = None,
+                      visualize: Callable[[DiagramBuilder, PlantPorts], object] | None = None
+                      ) -> ClosedLoop:
     """Build plant, motor stage, controller, reference and loggers for ``config``.
 
     Args:
         config: the run's configuration.
-        builder: a builder to add to (for example one that already holds a visualizer);
-            a new one by default.
+        builder: a builder to add to; a new one by default.
+        visualize: ``f(builder, plant_ports)``, called just before ``Build`` to add a
+            visualization (:func:`fwmr_drake.viz.meshcat.add_meshcat`).
     """
     if config.plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {config.plant!r}")
@@ -128,6 +133,8 @@ def build_closed_loop(config: SimulationConfig,
     }
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
+    if visualize is not None:
+        visualize(builder, plant)
     return ClosedLoop(builder.Build(), plant, controller, loggers, config)
 
 
@@ -181,11 +188,20 @@ class Result:
         return columns
 
 
-def simulate(config: SimulationConfig) -> Result:
+def simulate(config: SimulationConfig,
+             visualize: Callable[[DiagramBuilder, PlantPorts], object] | None = None,
+             realtime_rate: float = 0.0) -> Result:
     """Build the closed loop for ``config``, run it for ``config.duration`` and return the
-    :class:`Result`."""
-    loop = build_closed_loop(config)
+    :class:`Result`.
+
+    Args:
+        config: the run's configuration.
+        visualize: a visualization hook, as in :func:`build_closed_loop`.
+        realtime_rate: the Simulator's target real-time rate; 0 runs as fast as it can.
+    """
+    loop = build_closed_loop(config, visualize=visualize)
     simulator = Simulator(loop.diagram)
+    simulator.set_target_realtime_rate(realtime_rate)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=INTEGRATION_SCHEME,
         max_step_size=config.period or CONTINUOUS_CONTROL_STEP,
