@@ -1,0 +1,72 @@
+"""The command line: outputs of a run, and one-line errors with exit code 2."""
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from fwmr_drake.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+METRIC_KEYS = {"case", "alpha", "k_eta", "k_z", "bound_T", "settling_time_eta",
+               "settling_time_z2", "settling_time_eta_components",
+               "settling_time_z2_components", "tv_tau_bar", "max_abs_tau_bar",
+               "max_abs_wheel_torque", "settled_within_bound", "final_abs_eta_error"}
+
+
+def test_a_case_run_writes_metrics_timeseries_and_plots(tmp_path):
+    out, extra = tmp_path / "run", tmp_path / "copy" / "m.json"
+    assert main(["case1", "--duration", "5", "--alpha", "0.8", "--k-eta", "2", "2", "1",
+                 "--k-z", "3", "3", "1.5", "--out", str(out), "--json", str(extra)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert METRIC_KEYS <= set(record)
+    assert record["alpha"] == 0.8 and record["k_z"][0][0] == 3.0
+    assert json.loads(extra.read_text()) == record
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert header[:4] == ["t", "eta_1", "eta_2", "eta_3"] and "z2_3" in header
+    for stem in ("pose_errors", "velocity_errors", "control", "xy_path"):
+        assert (out / f"{stem}.png").stat().st_size > 10_000
+
+
+def test_initial_errors_and_period_reach_the_run(tmp_path):
+    out = tmp_path / "run"
+    main(["case2", "--duration", "1", "--period", "0.02", "--initial-error", "0.1", "0.2",
+          "0.3", "--initial-z2", "0", "0", "0", "--out", str(out)])
+    record = json.loads((out / "metrics.json").read_text())
+    assert record["period"] == 0.02
+    assert record["initial_error"] == [0.1, 0.2, 0.3]
+
+
+@pytest.mark.parametrize("args, fragment", [
+    (["case1", "--alpha", "0.3"], "alpha must lie in (0.5, 1]"),
+    (["case1", "--alpha", "1.5"], "alpha must lie in (0.5, 1]"),
+    (["case1", "--k-eta", "1", "-1", "1"], "k_eta must be positive definite"),
+    (["case1", "--period", "-0.1"], "period must be finite and >= 0"),
+    (["case1", "--duration", "0"], "duration must be finite and > 0"),
+    (["case1", "--initial-error", "nan", "0", "0"], "initial_error must be 3 finite"),
+    (["case1", "--motor", "turbo"], "invalid choice: 'turbo'"),
+    (["case1", "--plant", "lego"], "plant must be one of"),
+    (["case7"], "invalid choice: 'case7'"),
+    (["case1", "--alpha", "abc"], "invalid float value: 'abc'"),
+])
+def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path):
+    completed = subprocess.run([sys.executable, str(ROOT / "run.py"), *args,
+                                "--out", str(tmp_path)] if args[0].startswith("case1")
+                               else [sys.executable, str(ROOT / "run.py"), *args],
+                               capture_output=True, text=True, cwd=tmp_path, timeout=120)
+    assert completed.returncode == 2
+    lines = completed.stderr.strip().splitlines()
+    assert len(lines) == 1, completed.stderr
+    assert fragment in lines[0]
+    assert "Traceback" not in completed.stderr
+
+
+def test_help_documents_every_option():
+    completed = subprocess.run([sys.executable, str(ROOT / "run.py"), "case1", "--help"],
+                               capture_output=True, text=True, timeout=120)
+    assert completed.returncode == 0
+    for option in ("--alpha", "--k-eta", "--k-z", "--initial-error", "--initial-z2",
+                   "--duration", "--period", "--motor", "--json", "--out", "--plant"):
+        assert option in completed.stdout

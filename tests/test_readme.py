@@ -1,0 +1,19 @@
+"""The README's hand-wired example runs and tracks the reference."""
+
+import re
+from pathlib import Path
+
+import numpy as np
+
+README = Path(__file__).resolve().parents[1] / "README.md"
+
+
+def test_readme_example_wires_the_blocks_and_tracks_the_s_curve(capsys):
+    text = README.read_text()
+    match = re.search(r"<!-- readme-example -->\n```python\n(.*?)```", text, re.S)
+    assert match, "the README lost its example"
+    namespace: dict = {}
+    exec(compile(match.group(1), str(README), "exec"), namespace)
+    reference = namespace["SCurveReference"]().evaluate(15.0)[0]
+    assert np.abs(namespace["final_pose"] - reference).max() < 1e-3
+    assert "final pose" in capsys.readouterr().out
