@@ -1,0 +1,131 @@
+"""Meshcat: the planar robot's geometry, the drawn paths, the HTML export in a browser."""
+
+import colorsys
+
+import numpy as np
+import pytest
+from PIL import Image
+from pydrake.geometry import SceneGraph
+from pydrake.math import RotationMatrix
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import ConstantVectorSource
+
+from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake.cases import case_config
+from fwmr_drake.diagrams import simulate
+from fwmr_drake.multibody import Hump
+from fwmr_drake.multibody.robot import WHEEL_PREFIXES
+from fwmr_drake.viz.browser import find_chromium, screenshot
+from fwmr_drake.viz.meshcat import TRAIL_PERIOD, add_planar_robot_geometry
+
+WHEEL_RADIUS = 0.05
+
+
+@pytest.fixture(scope="module")
+def meshcat():
+    return offline_meshcat()
+
+
+@pytest.fixture(scope="module")
+def robot_geometry():
+    """The planar robot's geometry after 2 s at a fixed pose and fixed wheel speeds."""
+    eta = np.array([1.0, -2.0, 0.7])
+    wheel_speed = np.array([0.1, 0.2, 0.3, 0.4])
+    builder = DiagramBuilder()
+    scene_graph = builder.AddSystem(SceneGraph())
+    state = builder.AddSystem(ConstantVectorSource(np.concatenate([eta, np.zeros(3)])))
+    speed = builder.AddSystem(ConstantVectorSource(wheel_speed))
+    plant = add_planar_robot_geometry(builder, state.get_output_port(),
+                                      speed.get_output_port(), scene_graph, WHEEL_RADIUS)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.AdvanceTo(2.0)
+    query = scene_graph.get_query_output_port().Eval(
+        scene_graph.GetMyContextFromRoot(simulator.get_context()))
+    return plant, scene_graph, query, eta, 2.0 * wheel_speed
+
+
+def _pose(plant, query, body_name):
+    return query.GetPoseInWorld(plant.GetBodyFrameIdOrThrow(
+        plant.GetBodyByName(body_name).index()))
+
+
+def test_chassis_follows_the_planar_pose_at_axle_height(robot_geometry):
+    plant, _, query, eta, _ = robot_geometry
+    pose = _pose(plant, query, "chassis")
+    np.testing.assert_allclose(pose.translation(), [eta[0], eta[1], WHEEL_RADIUS],
+                               atol=1e-12)
+    np.testing.assert_allclose(pose.rotation().matrix(),
+                               RotationMatrix.MakeZRotation(eta[2]).matrix(), atol=1e-12)
+
+
+def test_each_wheel_turns_by_the_integral_of_its_own_speed(robot_geometry):
+    plant, _, query, _, angles = robot_geometry
+    chassis = _pose(plant, query, "chassis")
+    for wheel, angle in zip(WHEEL_PREFIXES, angles):
+        relative = chassis.inverse() @ _pose(plant, query, f"{wheel}_wheel")
+        axis_angle = relative.rotation().ToAngleAxis()
+        assert axis_angle.angle() == pytest.approx(angle, abs=1e-9), wheel
+        assert abs(axis_angle.axis()[1]) == pytest.approx(1.0, abs=1e-9), wheel
+
+
+def chassis_rgb(plant, scene_graph) -> np.ndarray:
+    """The chassis body's diffuse colour, as the SDFormat model gives it."""
+    inspector = scene_graph.model_inspector()
+    (body,) = [g for g in plant.GetVisualGeometriesForBody(plant.GetBodyByName("chassis"))
+               if inspector.GetName(g).endswith("::body")]
+    return inspector.GetIllustrationProperties(body).GetProperty("phong", "diffuse").rgba[:3]
+
+
+def test_a_run_draws_reference_goal_trail_and_keeps_the_results(meshcat):
+    config = case_config("case2", duration=1.0)
+    result = simulate_with_meshcat(config, meshcat, live=False)
+    for path in ("paths/reference_path", "paths/goal", "paths/reference_pose",
+                 "visualizer/mecanum_robot/chassis", "visualizer/mecanum_robot/fr_wheel"):
+        assert meshcat.HasPath(f"/drake/{path}"), path
+    segments = round(config.duration / TRAIL_PERIOD)
+    assert meshcat.HasPath(f"/drake/paths/trail/{segments - 1:05d}")
+    assert not meshcat.HasPath(f"/drake/paths/trail/{segments:05d}")
+    # Frames fall on control samples, so drawing leaves the integration unchanged.
+    np.testing.assert_allclose(result.eta, simulate(config).eta, rtol=0, atol=1e-12)
+
+
+def test_multibody_run_draws_terrain_hump_and_robot(meshcat):
+    config = case_config("case2", plant="multibody", duration=0.1, hump=Hump(x=1.0))
+    simulate_with_meshcat(config, meshcat, live=False)
+    for path in ("visualizer/ground", "visualizer/hump_visual",
+                 "visualizer/mecanum_robot/chassis", "paths/reference_path"):
+        assert meshcat.HasPath(f"/drake/{path}"), path
+
+
+def _pixels_of_hue(png, rgb, hue_tolerance=0.035):
+    """Count saturated, not dark pixels whose hue is within ``hue_tolerance`` of rgb's."""
+    hsv = np.asarray(Image.open(png).convert("RGB").convert("HSV"), dtype=float) / 255.0
+    hue = colorsys.rgb_to_hsv(*rgb)[0]
+    distance = np.abs((hsv[..., 0] - hue + 0.5) % 1.0 - 0.5)
+    return int(np.count_nonzero((distance < hue_tolerance) & (hsv[..., 1] > 0.45)
+                                & (hsv[..., 2] > 0.25)))
+
+
+@pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed")
+def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_geometry, tmp_path):
+    """The exported HTML, opened offline in headless Chromium, draws a scene with the
+    robot's chassis colour in it; with the robot hidden, that colour is gone."""
+    plant, scene_graph = robot_geometry[:2]
+    rgb = chassis_rgb(plant, scene_graph)
+    config = case_config("case1", initial_error=(0.8, -0.5, 0.6), duration=2.0)
+    simulate_with_meshcat(config, meshcat, live=False)
+    size = write_html(meshcat, tmp_path / "run.html")
+    assert size > 100_000
+    shown = screenshot(tmp_path / "run.html", tmp_path / "run.png")
+    pixels = np.asarray(Image.open(shown).convert("RGB"), dtype=float)
+    not_white = np.count_nonzero(pixels.min(axis=-1) < 230)
+    assert not_white > 0.02 * pixels.shape[0] * pixels.shape[1], "blank screenshot"
+    robot_pixels = _pixels_of_hue(shown, rgb)
+    assert robot_pixels > 500, f"only {robot_pixels} pixels of the chassis colour"
+
+    meshcat.SetProperty("visualizer", "visible", False)
+    write_html(meshcat, tmp_path / "hidden.html")
+    hidden = screenshot(tmp_path / "hidden.html", tmp_path / "hidden.png")
+    assert _pixels_of_hue(hidden, rgb) < 0.02 * robot_pixels
