@@ -26,6 +26,7 @@ from fwmr_drake.analysis.metrics import TrackingMetrics, tracking_metrics
 from fwmr_drake.cases import SimulationConfig
 from fwmr_drake.control_law import control, tracking_errors
 from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.multibody import add_multibody_robot, advance_with_roller_reset
 from fwmr_drake.systems.controller import DEFAULT_PERIOD, FiniteTimeController
 from fwmr_drake.systems.motor import DcMotorStage
 from fwmr_drake.systems.plant import MecanumPlant
@@ -50,7 +51,8 @@ class PlantPorts:
         wheel_torque: input port of the four applied wheel torques.
         disturbance_torque: input port of a wheel-torque disturbance, or ``None``.
         set_initial_state: ``f(root_context, eta, nu)`` that sets the plant's state.
-        monitor: an optional Simulator monitor the plant needs at every step.
+        advance: ``f(simulator, t_final)`` for a plant that must act between steps (the
+            multibody robot resets its roller angles); ``None`` means ``AdvanceTo``.
         scene_graph: the SceneGraph that holds the plant's own geometry (to draw it),
             or ``None`` for a plant without geometry.
     """
@@ -60,7 +62,7 @@ class PlantPorts:
     wheel_torque: object
     disturbance_torque: object | None
     set_initial_state: Callable
-    monitor: Callable | None = None
+    advance: Callable | None = None
     scene_graph: object | None = None
 
 
@@ -76,8 +78,25 @@ def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> Plant
                       plant.GetInputPort("disturbance_torque"), set_initial_state)
 
 
+def add_multibody_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
+    """Add the MultibodyPlant robot (contact, roller-carrier wheels) on the config's
+    terrain; it has no disturbance input."""
+    robot = add_multibody_robot(builder, config.robot, hump=config.hump)
+
+    def set_initial_state(root_context, eta, nu):
+        robot.set_state(robot.plant.GetMyMutableContextFromRoot(root_context), eta, nu)
+
+    def advance(simulator, t_final):
+        advance_with_roller_reset(simulator, robot, t_final)
+
+    return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
+                      robot.wheel_torque_input_port(), None, set_initial_state, advance,
+                      robot.scene_graph)
+
+
 PLANTS: dict[str, Callable[[DiagramBuilder, SimulationConfig], PlantPorts]] = {
     "planar": add_planar_plant,
+    "multibody": add_multibody_plant,
 }
 
 
@@ -208,11 +227,12 @@ def simulate(config: SimulationConfig,
         use_error_control=False), simulator)
     context = simulator.get_mutable_context()
     loop.plant.set_initial_state(context, *initial_state(config))
-    if loop.plant.monitor is not None:
-        simulator.set_monitor(loop.plant.monitor)
     start = time.perf_counter()
     simulator.Initialize()
-    simulator.AdvanceTo(config.duration)
+    if loop.plant.advance is None:
+        simulator.AdvanceTo(config.duration)
+    else:
+        loop.plant.advance(simulator, config.duration)
     wall_time = time.perf_counter() - start
     return _result(loop, context, wall_time)
 

@@ -1,6 +1,7 @@
 """The multibody robot against the planar model: kinematics, dynamics, bad input.
 
 (a) open loop on flat ground, wheel-speed patterns give nu = J rho' within 2%;
+(b) closed loop, Cases 1 and 2 track on the MultibodyPlant as on the planar plant;
 (c) a run turning while translating follows the planar model with its rotating-frame
     term, and not the model without it.
 """
@@ -13,6 +14,8 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, LogVectorOutput
 
+from fwmr_drake.cases import case_config
+from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
 from fwmr_drake.multibody import Hump, add_multibody_robot, advance_with_roller_reset
@@ -132,6 +135,20 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     error_with = np.sqrt(np.mean(np.sum((nu - with_term) ** 2, axis=1)))
     error_without = np.sqrt(np.mean(np.sum((nu - without_term) ** 2, axis=1)))
     assert error_with < 0.1 * error_without
+
+
+@pytest.mark.parametrize("case", ["case1", "case2"])
+def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(case):
+    """(b) The same controller and motor stage, the plant swapped."""
+    planar = simulate(case_config(case))
+    multibody = simulate(case_config(case, plant="multibody"))
+    np.testing.assert_allclose(multibody.t, planar.t)
+    final = multibody.e[-1]
+    assert np.hypot(final[0], final[1]) <= 0.01
+    assert abs(final[2]) <= 0.01
+    trace_gap = np.linalg.norm(multibody.e[:, :2] - planar.e[:, :2], axis=1)
+    assert trace_gap.max() <= 0.05
+    assert np.abs(planar.e[0]).max() > 0.5        # the runs start far from the reference
 
 
 def test_model_matches_planar_parameters_and_rejects_others():

@@ -61,13 +61,15 @@ class MultibodyToPlanarAdapter(LeafSystem):
         output_ports:
         - state
         - wheel_speed
+        - chassis_position
 
     ``multibody_state`` is the MultibodyPlant's full state [q; v]. ``state`` is
     (x, y, theta, u, v, omega): the chassis origin, its heading and the velocity in the
     heading frame (:func:`fwmr_drake.multibody.kinematics.planar_state`); ``theta`` is
     wrapped to (-pi, pi]. ``wheel_speed`` holds the four spin-joint rates rho' [rad/s]
     in the order front-left, rear-left, rear-right, front-right, signed so that
-    nu = J rho' on level ground.
+    nu = J rho' on level ground. ``chassis_position`` is the chassis origin in the world
+    (x, y, z) [m], for the path over the terrain.
     """
 
     def __init__(self, plant, model_instance):
@@ -89,6 +91,8 @@ class MultibodyToPlanarAdapter(LeafSystem):
                                      prerequisites_of_calc=prerequisite)
         self.DeclareVectorOutputPort("wheel_speed", NUM_WHEELS, self._calc_wheel_speed,
                                      prerequisites_of_calc=prerequisite)
+        self.DeclareVectorOutputPort("chassis_position", 3, self._calc_chassis_position,
+                                     prerequisites_of_calc=prerequisite)
 
     def _calc_state(self, context, output: BasicVector):
         x = self.multibody_state_input.Eval(context)
@@ -97,6 +101,9 @@ class MultibodyToPlanarAdapter(LeafSystem):
 
     def _calc_wheel_speed(self, context, output: BasicVector):
         output.SetFromVector(self.multibody_state_input.Eval(context)[self._spin])
+
+    def _calc_chassis_position(self, context, output: BasicVector):
+        output.SetFromVector(self.multibody_state_input.Eval(context)[self._position])
 
 
 @dataclass
@@ -137,6 +144,10 @@ class MultibodyRobot:
     def wheel_speed_output_port(self):
         """Spin rates rho' (4), as ``MecanumPlant``'s ``wheel_speed``."""
         return self.adapter.GetOutputPort("wheel_speed")
+
+    def chassis_position_output_port(self):
+        """The chassis origin in the world (3) [m]."""
+        return self.adapter.GetOutputPort("chassis_position")
 
     def set_state(self, plant_context, eta, nu) -> None:
         """Place the robot at pose ``eta`` on level ground, rolling at body velocity ``nu``.
