@@ -19,7 +19,8 @@ part in fixed steps. ``tests/test_batch.py`` checks the batch against the Drake 
 A batch shares everything that the code paths take as scalars (reference, duration,
 period, alpha, motor mode, robot and controller model); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance.
-:func:`simulate_many` groups an arbitrary list of configurations into such batches.
+:func:`simulate_many` groups an arbitrary list of configurations into such batches and
+runs what does not batch in the Drake diagram.
 """
 
 from __future__ import annotations
@@ -31,10 +32,22 @@ import numpy as np
 
 from fwmr_drake.cases import SimulationConfig
 from fwmr_drake.control_law import control
-from fwmr_drake.diagrams import CONTINUOUS_CONTROL_STEP, Result, initial_state
+from fwmr_drake.diagrams import Result, initial_state
 from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import DcMotorParameters
+
+
+# Continuous control is approximated by fixed 1 ms RK3 steps with the law evaluated at
+# every stage. (The Drake diagram integrates period 0 with error control instead, since
+# fixed steps eventually chatter at the non-Lipschitz origin.)
+CONTINUOUS_CONTROL_STEP = 1e-3
+
+
+# Below this many runs per batch, one Drake run after another is faster: the Drake
+# systems evaluate the law on numpy scalars (~100 us a period), the batch on arrays
+# (~300 us a period, nearly independent of the batch size).
+MIN_BATCH = 4
 
 
 class _StackedGains(NamedTuple):
@@ -147,16 +160,28 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
             for i, config in enumerate(configs)]
 
 
-def simulate_many(configs: Sequence[SimulationConfig]) -> list[Result]:
-    """Simulate any list of planar configurations, batching those that share
-    :func:`batch_key`; the results come back in the order of ``configs``."""
+def simulate_many(configs: Sequence[SimulationConfig],
+                  min_batch: int = MIN_BATCH) -> list[Result]:
+    """Simulate any list of configurations with the faster driver for each; the results
+    come back in the order of ``configs``.
+
+    Planar configurations that share :func:`batch_key` run together in
+    :func:`simulate_batch`; groups smaller than ``min_batch`` and other plants run
+    one by one in the Drake diagram (:func:`fwmr_drake.diagrams.simulate`), which is the
+    faster driver for a single run.
+    """
     configs = list(configs)
     groups: dict[tuple, list[int]] = {}
     for index, config in enumerate(configs):
         groups.setdefault(batch_key(config), []).append(index)
     results: list[Result | None] = [None] * len(configs)
     for indices in groups.values():
-        for index, result in zip(indices, simulate_batch([configs[i] for i in indices])):
+        members = [configs[i] for i in indices]
+        if members[0].plant == "planar" and len(members) >= min_batch:
+            group_results = simulate_batch(members)
+        else:
+            group_results = [simulate(config) for config in members]
+        for index, result in zip(indices, group_results):
             results[index] = result
     return results
 
