@@ -6,6 +6,7 @@ The drawing itself is :mod:`fwmr_drake.viz.meshcat`; this module joins it to
 
 from __future__ import annotations
 
+import logging
 from functools import partial
 from pathlib import Path
 
@@ -43,8 +44,17 @@ def simulate_with_meshcat(config: SimulationConfig, meshcat: Meshcat,
 
 
 def offline_meshcat() -> Meshcat:
-    """A Meshcat server on localhost and a free port, for recording without a viewer."""
-    return Meshcat(MeshcatParams(host="localhost", port=0))
+    """A Meshcat server on localhost and a free port, for recording without a viewer.
+
+    Nobody is meant to connect to it, so its "listening at" message is not logged.
+    """
+    logger = logging.getLogger("drake")
+    level = logger.level
+    logger.setLevel(max(level, logging.WARNING))
+    try:
+        return Meshcat(MeshcatParams(host="localhost", port=0))
+    finally:
+        logger.setLevel(level)
 
 
 def write_html(meshcat: Meshcat, path: Path) -> int:

@@ -11,6 +11,9 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+from pydrake.geometry import Meshcat
+
+from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import PLANTS, simulate
@@ -54,6 +57,19 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
                         help="also write metrics.json to PATH")
     parser.add_argument("--out", type=Path, metavar="DIR",
                         help="output folder (default results/<case>)")
+    parser.add_argument("--meshcat", action="store_true",
+                        help="open a live Meshcat, print its URL and play the run in it")
+    parser.add_argument("--realtime", action="store_true",
+                        help="simulate at real-time rate (to watch it live)")
+    parser.add_argument("--html", type=Path, metavar="PATH",
+                        help="where to write the standalone animation "
+                             "(default <out>/animation.html)")
+    _add_no_animation(parser)
+
+
+def _add_no_animation(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--no-animation", action="store_true",
+                        help="do not record the Meshcat animation.html")
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -69,6 +85,7 @@ def build_parser() -> argparse.ArgumentParser:
                                           description=definition.title)
         _add_run_options(case_parser)
         case_parser.set_defaults(handler=_run_case)
+    _add_no_animation(parser)
     parser.set_defaults(handler=_run_all)
     return parser
 
@@ -83,14 +100,41 @@ def _config_from_args(args):
     return case_config(args.command, gains=gains, **overrides)
 
 
+def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
+              realtime_rate: float = 0.0):
+    """Simulate ``config``, drawing it on ``meshcat`` (live) if given, and recording it
+    to the standalone HTML file ``html`` if given."""
+    if meshcat is None and html is None:
+        return simulate(config, realtime_rate=realtime_rate)
+    live = meshcat is not None
+    meshcat = meshcat or offline_meshcat()
+    result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live)
+    if html is not None:
+        size = write_html(meshcat, html)
+        print(f"animation: {html} ({size / 1e6:.1f} MB)")
+    return result
+
+
+def _live_meshcat() -> Meshcat:
+    meshcat = Meshcat()
+    print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    if sys.stdin.isatty():
+        input("Open it in a browser, then press Enter to start the run. ")
+    return meshcat
+
+
 def _run_case(args) -> None:
     config = _config_from_args(args)
-    result = simulate(config)
     out = args.out or RESULTS / config.case
+    html = None if args.no_animation else args.html or out / "animation.html"
+    meshcat = _live_meshcat() if args.meshcat else None
+    result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
     record = write_run(result, out)
     if args.json:
         write_json(record, args.json)
     _print_run(record, out)
+    if meshcat is not None and sys.stdin.isatty():
+        input("The recording replays in the browser. Press Enter to quit. ")
 
 
 def _run_all(args) -> None:
@@ -100,7 +144,8 @@ def _run_all(args) -> None:
                               (ASYMPTOTIC_ALPHA, f"{case}_asymptotic")):
             config = case_config(case)
             config = replace(config, gains=replace(config.gains, alpha=alpha))
-            record = write_run(simulate(config), RESULTS / folder)
+            html = None if args.no_animation else RESULTS / folder / "animation.html"
+            record = write_run(_simulate(config, html), RESULTS / folder)
             records.append(record)
             _print_run(record, RESULTS / folder)
     write_summary(records, RESULTS / "summary.md")

@@ -220,11 +220,10 @@ def simulate(config: SimulationConfig,
     """
     loop = build_closed_loop(config, visualize=visualize)
     simulator = Simulator(loop.diagram)
-    simulator.set_target_realtime_rate(realtime_rate)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=INTEGRATION_SCHEME,
         max_step_size=config.period or CONTINUOUS_CONTROL_STEP,
-        use_error_control=False), simulator)
+        use_error_control=False, target_realtime_rate=realtime_rate), simulator)
     context = simulator.get_mutable_context()
     loop.plant.set_initial_state(context, *initial_state(config))
     start = time.perf_counter()

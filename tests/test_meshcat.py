@@ -13,6 +13,7 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
 from fwmr_drake.cases import case_config
+from fwmr_drake.cli import main
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.multibody import Hump
 from fwmr_drake.multibody.robot import WHEEL_PREFIXES
@@ -129,3 +130,17 @@ def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_geometry, tmp_
     write_html(meshcat, tmp_path / "hidden.html")
     hidden = screenshot(tmp_path / "hidden.html", tmp_path / "hidden.png")
     assert _pixels_of_hue(hidden, rgb) < 0.02 * robot_pixels
+
+
+def test_cli_writes_the_animation_by_default_where_asked_or_not_at_all(tmp_path, capsys):
+    run = ["case1", "--duration", "1"]
+    assert main([*run, "--out", str(tmp_path / "default")]) == 0
+    assert (tmp_path / "default" / "animation.html").stat().st_size > 100_000
+    assert main([*run, "--out", str(tmp_path / "moved"), "--html",
+                 str(tmp_path / "here.html")]) == 0
+    assert (tmp_path / "here.html").exists()
+    assert not (tmp_path / "moved" / "animation.html").exists()
+    assert main([*run, "--out", str(tmp_path / "none"), "--no-animation"]) == 0
+    assert (tmp_path / "none" / "metrics.json").exists()
+    assert not (tmp_path / "none" / "animation.html").exists()
+    assert "animation: " in capsys.readouterr().out
