@@ -32,7 +32,7 @@ import numpy as np
 
 from fwmr_drake.cases import SimulationConfig
 from fwmr_drake.control_law import control
-from fwmr_drake.diagrams import Result, initial_state
+from fwmr_drake.diagrams import Result, initial_state, simulate
 from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import DcMotorParameters
