@@ -1,21 +1,30 @@
-"""Component-wise vector helpers shared by the model and the control law.
+"""Component-wise vector helpers shared by the model, the law and the references.
 
-The math is written on the components of 3-vectors, so that one code path runs at
-scalar speed for a single state (numpy float64 scalars, as the Drake systems call it)
-and vectorized for a batch of states (arrays of shape ``(..., 3)``, as the batch
-simulator calls it). For one state this is about six times faster than stacking small
-arrays, which is what lets a 25 s run finish in a fraction of a second.
+The math is written on the components of vectors, so that one code path runs at
+scalar speed for a single state and vectorized for a batch of states:
+
+* for one state (a 1-D array, as the Drake systems pass it) :func:`unpack` yields
+  Python floats, and :func:`cos`, :func:`sin`, :func:`sqrt` and :func:`arctan2` use the
+  ``math`` module, so the arithmetic never touches a small numpy array;
+* for a batch (arrays of shape ``(..., n)``, as the batch simulator passes them) the
+  components are arrays and the same functions use numpy.
+
+For one state this is about ten times faster than numpy on 3-vectors, which is what
+lets a 25 s run finish in a fraction of a second.
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 
 
 def unpack(vector):
-    """The components of ``vector`` (shape ``(..., n)``) along its last axis."""
+    """The components of ``vector`` (shape ``(..., n)``) along its last axis: floats for
+    a single vector, arrays of shape ``(...)`` for a batch."""
     vector = np.asarray(vector, dtype=float)
-    return vector if vector.ndim == 1 else np.moveaxis(vector, -1, 0)
+    return vector.tolist() if vector.ndim == 1 else np.moveaxis(vector, -1, 0)
 
 
 def pack(*components) -> np.ndarray:
@@ -27,6 +36,23 @@ def pack(*components) -> np.ndarray:
     return array if array.ndim == 1 else np.moveaxis(array, 0, -1)
 
 
+def cos(x):
+    return math.cos(x) if isinstance(x, float) else np.cos(x)
+
+
+def sin(x):
+    return math.sin(x) if isinstance(x, float) else np.sin(x)
+
+
+def sqrt(x):
+    return math.sqrt(x) if isinstance(x, float) else np.sqrt(x)
+
+
+def arctan2(y, x):
+    return math.atan2(y, x) if isinstance(y, float) and isinstance(x, float) \
+        else np.arctan2(y, x)
+
+
 def matvec(matrix, x0, x1, x2):
     """The components of ``matrix @ (x0, x1, x2)`` for a constant 3x3 ``matrix``."""
     (a, b, c), (d, e, f), (g, h, i) = matrix
@@ -35,17 +61,17 @@ def matvec(matrix, x0, x1, x2):
 
 def power_or_zero(base, exponent: float):
     """``base ** exponent`` where ``base > 0`` and 0 elsewhere (never 0 * inf)."""
-    if np.ndim(base) == 0:
-        return base**exponent if base > 0.0 else 0.0 * base
+    if isinstance(base, float):
+        return base**exponent if base > 0.0 else 0.0
     positive = base > 0.0
     return np.where(positive, np.where(positive, base, 1.0) ** exponent, 0.0)
 
 
-def rotate(cos, sin, x, y, z):
+def rotate(cos_theta, sin_theta, x, y, z):
     """The components of Q(theta) (x, y, z), given cos(theta) and sin(theta)."""
-    return cos * x + sin * y, cos * y - sin * x, z
+    return cos_theta * x + sin_theta * y, cos_theta * y - sin_theta * x, z
 
 
-def rotate_back(cos, sin, x, y, z):
+def rotate_back(cos_theta, sin_theta, x, y, z):
     """The components of Q(theta)^T (x, y, z), given cos(theta) and sin(theta)."""
-    return cos * x - sin * y, sin * x + cos * y, z
+    return cos_theta * x - sin_theta * y, sin_theta * x + cos_theta * y, z

@@ -27,7 +27,8 @@ from typing import NamedTuple
 
 import numpy as np
 
-from fwmr_drake.components import matvec, pack, power_or_zero, rotate, rotate_back, unpack
+from fwmr_drake.components import (cos, matvec, pack, power_or_zero, rotate, rotate_back,
+                                   sin, sqrt, unpack)
 from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.validation import require_alpha, require_spd
 
@@ -78,7 +79,9 @@ class LawOutput(NamedTuple):
 
 def wrap_angle(angle):
     """Wrap angles to (-pi, pi]."""
-    return np.pi - np.mod(np.pi - np.asarray(angle, dtype=float), 2.0 * np.pi)
+    if not isinstance(angle, float):
+        angle = np.asarray(angle, dtype=float)
+    return math.pi - (math.pi - angle) % (2.0 * math.pi)
 
 
 def sig(x, alpha: float):
@@ -98,14 +101,14 @@ def sig_rate(x, x_dot, alpha: float):
 def _sig(alpha, x0, x1, x2):
     if alpha == 1.0:
         return x0, x1, x2
-    scale = power_or_zero(np.sqrt(x0 * x0 + x1 * x1 + x2 * x2), alpha - 1.0)
+    scale = power_or_zero(sqrt(x0 * x0 + x1 * x1 + x2 * x2), alpha - 1.0)
     return scale * x0, scale * x1, scale * x2
 
 
 def _sig_rate(alpha, x0, x1, x2, d0, d1, d2):
     if alpha == 1.0:
         return d0, d1, d2
-    norm = np.sqrt(x0 * x0 + x1 * x1 + x2 * x2)
+    norm = sqrt(x0 * x0 + x1 * x1 + x2 * x2)
     tangential = power_or_zero(norm, alpha - 1.0)
     radial = (alpha - 1.0) * power_or_zero(norm, alpha - 3.0) * (x0 * d0 + x1 * d1 + x2 * d2)
     return (tangential * d0 + radial * x0, tangential * d1 + radial * x1,
@@ -131,9 +134,9 @@ def _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains: ControlGains) -> _Term
     e = (x - x_d, y - y_d, wrap_angle(theta - theta_d))
     k_sig_e = matvec(gains.k_eta, *_sig(gains.alpha, *e))
     virtual = (x_d_dot - k_sig_e[0], y_d_dot - k_sig_e[1], theta_d_dot - k_sig_e[2])
-    cos, sin = np.cos(theta), np.sin(theta)
-    psi = rotate(cos, sin, *virtual)
-    return _Terms(cos, sin, e, virtual, psi, (u - psi[0], v - psi[1], omega - psi[2]))
+    cos_theta, sin_theta = cos(theta), sin(theta)
+    psi = rotate(cos_theta, sin_theta, *virtual)
+    return _Terms(cos_theta, sin_theta, e, virtual, psi, (u - psi[0], v - psi[1], omega - psi[2]))
 
 
 def tracking_errors(eta, nu, eta_d, eta_d_dot, gains: ControlGains):
@@ -153,20 +156,21 @@ def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
         dynamics: the controller's model; its drift ``f(nu)`` is cancelled.
     """
     terms = _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains)
-    cos, sin, e = terms.cos, terms.sin, terms.e
+    cos_theta, sin_theta, e = terms.cos, terms.sin, terms.e
     u, v, omega = unpack(nu)
     # e' = Q^T nu - eta_d'
-    e_dot = tuple(a - b for a, b in zip(rotate_back(cos, sin, u, v, omega),
+    e_dot = tuple(a - b for a, b in zip(rotate_back(cos_theta, sin_theta, u, v, omega),
                                         unpack(eta_d_dot)))
     # Psi' = Q' virtual + Q (eta_d'' - K_eta d/dt sig(e)), where Q' w = omega (Qw_y, -Qw_x, 0)
     k_sig_rate = matvec(gains.k_eta, *_sig_rate(gains.alpha, *e, *e_dot))
-    accel = rotate(cos, sin, *(a - b for a, b in zip(unpack(eta_d_ddot), k_sig_rate)))
+    accel = rotate(cos_theta, sin_theta,
+                   *(a - b for a, b in zip(unpack(eta_d_ddot), k_sig_rate)))
     psi = terms.psi
     psi_dot = (omega * psi[1] + accel[0], -omega * psi[0] + accel[1], accel[2])
     # tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2)
     k_sig_z2 = matvec(gains.k_z, *_sig(gains.alpha, *terms.z2))
     tau_bar = pack(*(-a - b + c - d for a, b, c, d in zip(
-        rotate(cos, sin, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2)))
+        rotate(cos_theta, sin_theta, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2)))
     return LawOutput(pack(*e), pack(*terms.z2), pack(*psi), pack(*psi_dot),
                      tau_bar, dynamics.wheel_torques(tau_bar))
 

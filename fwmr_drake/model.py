@@ -28,7 +28,7 @@ from functools import cached_property
 
 import numpy as np
 
-from fwmr_drake.components import matvec, pack, rotate, rotate_back, unpack
+from fwmr_drake.components import cos, matvec, pack, rotate, rotate_back, sin, unpack
 from fwmr_drake.validation import require_non_negative, require_positive
 
 
@@ -109,17 +109,17 @@ def rotation_rate(theta, omega):
 
 def to_body(theta, vector):
     """Q(theta) vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    return pack(*rotate(np.cos(theta), np.sin(theta), *unpack(vector)))
+    return pack(*rotate(cos(theta), sin(theta), *unpack(vector)))
 
 
 def to_inertial(theta, vector):
     """Q(theta)^T vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    return pack(*rotate_back(np.cos(theta), np.sin(theta), *unpack(vector)))
+    return pack(*rotate_back(cos(theta), sin(theta), *unpack(vector)))
 
 
 def rotation_rate_times(theta, omega, vector):
     """Q'(theta, omega) vector = omega dQ/dtheta vector; the last row of Q' is zero."""
-    x, y, z = rotate(np.cos(theta), np.sin(theta), *unpack(vector))
+    x, y, z = rotate(cos(theta), sin(theta), *unpack(vector))
     return pack(omega * y, -omega * x, 0.0 * z)
 
 
@@ -258,7 +258,7 @@ class MecanumDynamics:
         """The derivative of the state ``(eta, nu)`` (shape ``(..., 6)``): the kinematics
         eta' = Q^T nu and the dynamics nu' = f(nu) + B tau together."""
         theta, u, v, omega = unpack(state)[2:]
-        return pack(*rotate_back(np.cos(theta), np.sin(theta), u, v, omega),
+        return pack(*rotate_back(cos(theta), sin(theta), u, v, omega),
                     *self._acceleration_components(u, v, omega, wheel_torque))
 
     def _acceleration_components(self, u, v, omega, wheel_torque):

@@ -14,7 +14,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwmr_drake.components import pack
+from fwmr_drake.components import arctan2, cos, pack, sin
 from fwmr_drake.validation import require_positive, require_vector
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -65,7 +65,7 @@ class TangentPath(Trajectory):
         theta_dot = cross / speed_sq
         theta_ddot = ((dx * dddy - dy * dddx) * speed_sq
                       - cross * 2.0 * (dx * ddx + dy * ddy)) / speed_sq**2
-        return (pack(x, y, np.arctan2(dy, dx)), pack(dx, dy, theta_dot),
+        return (pack(x, y, arctan2(dy, dx)), pack(dx, dy, theta_dot),
                 pack(ddx, ddy, theta_ddot))
 
 
@@ -86,10 +86,10 @@ class SCurveReference(TangentPath):
     def path(self, t):
         w = 2.0 * math.pi / self.period
         a, v = self.amplitude, self.speed
-        sin, cos = np.sin(w * t), np.cos(w * t)
+        sine, cosine = sin(w * t), cos(w * t)
         zero = 0.0 * t
-        return (v * t, a * sin, v + zero, a * w * cos,
-                zero, -a * w**2 * sin, zero, -a * w**3 * cos)
+        return (v * t, a * sine, v + zero, a * w * cosine,
+                zero, -a * w**2 * sine, zero, -a * w**3 * cosine)
 
 
 @dataclass(frozen=True)
