@@ -236,5 +236,5 @@ def frame_camera(meshcat: Meshcat, config: "SimulationConfig") -> None:
     low, high = points.min(axis=0), points.max(axis=0)
     centre = np.array([*(0.5 * (low + high)), 0.0])
     extent = max(float(np.max(high - low)), 1.0)
-    meshcat.SetCameraPose(centre + extent * np.array([0.0, -0.75, 0.75]), centre)
+    meshcat.SetCameraPose(centre + extent * np.array([0.0, -0.4, 0.45]), centre)
     meshcat.SetProperty("/Background", "visible", False)

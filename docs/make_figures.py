@@ -1,0 +1,37 @@
+"""Regenerate the README's figures: ``python docs/make_figures.py``.
+
+* ``docs/closed_loop.svg``: the Case 1 closed loop, drawn by Graphviz from Drake's
+  ``GetGraphvizString`` (needs ``dot``).
+* ``docs/meshcat_case2.png``: the Case 2 animation, exported to standalone HTML and
+  photographed in headless Chromium (needs ``chromium``).
+"""
+
+from __future__ import annotations
+
+import tempfile
+from pathlib import Path
+
+from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake.cases import case_config
+from fwmr_drake.diagrams import build_closed_loop
+from fwmr_drake.viz.browser import screenshot
+from fwmr_drake.viz.diagram import diagram_svg
+
+DOCS = Path(__file__).resolve().parent
+
+
+def main() -> None:
+    diagram = build_closed_loop(case_config("case1")).diagram
+    diagram.set_name("closed_loop")
+    (DOCS / "closed_loop.svg").write_text(diagram_svg(diagram))
+    meshcat = offline_meshcat()
+    simulate_with_meshcat(case_config("case2"), meshcat, live=False)
+    with tempfile.TemporaryDirectory() as folder:
+        html = Path(folder) / "case2.html"
+        write_html(meshcat, html)
+        screenshot(html, DOCS / "meshcat_case2.png", size=(1000, 560))
+    print(f"wrote {DOCS / 'closed_loop.svg'} and {DOCS / 'meshcat_case2.png'}")
+
+
+if __name__ == "__main__":
+    main()
