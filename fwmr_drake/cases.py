@@ -7,10 +7,11 @@ from dataclasses import dataclass, field, replace
 
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.model import RobotParameters
-from fwmr_drake.multibody.terrain import Hump
+from fwmr_drake.multibody.terrain import Hump, require_hump_below_axle
 from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import MOTOR_MODES
-from fwmr_drake.trajectories import PointReference, SCurveReference, Trajectory
+from fwmr_drake.trajectories import (PointReference, SCurveReference, StraightLineReference,
+                                     Trajectory)
 from fwmr_drake.validation import require_non_negative, require_positive, require_vector
 
 FINITE_TIME_ALPHA = 0.75
@@ -76,8 +77,10 @@ class SimulationConfig:
                            require_vector("disturbance_torque", self.disturbance_torque, 4))
         object.__setattr__(self, "duration", require_positive("duration", self.duration))
         object.__setattr__(self, "period", require_non_negative("period", self.period))
-        if self.hump is not None and self.plant != "multibody":
-            raise ValueError(f"hump needs plant 'multibody', got plant {self.plant!r}")
+        if self.hump is not None:
+            if self.plant != "multibody":
+                raise ValueError(f"hump needs plant 'multibody', got plant {self.plant!r}")
+            require_hump_below_axle(self.hump, self.robot.wheel_radius)
         if self.motor not in MOTOR_MODES:
             raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
                              f"got {self.motor!r}")
@@ -102,6 +105,8 @@ class CaseDefinition:
     initial_z2: tuple[float, float, float]
     duration: float
     paper: PaperFigures | None = None
+    plant: str = "planar"
+    hump: Hump | None = None
 
 
 CASES: dict[str, CaseDefinition] = {
@@ -127,6 +132,14 @@ CASES: dict[str, CaseDefinition] = {
             tv_tau_bar=(11.45, 14.19, 2.37),
             asymptotic_settling_time_eta=14.50, asymptotic_settling_time_z2=12.54,
             asymptotic_tv_tau_bar=(30.16, 36.19, 11.90))),
+    "case3": CaseDefinition(
+        title="Case 3: straight line over a hump (MultibodyPlant)",
+        trajectory=StraightLineReference(velocity=(0.3, 0.0)),
+        initial_error=(0.0, 0.0, 0.0),
+        initial_z2=(-0.3, 0.0, 0.0),   # nu(0) = z2(0) + Psi(0) = 0: starts at rest
+        duration=15.0,
+        plant="multibody",
+        hump=Hump(height=0.025, length=0.30, x=1.5)),
 }
 
 
@@ -140,5 +153,6 @@ def case_config(case: str, **overrides) -> SimulationConfig:
     if "alpha" in overrides:
         gains = replace(gains, alpha=overrides.pop("alpha"))
     fields = {"trajectory": definition.trajectory, "initial_error": definition.initial_error,
-              "initial_z2": definition.initial_z2, "duration": definition.duration}
+              "initial_z2": definition.initial_z2, "duration": definition.duration,
+              "plant": definition.plant, "hump": definition.hump}
     return SimulationConfig(case=case, gains=gains, **{**fields, **overrides})

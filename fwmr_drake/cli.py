@@ -30,7 +30,7 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _add_run_options(parser: argparse.ArgumentParser) -> None:
+def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--alpha", type=float, default=FINITE_TIME_ALPHA,
                         help="finite-time exponent in (0.5, 1]; 1 is the asymptotic "
                              "controller (default %(default)s)")
@@ -51,8 +51,15 @@ def _add_run_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--motor", choices=MOTOR_MODES, default="ideal",
                         help="DC-motor stage: ideal (torque = command) or limited "
                              "(12 V saturation and back-EMF) (default %(default)s)")
-    parser.add_argument("--plant", default="planar",
+    parser.add_argument("--plant", default=definition.plant,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
+    if definition.hump is not None:
+        parser.add_argument("--hump-height", type=float, default=definition.hump.height,
+                            help="height of the hump [m], in (0, wheel radius) "
+                                 "(default %(default)s)")
+        parser.add_argument("--hump-x", type=float, default=definition.hump.x,
+                            help="position of the hump's top along x [m] "
+                                 "(default %(default)s)")
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write metrics.json to PATH")
     parser.add_argument("--out", type=Path, metavar="DIR",
@@ -83,7 +90,7 @@ def build_parser() -> argparse.ArgumentParser:
     for name, definition in CASES.items():
         case_parser = commands.add_parser(name, help=definition.title,
                                           description=definition.title)
-        _add_run_options(case_parser)
+        _add_run_options(case_parser, definition)
         case_parser.set_defaults(handler=_run_case)
     _add_no_animation(parser)
     parser.set_defaults(handler=_run_all)
@@ -95,6 +102,9 @@ def _config_from_args(args):
     for field in ("initial_error", "initial_z2", "duration"):
         if getattr(args, field) is not None:
             overrides[field] = getattr(args, field)
+    hump = CASES[args.command].hump
+    if hump is not None:
+        overrides["hump"] = replace(hump, height=args.hump_height, x=args.hump_x)
     gains = ControlGains(alpha=args.alpha, k_eta=args.k_eta or ControlGains().k_eta,
                          k_z=args.k_z or ControlGains().k_z)
     return case_config(args.command, gains=gains, **overrides)

@@ -59,6 +59,8 @@ class PlantPorts:
 
     state: object
     wheel_speed: object
+        extra_outputs: further output ports of the plant to log, by name; they appear
+            in :attr:`Result.extra` (the multibody robot's ``chassis_position``).
     wheel_torque: object
     disturbance_torque: object | None
     set_initial_state: Callable
@@ -68,6 +70,7 @@ class PlantPorts:
 
 def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
     """Add a :class:`MecanumPlant` with the config's robot parameters."""
+    extra_outputs: dict = field(default_factory=dict)
     plant = builder.AddNamedSystem("plant", MecanumPlant(config.robot))
 
     def set_initial_state(root_context, eta, nu):
@@ -91,7 +94,8 @@ def add_multibody_plant(builder: DiagramBuilder, config: SimulationConfig) -> Pl
 
     return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
                       robot.wheel_torque_input_port(), None, set_initial_state, advance,
-                      robot.scene_graph)
+                      robot.scene_graph,
+                      {"chassis_position": robot.chassis_position_output_port()})
 
 
 PLANTS: dict[str, Callable[[DiagramBuilder, SimulationConfig], PlantPorts]] = {
@@ -154,6 +158,8 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         logger.set_name(f"log_{name}")
     if visualize is not None:
         visualize(builder, plant)
+    for name, port in plant.extra_outputs.items():
+        loggers[name] = LogVectorOutput(port, builder, log_period)
     return ClosedLoop(builder.Build(), plant, controller, loggers, config)
 
 
@@ -171,7 +177,8 @@ class Result:
 
     ``e``, ``z2``, ``tau_bar`` and ``wheel_torque_command`` are the law evaluated at the
     logged states (what the controller computes at each sample); ``wheel_torque`` is
-    what the motors applied, logged at the same times.
+    what the motors applied, logged at the same times. ``extra`` holds the plant's
+    :attr:`PlantPorts.extra_outputs`, logged at the same times, as (N, n) arrays.
     """
 
     config: SimulationConfig
@@ -190,6 +197,7 @@ class Result:
 
     def __post_init__(self) -> None:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
+    extra: dict = field(default_factory=dict)
                                         self.wheel_torque, self.config.gains)
 
     @property
@@ -200,7 +208,8 @@ class Result:
         """The columns of ``timeseries.csv``: name -> (N,) array."""
         columns = {"t": self.t}
         groups = {"eta": self.eta, "eta_d": self.eta_d, "e": self.e, "nu": self.nu,
-                  "z2": self.z2, "tau_bar": self.tau_bar, "tau": self.wheel_torque}
+                  "z2": self.z2, "tau_bar": self.tau_bar, "tau": self.wheel_torque,
+                  **self.extra}
         for name, values in groups.items():
             for i in range(values.shape[1]):
                 columns[f"{name}_{i + 1}"] = values[:, i]
@@ -248,4 +257,5 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=law.e, z2=law.z2,
                   tau_bar=law.tau_bar, wheel_torque_command=law.wheel_torque,
                   wheel_torque=logs["wheel_torque"].data().T,
-                  logged_tau_bar=logs["tau_bar"].data().T, wall_time=wall_time)
+                  logged_tau_bar=logs["tau_bar"].data().T, wall_time=wall_time,
+                  extra={name: logs[name].data().T for name in loop.plant.extra_outputs})

@@ -4,18 +4,22 @@ from __future__ import annotations
 
 import json
 import math
+from dataclasses import asdict
 from pathlib import Path
 
 import numpy as np
 
+from fwmr_drake.analysis.hump import analyse_hump_run
 from fwmr_drake.cases import CASES
+from fwmr_drake.viz.hump_plots import hump_figures
 from fwmr_drake.viz.plots import result_figures
 
 
 def metrics_record(result) -> dict:
-    """The content of ``metrics.json`` for a :class:`fwmr_drake.diagrams.Result`."""
+    """The content of ``metrics.json`` for a :class:`fwmr_drake.diagrams.Result`; a run
+    over a hump adds the hump and :class:`fwmr_drake.analysis.hump.HumpMetrics`."""
     config = result.config
-    return {
+    record = {
         "case": config.case,
         "alpha": config.gains.alpha,
         "k_eta": [list(row) for row in config.gains.k_eta],
@@ -30,6 +34,10 @@ def metrics_record(result) -> dict:
         "wall_time": result.wall_time,
         "real_time_factor": result.real_time_factor,
     }
+    if config.hump is not None:
+        record["hump"] = asdict(config.hump)
+        record.update(analyse_hump_run(result).metrics.to_json())
+    return record
 
 
 def write_json(record: dict, path: Path) -> None:
@@ -45,7 +53,10 @@ def write_run(result, directory: Path) -> dict:
     columns = result.timeseries()
     np.savetxt(directory / "timeseries.csv", np.column_stack(list(columns.values())),
                delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
-    for stem, figure in result_figures(result).items():
+    figures = result_figures(result)
+    if result.config.hump is not None:
+        figures.update(hump_figures(result, analyse_hump_run(result)))
+    for stem, figure in figures.items():
         figure.savefig(directory / f"{stem}.png", dpi=110)
     return record
 
@@ -80,6 +91,36 @@ def _summary_rows(finite: dict, asymptotic: dict | None, paper) -> list[tuple]:
     return rows
 
 
+def _hump_table(title: str, finite: dict, asymptotic: dict | None) -> list[str]:
+    """Case 3's table: the hump crossing, finite time against asymptotic."""
+    hump = finite["hump"]
+
+    def triple(values):
+        return ", ".join(f"{v:.4f}" for v in values)
+
+    rows = [("peak abs e at the hump (x, y, theta)", "peak_abs_eta_error_hump", triple),
+            ("RMS position error [m]", "rms_position_error", lambda v: f"{v:.4f}"),
+            ("max chassis rise [m]", "max_chassis_rise", lambda v: f"{v:.4f}"),
+            ("peak estimated disturbance", "estimated_disturbance_peak",
+             lambda v: f"{v:.3f}"),
+            ("Upsilon (Delta = 0.1)", "upsilon", lambda v: f"{v:.3f}"),
+            ("TV tau_bar", "tv_tau_bar", lambda v: ", ".join(f"{x:.2f}" for x in v)),
+            ("max abs wheel torque [N m]", "max_abs_wheel_torque", lambda v: f"{v:.3f}"),
+            ("final abs e", "final_abs_eta_error", lambda v: ", ".join(f"{x:.1e}" for x in v)),
+            ("real-time factor", "real_time_factor", lambda v: f"{v:.1f}")]
+    lines = [f"## {title}", "",
+             f"A hump {hump['height'] * 100:g} cm high and {hump['length']:g} m long at "
+             f"x = {hump['x']:g} m; alpha = {finite['alpha']:g} against 1, period "
+             f"{finite['period']:g} s, plant {finite['plant']}, motors {finite['motor']}. "
+             "The paper has no such case.", "",
+             "| metric | finite time | asymptotic |", "|---|---|---|"]
+    for label, key, text in rows:
+        lines.append(f"| {label} | {text(finite[key])} | "
+                     f"{text(asymptotic[key]) if asymptotic else ''} |")
+    lines.append("")
+    return lines
+
+
 def write_summary(records: list[dict], path: Path) -> None:
     """A Markdown table per case: finite time against asymptotic, beside the paper's
     Tables 1 and 2 (which the paper measured in Gazebo)."""
@@ -100,6 +141,9 @@ def write_summary(records: list[dict], path: Path) -> None:
         definition = CASES.get(case)
         paper = definition.paper if definition else None
         asymptotic = runs.get("asymptotic")
+        if "hump" in finite:
+            lines += _hump_table(definition.title if definition else case, finite, asymptotic)
+            continue
         lines += [f"## {definition.title if definition else case}", "",
                   f"alpha = {finite['alpha']:g} against 1, period {finite['period']:g} s, "
                   f"plant {finite['plant']}, motors {finite['motor']}.", "",

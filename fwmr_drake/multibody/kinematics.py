@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from fwmr_drake.components import pack, unpack
 from fwmr_drake.model import RobotParameters, roller_axis_directions, wheel_positions
 
 #: Sign of each wheel's spin axis along body y (front-left, rear-left, rear-right,
@@ -73,23 +74,26 @@ def planar_state(quaternion, position, angular_velocity, velocity) -> np.ndarray
         rate; ``(u, v)`` the horizontal velocity of the chassis origin in the heading
         frame. On level ground ``omega`` is the yaw rate and ``(u, v)`` the body
         velocity.
+
+    Written on components (see :mod:`fwmr_drake.components`): the adapter calls it for
+    one state twice per control period, where stacking small arrays would cost more
+    than the rest of the adapter.
     """
-    rot = quaternion_to_rotation(quaternion)
-    angular_velocity = np.asarray(angular_velocity, dtype=float)
-    velocity = np.asarray(velocity, dtype=float)
-    position = np.asarray(position, dtype=float)
-    r00, r10 = rot[..., 0, 0], rot[..., 1, 0]
-    theta = np.arctan2(r10, r00)
-    # d/dt R = [w]x R, so d/dt of the first column c = R e_x is w x c.
-    wx, wy, wz = (angular_velocity[..., k] for k in range(3))
-    r20 = rot[..., 2, 0]
+    qw, qx, qy, qz = unpack(quaternion)
+    scale = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)
+    # The first column c = R e_x of the rotation matrix, and its rate w x c.
+    r00 = 1.0 - scale * (qy * qy + qz * qz)
+    r10 = scale * (qx * qy + qw * qz)
+    r20 = scale * (qx * qz - qw * qy)
+    wx, wy, wz = unpack(angular_velocity)
     dr00 = wy * r20 - wz * r10
     dr10 = wz * r00 - wx * r20
+    theta = np.arctan2(r10, r00)
     omega = (r00 * dr10 - r10 * dr00) / (r00 * r00 + r10 * r10)
     c, s = np.cos(theta), np.sin(theta)
-    u = c * velocity[..., 0] + s * velocity[..., 1]
-    v = -s * velocity[..., 0] + c * velocity[..., 1]
-    return np.stack([position[..., 0], position[..., 1], theta, u, v, omega], -1)
+    px, py, _ = unpack(position)
+    vx, vy, _ = unpack(velocity)
+    return pack(px, py, theta, c * vx + s * vy, c * vy - s * vx, omega)
 
 
 def rolling_joint_rates(params: RobotParameters, nu) -> tuple[np.ndarray, np.ndarray]:
