@@ -1,0 +1,96 @@
+"""Time the MultibodyPlant runs: Case 3 (issue 3's speed target), Cases 1 and 2, and the
+contact approximations.
+
+Usage: ``python benchmarks/bench_multibody.py [--repeat N]``. Prints the best wall time
+and real-time factor of each closed-loop run on the MultibodyPlant (Case 3 with both
+controllers, Cases 1 and 2), then the real-time factor of each discrete contact
+approximation driving the robot open loop (a wheel-speed servo, 5 s, flat ground) and
+how far its body velocity is from J rho'. Exits 1 if Case 3 runs below 10 times real
+time.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, LogVectorOutput
+
+from fwmr_drake.cases import case_config
+from fwmr_drake.diagrams import simulate
+from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
+from fwmr_drake.multibody import (CONTACT_APPROXIMATIONS, add_multibody_robot,
+                                  advance_with_roller_reset)
+
+TARGET_REAL_TIME_FACTOR = 10.0   # Case 3
+OPEN_LOOP_DURATION = 5.0
+SERVO_GAIN = 0.05
+
+
+def open_loop(contact_approximation: str, nu_target) -> tuple[float, float]:
+    """Real-time factor and relative |nu - J rho'| of a wheel-speed servo run."""
+    params = RobotParameters()
+    builder = DiagramBuilder()
+    robot = add_multibody_robot(builder, params, contact_approximation=contact_approximation)
+    target = builder.AddSystem(ConstantVectorSource(
+        SERVO_GAIN * wheel_jacobian_pinv(params) @ np.asarray(nu_target)))
+    feedback = builder.AddSystem(Gain(-SERVO_GAIN, 4))
+    adder = builder.AddSystem(Adder(2, 4))
+    builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
+    builder.Connect(target.get_output_port(), adder.get_input_port(0))
+    builder.Connect(feedback.get_output_port(), adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
+    state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
+    speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
+    simulator = Simulator(builder.Build())
+    context = simulator.get_mutable_context()
+    robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), [0, 0, 0], [0, 0, 0])
+    simulator.Initialize()
+    start = time.perf_counter()
+    advance_with_roller_reset(simulator, robot, OPEN_LOOP_DURATION)
+    wall = time.perf_counter() - start
+    state = state_log.FindLog(context).data().T
+    speed = speed_log.FindLog(context).data().T
+    steady = slice(len(state) // 2, None)
+    scale = np.array([1.0, 1.0, params.lever_arm])
+    nu = state[steady, 3:].mean(axis=0) * scale
+    kinematic = (wheel_jacobian(params) @ speed[steady].T).T.mean(axis=0) * scale
+    return OPEN_LOOP_DURATION / wall, float(np.linalg.norm(nu - kinematic)
+                                            / np.linalg.norm(kinematic))
+
+
+def main() -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=3, help="runs per case; best counts")
+    args = parser.parse_args()
+    missed = False
+    print("closed loop on the MultibodyPlant (TAMSI, 1 ms step, controller at 100 Hz):")
+    runs = [("case3", 0.75), ("case3", 1.0), ("case1", 0.75), ("case2", 0.75)]
+    for case, alpha in runs:
+        config = case_config(case, alpha=alpha, plant="multibody")
+        wall = min(simulate(config).wall_time for _ in range(args.repeat))
+        factor = config.duration / wall
+        verdict = ""
+        if case == "case3":
+            ok = factor >= TARGET_REAL_TIME_FACTOR
+            missed |= not ok
+            verdict = f"  {'ok' if ok else 'MISSED'} (target >= {TARGET_REAL_TIME_FACTOR:g})"
+        print(f"  {case} alpha={alpha:<4g} {config.duration:4.0f} s simulated, wall "
+              f"{wall:.2f} s, real-time factor {factor:5.1f}{verdict}")
+    print(f"open loop, wheel-speed servo, {OPEN_LOOP_DURATION:g} s on flat ground:")
+    for approximation in CONTACT_APPROXIMATIONS:
+        for motion, nu_target in (("body x", (0.3, 0, 0)), ("body y", (0, 0.3, 0)),
+                                  ("rotation", (0, 0, 1.0))):
+            factor, error = max(open_loop(approximation, nu_target)
+                                for _ in range(args.repeat))
+            print(f"  {approximation:8s} {motion:9s} real-time factor {factor:5.1f}, "
+                  f"|nu - J rho'| / |J rho'| = {100 * error:.2f}%")
+    return 1 if missed else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
