@@ -5,12 +5,12 @@
 MultibodyPlant and adds a :class:`MultibodyToPlanarAdapter`, whose ports look like those
 of the planar ``MecanumPlant``: the controller and the motor stage connect unchanged.
 
-Contact approximation. Drake's discrete approximations all run this model at a 1 ms
-step, and TAMSI and SAP both hold it to nu = J rho' within 0.3%
-(``tests/test_multibody.py``). TAMSI is the default because it is about twice as fast
-here (open loop: real-time factor ~17 against ~7 for SAP on this machine;
-``benchmarks/multibody.py`` measures it), which is what lets Case 3 run at more than ten
-times real time. Its drawback, friction regularized below a stiction tolerance of
+Contact approximation. Drake's four discrete approximations all run this model at a
+1 ms step and hold it to nu = J rho' within 0.02% (``tests/test_multibody.py`` checks
+TAMSI and SAP). TAMSI is the default because it is about twice as fast here (open loop:
+real-time factor 20 against 9 for SAP, "similar" and "lagged";
+``benchmarks/bench_multibody.py`` measures it), which is what lets Case 3 run at more
+than ten times real time. Its drawback, friction regularized below a stiction tolerance of
 1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in Drake (removal
 announced for 2026-09-01; the project pins drake 1.51), so SAP stays selectable and
 tested. SAP runs with ``sap_near_rigid_threshold = 0``: its near-rigid regularization is
