@@ -24,7 +24,8 @@ PARAMS = RobotParameters()
 SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
 
 
-def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump=None):
+def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump=None,
+           initial_pose=(0.0, 0.0, 0.0)):
     """Robot driven by constant torques, or by a wheel-speed servo toward ``servo_speeds``."""
     builder = DiagramBuilder()
     robot = add_multibody_robot(builder, PARAMS, hump=hump,
@@ -43,15 +44,17 @@ def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump
         builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
     state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
     speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
+    position_log = LogVectorOutput(robot.chassis_position_output_port(), builder, 0.01)
     simulator = Simulator(builder.Build())
     context = simulator.get_mutable_context()
-    robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), [0, 0, 0], [0, 0, 0])
+    robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), initial_pose,
+                    [0, 0, 0])
     simulator.Initialize()
-    return simulator, robot, state_log, speed_log
+    return simulator, robot, state_log, speed_log, position_log
 
 
 def _run(duration, **kwargs):
-    simulator, robot, state_log, speed_log = _build(**kwargs)
+    simulator, robot, state_log, speed_log, _ = _build(**kwargs)
     advance_with_roller_reset(simulator, robot, duration)
     context = simulator.get_context()
     return (state_log.FindLog(context).sample_times(), state_log.FindLog(context).data().T,
@@ -82,7 +85,7 @@ def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximat
 def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
     """Without the reset the roller angle grows, the axle tilts and sideways motion fails."""
     nu_target = np.array(MOTIONS["body_y"])
-    simulator, robot, state_log, speed_log = _build(
+    simulator, robot, state_log, speed_log, _ = _build(
         torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
     simulator.AdvanceTo(3.0)
     context = simulator.get_context()
@@ -92,6 +95,25 @@ def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
     nu = state[steady, 3:].mean(axis=0)
     kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
     assert np.linalg.norm(nu - kinematic) > 0.1 * np.linalg.norm(kinematic)
+
+
+@pytest.mark.parametrize("motion, yaw", [("body_x", 0.0), ("body_y", -np.pi / 2)])
+def test_crosses_the_hump_forward_and_sideways(motion, yaw):
+    """Heading along world x, driving forward, or sideways with the robot turned by
+    -90 degrees: either way one pair of wheels at a time lifts the chassis by h / 2."""
+    hump = Hump(height=0.025, length=0.30, x=1.0)
+    nu_target = np.array(MOTIONS[motion])
+    simulator, robot, state_log, _, position_log = _build(
+        torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target,
+        hump=hump, initial_pose=(0.0, 0.0, yaw))
+    advance_with_roller_reset(simulator, robot, 8.0)
+    context = simulator.get_context()
+    state = state_log.FindLog(context).data().T
+    position = position_log.FindLog(context).data().T
+    assert position[-1, 0] > hump.x + 1.0                    # across, and on
+    assert abs(position[-1, 1]) < 0.01 and abs(state[-1, 2] - yaw) < 0.01
+    assert np.max(position[:, 2] - position[0, 2]) == pytest.approx(0.5 * hump.height,
+                                                                    abs=5e-4)
 
 
 def _planar_run(dynamics, torque, times, rotating_frame_term):
