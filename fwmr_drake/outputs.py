@@ -118,6 +118,13 @@ def _hump_table(title: str, finite: dict, asymptotic: dict | None) -> list[str]:
         lines.append(f"| {label} | {text(finite[key])} | "
                      f"{text(asymptotic[key]) if asymptotic else ''} |")
     lines.append("")
+    if asymptotic:
+        ours, theirs = (run["peak_abs_eta_error_hump"][0] for run in (finite, asymptotic))
+        verdict = "better" if ours < theirs else "not better"
+        lines += [f"Over the hump the finite-time controller holds the path {verdict} "
+                  f"than the asymptotic one: peak |e_x| {ours:.4f} m against {theirs:.4f} m, "
+                  f"RMS position error {finite['rms_position_error']:.4f} m against "
+                  f"{asymptotic['rms_position_error']:.4f} m.", ""]
     return lines
 
 
