@@ -55,22 +55,22 @@ class PlantPorts:
             multibody robot resets its roller angles); ``None`` means ``AdvanceTo``.
         scene_graph: the SceneGraph that holds the plant's own geometry (to draw it),
             or ``None`` for a plant without geometry.
+        extra_outputs: further output ports of the plant to log, by name; they appear
+            in :attr:`Result.extra` (the multibody robot's ``chassis_position``).
     """
 
     state: object
     wheel_speed: object
-        extra_outputs: further output ports of the plant to log, by name; they appear
-            in :attr:`Result.extra` (the multibody robot's ``chassis_position``).
     wheel_torque: object
     disturbance_torque: object | None
     set_initial_state: Callable
     advance: Callable | None = None
     scene_graph: object | None = None
+    extra_outputs: dict = field(default_factory=dict)
 
 
 def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
     """Add a :class:`MecanumPlant` with the config's robot parameters."""
-    extra_outputs: dict = field(default_factory=dict)
     plant = builder.AddNamedSystem("plant", MecanumPlant(config.robot))
 
     def set_initial_state(root_context, eta, nu):
@@ -154,12 +154,12 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         "wheel_torque": LogVectorOutput(motors.GetOutputPort("wheel_torque"), builder,
                                         log_period),
     }
+    for name, port in plant.extra_outputs.items():
+        loggers[name] = LogVectorOutput(port, builder, log_period)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     if visualize is not None:
         visualize(builder, plant)
-    for name, port in plant.extra_outputs.items():
-        loggers[name] = LogVectorOutput(port, builder, log_period)
     return ClosedLoop(builder.Build(), plant, controller, loggers, config)
 
 
@@ -193,11 +193,11 @@ class Result:
     wheel_torque: np.ndarray
     logged_tau_bar: np.ndarray
     wall_time: float
+    extra: dict = field(default_factory=dict)
     metrics: TrackingMetrics = field(init=False)
 
     def __post_init__(self) -> None:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
-    extra: dict = field(default_factory=dict)
                                         self.wheel_torque, self.config.gains)
 
     @property
