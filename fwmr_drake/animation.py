@@ -1,43 +1,55 @@
-"""Runs with Meshcat: simulate while drawing, record, and export standalone HTML.
+"""Runs with Meshcat: simulate, draw, record, and export standalone HTML.
 
-The drawing itself is :mod:`fwmr_drake.viz.meshcat`; this module joins it to
-:func:`fwmr_drake.diagrams.simulate` through the simulator's ``visualize`` hook.
+The drawing itself is :mod:`fwmr_drake.viz.meshcat`. A plant with geometry of its own
+(the multibody robot) is drawn from inside the closed loop, through the ``visualize``
+hook of :func:`fwmr_drake.diagrams.build_closed_loop`; a planar run is simulated
+untouched and played back from its logs (the module docstring there says why).
 """
 
 from __future__ import annotations
 
 import logging
-from functools import partial
 from pathlib import Path
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
 from fwmr_drake.cases import SimulationConfig
-from fwmr_drake.diagrams import Result, simulate
-from fwmr_drake.viz.meshcat import FRAME_RATE, add_meshcat, frame_camera
+from fwmr_drake.diagrams import Result, build_closed_loop, initial_state, run_closed_loop
+from fwmr_drake.viz.meshcat import (FRAME_RATE, PlanarRobotView, add_multibody_visualizer,
+                                    frame_camera, play_run)
 
 
 def simulate_with_meshcat(config: SimulationConfig, meshcat: Meshcat,
-                          realtime_rate: float = 0.0, frame_rate: float = FRAME_RATE,
-                          live: bool = True) -> Result:
-    """Simulate ``config`` while drawing it on ``meshcat``, record the run at
-    ``frame_rate`` and publish the recording, so that a browser can replay it.
+                          realtime_rate: float = 0.0, live: bool = True) -> Result:
+    """Simulate ``config`` and draw it on ``meshcat``, recording every frame, then
+    publish the recording, so that a browser can replay it.
 
     Args:
         config: the run's configuration.
         meshcat: the Meshcat to draw on; its scene and recording are replaced.
-        realtime_rate: the Simulator's target real-time rate; 0 runs as fast as it can.
-        frame_rate: recording and visualizer rate [frames/s].
-        live: send every frame to connected browsers while simulating; ``False`` only
-            records, which is cheaper when nobody watches.
+        realtime_rate: show the run at this multiple of real time (the multibody
+            simulation runs at that rate, a planar run is played back at it); 0 draws
+            as fast as it can.
+        live: send every frame to connected browsers too; ``False`` only records,
+            which is cheaper when nobody watches.
     """
     meshcat.Delete()
     meshcat.DeleteRecording()
-    frame_camera(meshcat, config)
-    meshcat.StartRecording(frame_rate, set_visualizations_while_recording=live)
-    result = simulate(config, visualize=partial(add_meshcat, config=config,
-                                                meshcat=meshcat, frame_rate=frame_rate),
-                      realtime_rate=realtime_rate)
+    frame_camera(meshcat, config.trajectory, config.duration, initial_state(config)[0][:2])
+    meshcat.StartRecording(FRAME_RATE, set_visualizations_while_recording=live)
+
+    def visualize(builder, ports):
+        if ports.scene_graph is not None:
+            add_multibody_visualizer(builder, ports, meshcat)
+
+    loop = build_closed_loop(config, visualize=visualize)
+    if loop.plant.scene_graph is not None:
+        result = run_closed_loop(loop, realtime_rate)
+        play_run(meshcat, result)
+    else:
+        result = run_closed_loop(loop)
+        play_run(meshcat, result, PlanarRobotView(meshcat, config.robot.wheel_radius),
+                 realtime_rate)
     meshcat.StopRecording()
     meshcat.PublishRecording()
     return result

@@ -67,7 +67,7 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--meshcat", action="store_true",
                         help="open a live Meshcat, print its URL and play the run in it")
     parser.add_argument("--realtime", action="store_true",
-                        help="simulate at real-time rate (to watch it live)")
+                        help="with --meshcat, play the run at real-time rate")
     parser.add_argument("--html", type=Path, metavar="PATH",
                         help="where to write the standalone animation "
                              "(default <out>/animation.html)")
@@ -115,7 +115,7 @@ def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
     """Simulate ``config``, drawing it on ``meshcat`` (live) if given, and recording it
     to the standalone HTML file ``html`` if given."""
     if meshcat is None and html is None:
-        return simulate(config, realtime_rate=realtime_rate)
+        return simulate(config)
     live = meshcat is not None
     meshcat = meshcat or offline_meshcat()
     result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live)

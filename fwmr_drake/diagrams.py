@@ -124,7 +124,7 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         config: the run's configuration.
         builder: a builder to add to; a new one by default.
         visualize: ``f(builder, plant_ports)``, called just before ``Build`` to add a
-            visualization (:func:`fwmr_drake.viz.meshcat.add_meshcat`).
+            visualization (:func:`fwmr_drake.viz.meshcat.add_multibody_visualizer`).
     """
     if config.plant not in PLANTS:
         raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {config.plant!r}")
@@ -216,18 +216,16 @@ class Result:
         return columns
 
 
-def simulate(config: SimulationConfig,
-             visualize: Callable[[DiagramBuilder, PlantPorts], object] | None = None,
-             realtime_rate: float = 0.0) -> Result:
+def simulate(config: SimulationConfig) -> Result:
     """Build the closed loop for ``config``, run it for ``config.duration`` and return the
-    :class:`Result`.
+    :class:`Result`."""
+    return run_closed_loop(build_closed_loop(config))
 
-    Args:
-        config: the run's configuration.
-        visualize: a visualization hook, as in :func:`build_closed_loop`.
-        realtime_rate: the Simulator's target real-time rate; 0 runs as fast as it can.
-    """
-    loop = build_closed_loop(config, visualize=visualize)
+
+def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0) -> Result:
+    """Simulate a built closed loop from its config's initial state to its duration, at
+    a target real-time rate (0: as fast as it can), and return the :class:`Result`."""
+    config = loop.config
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=INTEGRATION_SCHEME,

@@ -5,20 +5,16 @@ import colorsys
 import numpy as np
 import pytest
 from PIL import Image
-from pydrake.geometry import SceneGraph
 from pydrake.math import RotationMatrix
-from pydrake.systems.analysis import Simulator
-from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
 from fwmr_drake.cases import case_config
 from fwmr_drake.cli import main
 from fwmr_drake.diagrams import simulate
-from fwmr_drake.multibody import Hump
+from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.multibody.robot import WHEEL_PREFIXES
 from fwmr_drake.viz.browser import find_chromium, screenshot
-from fwmr_drake.viz.meshcat import TRAIL_PERIOD, add_planar_robot_geometry
+from fwmr_drake.viz.meshcat import TRAIL_PERIOD, PlanarRobotView, wheel_angles
 
 WHEEL_RADIUS = 0.05
 
@@ -29,51 +25,43 @@ def meshcat():
 
 
 @pytest.fixture(scope="module")
-def robot_geometry():
-    """The planar robot's geometry after 2 s at a fixed pose and fixed wheel speeds."""
-    eta = np.array([1.0, -2.0, 0.7])
-    wheel_speed = np.array([0.1, 0.2, 0.3, 0.4])
-    builder = DiagramBuilder()
-    scene_graph = builder.AddSystem(SceneGraph())
-    state = builder.AddSystem(ConstantVectorSource(np.concatenate([eta, np.zeros(3)])))
-    speed = builder.AddSystem(ConstantVectorSource(wheel_speed))
-    plant = add_planar_robot_geometry(builder, state.get_output_port(),
-                                      speed.get_output_port(), scene_graph, WHEEL_RADIUS)
-    diagram = builder.Build()
-    simulator = Simulator(diagram)
-    simulator.AdvanceTo(2.0)
-    query = scene_graph.get_query_output_port().Eval(
-        scene_graph.GetMyContextFromRoot(simulator.get_context()))
-    return plant, scene_graph, query, eta, 2.0 * wheel_speed
+def robot_view(meshcat):
+    return PlanarRobotView(meshcat, WHEEL_RADIUS)
 
 
-def _pose(plant, query, body_name):
-    return query.GetPoseInWorld(plant.GetBodyFrameIdOrThrow(
-        plant.GetBodyByName(body_name).index()))
+def _pose(view, body_name):
+    query = view.scene_graph.get_query_output_port().Eval(
+        view.scene_graph.GetMyContextFromRoot(view.context))
+    return query.GetPoseInWorld(view.plant.GetBodyFrameIdOrThrow(
+        view.plant.GetBodyByName(body_name).index()))
 
 
-def test_chassis_follows_the_planar_pose_at_axle_height(robot_geometry):
-    plant, _, query, eta, _ = robot_geometry
-    pose = _pose(plant, query, "chassis")
-    np.testing.assert_allclose(pose.translation(), [eta[0], eta[1], WHEEL_RADIUS],
+def test_the_robot_view_poses_chassis_and_each_wheel(robot_view):
+    eta, angles = np.array([1.0, -2.0, 0.7]), np.array([0.2, 0.4, 0.6, 0.8])
+    robot_view.publish(0.0, eta, angles)
+    chassis = _pose(robot_view, "chassis")
+    np.testing.assert_allclose(chassis.translation(), [eta[0], eta[1], WHEEL_RADIUS],
                                atol=1e-12)
-    np.testing.assert_allclose(pose.rotation().matrix(),
+    np.testing.assert_allclose(chassis.rotation().matrix(),
                                RotationMatrix.MakeZRotation(eta[2]).matrix(), atol=1e-12)
-
-
-def test_each_wheel_turns_by_the_integral_of_its_own_speed(robot_geometry):
-    plant, _, query, _, angles = robot_geometry
-    chassis = _pose(plant, query, "chassis")
     for wheel, angle in zip(WHEEL_PREFIXES, angles):
-        relative = chassis.inverse() @ _pose(plant, query, f"{wheel}_wheel")
+        relative = chassis.inverse() @ _pose(robot_view, f"{wheel}_wheel")
         axis_angle = relative.rotation().ToAngleAxis()
         assert axis_angle.angle() == pytest.approx(angle, abs=1e-9), wheel
         assert abs(axis_angle.axis()[1]) == pytest.approx(1.0, abs=1e-9), wheel
 
 
-def chassis_rgb(plant, scene_graph) -> np.ndarray:
+def test_wheel_angles_integrate_the_wheel_speeds():
+    params = RobotParameters()
+    t = np.linspace(0.0, 2.0, 201)
+    nu = np.outer(1.0 + t, [0.3, -0.1, 0.2])        # linear in t: trapezoids are exact
+    expected = np.outer(t + 0.5 * t**2, MecanumDynamics(params).wheel_speeds([0.3, -0.1, 0.2]))
+    np.testing.assert_allclose(wheel_angles(t, nu, params), expected, atol=1e-12)
+
+
+def chassis_rgb(view) -> np.ndarray:
     """The chassis body's diffuse colour, as the SDFormat model gives it."""
-    inspector = scene_graph.model_inspector()
+    plant, inspector = view.plant, view.scene_graph.model_inspector()
     (body,) = [g for g in plant.GetVisualGeometriesForBody(plant.GetBodyByName("chassis"))
                if inspector.GetName(g).endswith("::body")]
     return inspector.GetIllustrationProperties(body).GetProperty("phong", "diffuse").rgba[:3]
@@ -88,16 +76,17 @@ def test_a_run_draws_reference_goal_trail_and_keeps_the_results(meshcat):
     segments = round(config.duration / TRAIL_PERIOD)
     assert meshcat.HasPath(f"/drake/paths/trail/{segments - 1:05d}")
     assert not meshcat.HasPath(f"/drake/paths/trail/{segments:05d}")
-    # Frames fall on control samples, so drawing leaves the integration unchanged.
-    np.testing.assert_allclose(result.eta, simulate(config).eta, rtol=0, atol=1e-12)
+    # Drawn after the run, so the run is exactly the one without Meshcat.
+    np.testing.assert_array_equal(result.eta, simulate(config).eta)
 
 
-def test_multibody_run_draws_terrain_hump_and_robot(meshcat):
-    config = case_config("case2", plant="multibody", duration=0.1, hump=Hump(x=1.0))
-    simulate_with_meshcat(config, meshcat, live=False)
+def test_multibody_run_draws_terrain_hump_and_robot_and_keeps_the_results(meshcat):
+    config = case_config("case3", duration=0.2)
+    result = simulate_with_meshcat(config, meshcat, live=False)
     for path in ("visualizer/ground", "visualizer/hump_visual",
-                 "visualizer/mecanum_robot/chassis", "paths/reference_path"):
+                 "visualizer/mecanum_robot/chassis", "paths/reference_path", "paths/trail"):
         assert meshcat.HasPath(f"/drake/{path}"), path
+    np.testing.assert_array_equal(result.eta, simulate(config).eta)
 
 
 def _pixels_of_hue(png, rgb, hue_tolerance=0.035):
@@ -110,11 +99,10 @@ def _pixels_of_hue(png, rgb, hue_tolerance=0.035):
 
 
 @pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed")
-def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_geometry, tmp_path):
+def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_view, tmp_path):
     """The exported HTML, opened offline in headless Chromium, draws a scene with the
     robot's chassis colour in it; with the robot hidden, that colour is gone."""
-    plant, scene_graph = robot_geometry[:2]
-    rgb = chassis_rgb(plant, scene_graph)
+    rgb = chassis_rgb(robot_view)
     config = case_config("case1", initial_error=(0.8, -0.5, 0.6), duration=2.0)
     simulate_with_meshcat(config, meshcat, live=False)
     size = write_html(meshcat, tmp_path / "run.html")

@@ -3,112 +3,133 @@
 How the planar robot is drawn. The planar ``MecanumPlant`` has no geometry, so a
 visualization-only MultibodyPlant loads the project's one robot description,
 ``package://fwmr_drake/mecanum_robot.sdf`` (the multibody robot's own model), with a
-``PlanarJoint`` between the world and the chassis; ``MultibodyPositionToGeometryPose``
-turns its positions into the geometry poses SceneGraph draws. This way was chosen over
-a geometry LeafSystem that outputs a ``FramePoseVector`` because it keeps one source of
-robot geometry, with no second set of shapes, colours and wheel poses to keep in step
-with the SDFormat file, and because the wheel spin joints come for free. The plant is
-never simulated: only its kinematics are used. Its positions come from two Drake
-primitives: the plant's pose (x, y, theta) and the wheel spin angles, which an
-``Integrator`` obtains from the plant's ``wheel_speed`` output (the roller joints stay
-at zero). The integrator adds four states to the diagram; the plant's own are untouched.
+``PlanarJoint`` between the world and the chassis. This was chosen over a geometry
+LeafSystem that outputs a ``FramePoseVector`` because it keeps one source of robot
+geometry, with no second set of shapes, colours and wheel poses to keep in step with
+the SDFormat file, and the wheel spin joints come with it. The plant is never
+simulated; only its kinematics are used.
 
-The multibody robot already lives in a SceneGraph, together with the ground and the
-hump, so :func:`add_meshcat` draws that scene graph directly.
+The planar robot is drawn after the run, from the logged pose and the wheel angles
+integrated from the logged wheel speeds (:func:`wheel_angles`), rather than by a
+visualizer inside the closed loop. A visualizer's publish events split the fixed RK3
+steps of the planar simulation into steps that differ in round-off, and near the
+origin the non-Lipschitz finite-time law amplifies such differences: in Case 1 the
+total variation of tau_bar, which the chatter dominates once settled, moved by 10%.
+Drawn afterwards, a run's results do not depend on whether it was drawn. Playback can
+still be paced at real time for a live viewer.
 
-Around the robot, a :class:`PathDrawer` draws the reference path (a line), the goal pose
-and the moving reference pose (robot footprints) and the travelled path (a trail of
-short segments, each revealed at its time in a recording).
+The multibody robot already lives in a SceneGraph with the ground and the hump, and its
+full 3D motion (pitch over the hump, wheel and roller angles) is only in the
+simulation, so :func:`add_multibody_visualizer` draws that scene graph from inside the
+loop. The plant is discrete, with no continuous state, so publish events change nothing.
+
+Around the robot, :func:`play_run` draws the reference path (a line), the goal pose and
+the moving reference pose (robot footprints) and the travelled path (a trail of short
+segments, each revealed at its own time in the recording).
 """
 
 from __future__ import annotations
 
+import time
 from typing import TYPE_CHECKING
 
 import numpy as np
-from pydrake.geometry import (Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba,
-                              SceneGraph)
+from pydrake.geometry import Meshcat, MeshcatVisualizer, MeshcatVisualizerParams, Rgba
 from pydrake.math import RigidTransform, RotationMatrix
-from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
-from pydrake.systems.framework import DiagramBuilder, LeafSystem
-from pydrake.systems.primitives import Integrator, MatrixGain, Multiplexer
-from pydrake.systems.rendering import MultibodyPositionToGeometryPose
+from pydrake.systems.framework import DiagramBuilder
 
+from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.multibody.robot import ROBOT_URL, WHEEL_PREFIXES, make_parser
 from fwmr_drake.trajectories import Trajectory
 from fwmr_drake.validation import require_positive
 
 if TYPE_CHECKING:
-    from fwmr_drake.cases import SimulationConfig
-    from fwmr_drake.diagrams import PlantPorts
+    from fwmr_drake.diagrams import PlantPorts, Result
 
-# Frame and trail times are multiples of the default 0.01 s control period, so the
-# visualizer's publish events fall on the simulator's step boundaries and leave its
-# fixed steps, hence the results, unchanged (to round-off).
-FRAME_RATE = 25.0          # [frames/s] of the visualizer and of recordings
-TRAIL_PERIOD = 0.1         # [s] between trail points
-PATHS_PREFIX = "paths"     # the PathDrawer's Meshcat path (the robot is under "visualizer")
-LINE_HEIGHT = 0.003        # [m] above the ground, so lines are not hidden by it
+FRAME_RATE = 25.0          # [frames/s] of the visualizers and of recordings
+TRAIL_PERIOD = 0.2         # [s] between trail points
+PATHS_PREFIX = "paths"     # Meshcat path of the paths (the robot is under "visualizer")
+LINE_HEIGHT = 0.003        # [m] above the ground, so that the ground does not hide lines
 REFERENCE_SAMPLES = 500
 REFERENCE_COLOR = Rgba(0.15, 0.35, 0.9, 1.0)
 TRAIL_COLOR = Rgba(0.85, 0.1, 0.45, 1.0)
 GOAL_COLOR = Rgba(0.1, 0.65, 0.2, 1.0)
 
 
-def add_planar_robot_geometry(builder: DiagramBuilder, state_port, wheel_speed_port,
-                              scene_graph: SceneGraph, wheel_radius: float) -> MultibodyPlant:
-    """Draw a planar plant's robot in ``scene_graph``, from the SDFormat robot model.
+class PlanarRobotView:
+    """The robot drawn on Meshcat at a planar pose, from the SDFormat robot model.
+
+    A diagram of its own holds the visualization-only MultibodyPlant (chassis on a
+    ``PlanarJoint`` at axle height, roller joints at zero), its SceneGraph and a
+    MeshcatVisualizer; :meth:`publish` poses the plant and publishes one frame.
 
     Args:
-        builder: the DiagramBuilder that holds the plant's ports and ``scene_graph``.
-        state_port: output port of ``(x, y, theta, u, v, omega)``.
-        wheel_speed_port: output port of the four wheel speeds rho' [rad/s], in the
-            order of ``WHEEL_PREFIXES``; their integral turns the wheels.
-        scene_graph: the SceneGraph to register the robot's geometry in.
+        meshcat: the Meshcat to draw on.
         wheel_radius: height of the chassis frame (the axle line) above the ground [m].
-
-    Returns:
-        the visualization-only MultibodyPlant (finalized, not part of the diagram; keep
-        it alive as long as the diagram).
     """
-    plant = MultibodyPlant(time_step=0.0)
-    plant.set_name("robot_geometry")
-    plant.RegisterAsSourceForSceneGraph(scene_graph)
-    (robot,) = make_parser(plant).AddModels(url=ROBOT_URL)
-    axle_plane = plant.AddFrame(FixedOffsetFrame(
-        "axle_plane", plant.world_frame(), RigidTransform([0.0, 0.0, wheel_radius])))
-    planar = plant.AddJoint(PlanarJoint(
-        "planar", axle_plane, plant.GetBodyByName("chassis", robot).body_frame()))
-    plant.Finalize()
 
-    # q = S [state; wheel angles]: the pose goes to the planar joint, the angles to the
-    # spin joints; the roller joints stay at zero.
-    selection = np.zeros((plant.num_positions(), 6 + len(WHEEL_PREFIXES)))
-    for i in range(3):
-        selection[planar.position_start() + i, i] = 1.0
-    for i, wheel in enumerate(WHEEL_PREFIXES):
-        selection[plant.GetJointByName(f"{wheel}_spin", robot).position_start(), 6 + i] = 1.0
+    def __init__(self, meshcat: Meshcat, wheel_radius: float):
+        builder = DiagramBuilder()
+        plant, scene_graph = AddMultibodyPlantSceneGraph(builder, time_step=0.0)
+        (robot,) = make_parser(plant).AddModels(url=ROBOT_URL)
+        axle_plane = plant.AddFrame(FixedOffsetFrame(
+            "axle_plane", plant.world_frame(),
+            RigidTransform([0.0, 0.0, require_positive("wheel_radius", wheel_radius)])))
+        planar = plant.AddJoint(PlanarJoint(
+            "planar", axle_plane, plant.GetBodyByName("chassis", robot).body_frame()))
+        plant.Finalize()
+        MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat,
+                                       MeshcatVisualizerParams(publish_period=1.0 / FRAME_RATE))
+        self.plant = plant
+        self.scene_graph = scene_graph
+        self.diagram = builder.Build()
+        self.context = self.diagram.CreateDefaultContext()
+        self._plant_context = plant.GetMyMutableContextFromRoot(self.context)
+        self._pose = slice(planar.position_start(), planar.position_start() + 3)
+        self._spin = [plant.GetJointByName(f"{wheel}_spin", robot).position_start()
+                      for wheel in WHEEL_PREFIXES]
 
-    wheel_angles = builder.AddNamedSystem("wheel_angles", Integrator(len(WHEEL_PREFIXES)))
-    mux = builder.AddNamedSystem("robot_pose_mux", Multiplexer([6, len(WHEEL_PREFIXES)]))
-    positions = builder.AddNamedSystem("robot_positions", MatrixGain(selection))
-    to_pose = builder.AddNamedSystem("robot_geometry_pose",
-                                     MultibodyPositionToGeometryPose(plant))
-    builder.Connect(wheel_speed_port, wheel_angles.get_input_port())
-    builder.Connect(state_port, mux.get_input_port(0))
-    builder.Connect(wheel_angles.get_output_port(), mux.get_input_port(1))
-    builder.Connect(mux.get_output_port(), positions.get_input_port())
-    builder.Connect(positions.get_output_port(), to_pose.get_input_port())
-    builder.Connect(to_pose.get_output_port(),
-                    scene_graph.get_source_pose_port(plant.get_source_id()))
-    return plant
+    def publish(self, t: float, eta, wheel_angle) -> None:
+        """Draw the robot at pose ``eta`` = (x, y, theta) with spin angles
+        ``wheel_angle`` (4, order of ``WHEEL_PREFIXES``), as the frame at time ``t``."""
+        q = np.zeros(self.plant.num_positions())
+        q[self._pose] = eta
+        q[self._spin] = wheel_angle
+        self.plant.SetPositions(self._plant_context, q)
+        self.context.SetTime(t)
+        self.diagram.ForcedPublish(self.context)
 
 
-def footprint(half_length: float, half_width: float) -> np.ndarray:
+def wheel_angles(t, nu, params: RobotParameters) -> np.ndarray:
+    """The wheel spin angles rho(t) = integral of J+ nu, from rho(0) = 0, by the
+    trapezoidal rule over the samples ``t`` (N,) of the body velocity ``nu`` (N, 3);
+    returns (N, 4)."""
+    speed = MecanumDynamics(params).wheel_speeds(nu)
+    steps = 0.5 * np.diff(t)[:, None] * (speed[1:] + speed[:-1])
+    return np.vstack([np.zeros((1, speed.shape[1])), np.cumsum(steps, axis=0)])
+
+
+def add_multibody_visualizer(builder: DiagramBuilder, ports: "PlantPorts",
+                             meshcat: Meshcat) -> MeshcatVisualizer:
+    """Draw a plant's own SceneGraph (the multibody robot, the ground and the hump) on
+    ``meshcat`` from inside the closed loop: a ``visualize`` hook of
+    :func:`fwmr_drake.diagrams.simulate`."""
+    if ports.scene_graph is None:
+        raise ValueError("the plant has no geometry of its own; draw a planar run "
+                         "with play_run and a PlanarRobotView")
+    return MeshcatVisualizer.AddToBuilder(
+        builder, ports.scene_graph, meshcat,
+        MeshcatVisualizerParams(publish_period=1.0 / FRAME_RATE))
+
+
+def footprint(params: RobotParameters) -> np.ndarray:
     """The robot's outline with a heading tick, in the body frame: 3 x 7 vertices at
-    ``LINE_HEIGHT``, as a closed rectangle followed by a line from the centre forward."""
-    a, b = half_length, half_width
+    ``LINE_HEIGHT``, a closed rectangle around the wheels and a line from the centre
+    forward."""
+    a = params.half_wheelbase + params.wheel_radius
+    b = params.half_track + params.wheel_radius
     xy = np.array([[a, b], [-a, b], [-a, -b], [a, -b], [a, b], [a, 0.0], [0.0, 0.0]])
     return np.vstack([xy.T, np.full(len(xy), LINE_HEIGHT)])
 
@@ -118,123 +139,79 @@ def planar_pose(eta) -> RigidTransform:
     return RigidTransform(RotationMatrix.MakeZRotation(eta[2]), [eta[0], eta[1], 0.0])
 
 
-class PathDrawer(LeafSystem):
-    """Draws the reference path, the goal and reference poses and the travelled path.
+def draw_plan(meshcat: Meshcat, trajectory: Trajectory, duration: float,
+              params: RobotParameters) -> None:
+    """Draw the reference path eta_d([0, duration]) as a line and the goal pose
+    eta_d(duration) as a footprint, replacing whatever ``PATHS_PREFIX`` held."""
+    meshcat.Delete(PATHS_PREFIX)
+    eta_d = trajectory.evaluate(np.linspace(0.0, duration, REFERENCE_SAMPLES))[0]
+    path = np.vstack([eta_d[:, :2].T, np.full(len(eta_d), LINE_HEIGHT)])
+    meshcat.SetLine(f"{PATHS_PREFIX}/reference_path", path, 2.0, REFERENCE_COLOR)
+    meshcat.SetLine(f"{PATHS_PREFIX}/goal", footprint(params), 3.0, GOAL_COLOR)
+    meshcat.SetTransform(f"{PATHS_PREFIX}/goal", planar_pose(eta_d[-1]))
 
-    .. pydrake_system::
 
-        name: PathDrawer
-        input_ports:
-        - state
+def play_run(meshcat: Meshcat, result: "Result", robot: PlanarRobotView | None = None,
+             realtime_rate: float = 0.0) -> int:
+    """Play a finished run on ``meshcat`` frame by frame at ``FRAME_RATE``.
 
-    ``state`` is the planar ``(x, y, theta, u, v, omega)``. At initialization the
-    drawer clears its Meshcat path ``PATHS_PREFIX`` and draws the reference path
-    eta_d([0, duration]) as a line and the goal pose eta_d(duration) as a footprint.
-    Every ``1 / frame_rate`` s it moves a second footprint to eta_d(t); every
-    ``trail_period`` s it adds a trail segment from the previous position to the
-    present one. Each trail segment is hidden at time 0 and shown at its own time in
-    the recording, if Meshcat is recording, so a replay draws the trail as it goes.
+    It draws the plan (:func:`draw_plan`), moves a reference footprint along eta_d(t),
+    lays the trail every ``TRAIL_PERIOD`` (each segment hidden at time 0 and shown at
+    its own time, so a recording draws the trail as it goes) and, given a
+    :class:`PlanarRobotView`, poses the robot from the logged pose and wheel angles.
+    If Meshcat is recording, every frame goes into the recording at its run time.
 
     Args:
         meshcat: the Meshcat to draw on.
-        trajectory: the reference eta_d(t).
-        duration: the end of the run [s], where the goal pose is taken.
-        robot_size: (half length, half width) of the footprint [m].
-        frame_rate: rate of the reference pose's updates [1/s].
-        trail_period: time between trail points [s].
+        result: the run.
+        robot: the planar robot's view, or ``None`` when the robot is drawn elsewhere
+            (the multibody robot, from inside the loop).
+        realtime_rate: pace the frames at this multiple of real time; 0 sends them as
+            fast as possible.
+
+    Returns:
+        the number of frames.
     """
-
-    def __init__(self, meshcat: Meshcat, trajectory: Trajectory, duration: float,
-                 robot_size: tuple[float, float], frame_rate: float = FRAME_RATE,
-                 trail_period: float = TRAIL_PERIOD):
-        super().__init__()
-        self.meshcat = meshcat
-        self.trajectory = trajectory
-        self.duration = require_positive("duration", duration)
-        self.outline = footprint(*robot_size)
-        self.state_input = self.DeclareVectorInputPort("state", 6)
-        self.DeclareInitializationPublishEvent(self._draw_static)
-        self.DeclarePeriodicPublishEvent(1.0 / require_positive("frame_rate", frame_rate),
-                                         0.0, self._move_reference)
-        self.DeclarePeriodicPublishEvent(require_positive("trail_period", trail_period),
-                                         0.0, self._extend_trail)
-        self._trail_end = None
-        self._trail_count = 0
-
-    def _draw_static(self, context):
-        meshcat = self.meshcat
-        meshcat.Delete(PATHS_PREFIX)
-        eta_d = self.trajectory.evaluate(np.linspace(0.0, self.duration,
-                                                     REFERENCE_SAMPLES))[0]
-        path = np.vstack([eta_d[:, :2].T, np.full(len(eta_d), LINE_HEIGHT)])
-        meshcat.SetLine(f"{PATHS_PREFIX}/reference_path", path, 2.0, REFERENCE_COLOR)
-        meshcat.SetLine(f"{PATHS_PREFIX}/goal", self.outline, 3.0, GOAL_COLOR)
-        meshcat.SetTransform(f"{PATHS_PREFIX}/goal", planar_pose(eta_d[-1]))
-        meshcat.SetLine(f"{PATHS_PREFIX}/reference_pose", self.outline, 2.0, REFERENCE_COLOR)
-        self._trail_end = None
-        self._trail_count = 0
-
-    def _move_reference(self, context):
-        t = context.get_time()
-        eta_d = self.trajectory.evaluate(t)[0]
-        self.meshcat.SetTransform(f"{PATHS_PREFIX}/reference_pose", planar_pose(eta_d),
-                                  time_in_recording=t)
-
-    def _extend_trail(self, context):
-        t = context.get_time()
-        point = np.array([*self.state_input.Eval(context)[:2], LINE_HEIGHT])
-        if self._trail_end is not None:
-            path = f"{PATHS_PREFIX}/trail/{self._trail_count:05d}"
-            self.meshcat.SetLine(path, np.column_stack([self._trail_end, point]), 2.0,
-                                 TRAIL_COLOR)
-            self.meshcat.SetProperty(path, "visible", False, time_in_recording=0.0)
-            self.meshcat.SetProperty(path, "visible", True, time_in_recording=t)
-            self._trail_count += 1
-        self._trail_end = point
+    config = result.config
+    draw_plan(meshcat, config.trajectory, config.duration, config.robot)
+    meshcat.SetLine(f"{PATHS_PREFIX}/reference_pose", footprint(config.robot), 2.0,
+                    REFERENCE_COLOR)
+    times = np.arange(0.0, config.duration + 0.5 / FRAME_RATE, 1.0 / FRAME_RATE)
+    eta = np.column_stack([np.interp(times, result.t, column) for column in result.eta.T])
+    angles = wheel_angles(result.t, result.nu, config.robot)
+    angles = np.column_stack([np.interp(times, result.t, column) for column in angles.T])
+    eta_d = config.trajectory.evaluate(times)[0]
+    trail_stride = max(1, round(TRAIL_PERIOD * FRAME_RATE))
+    start = time.perf_counter()
+    for k, t in enumerate(times):
+        if realtime_rate > 0.0:
+            time.sleep(max(0.0, start + t / realtime_rate - time.perf_counter()))
+        if robot is not None:
+            robot.publish(t, eta[k], angles[k])
+        meshcat.SetTransform(f"{PATHS_PREFIX}/reference_pose", planar_pose(eta_d[k]),
+                             time_in_recording=t)
+        if k > 0 and k % trail_stride == 0:
+            path = f"{PATHS_PREFIX}/trail/{k // trail_stride - 1:05d}"
+            points = eta[k - trail_stride:k + 1:trail_stride, :2].T
+            meshcat.SetLine(path, np.vstack([points, np.full(2, LINE_HEIGHT)]), 2.0,
+                            TRAIL_COLOR)
+            meshcat.SetProperty(path, "visible", False, time_in_recording=0.0)
+            meshcat.SetProperty(path, "visible", True, time_in_recording=t)
+    return len(times)
 
 
-def add_meshcat(builder: DiagramBuilder, ports: "PlantPorts", config: "SimulationConfig",
-                meshcat: Meshcat, frame_rate: float = FRAME_RATE) -> MeshcatVisualizer:
-    """Add the robot's geometry (planar plants), a MeshcatVisualizer and a
-    :class:`PathDrawer` to a closed loop under construction.
-
-    This is the ``visualize`` hook of :func:`fwmr_drake.diagrams.simulate`.
-
-    Args:
-        builder: the closed loop's DiagramBuilder, before ``Build``.
-        ports: the plant's ports; ``ports.scene_graph`` is the plant's own SceneGraph
-            (multibody), or ``None`` for a plant without geometry (planar).
-        config: the run's configuration (reference, duration, robot size).
-        meshcat: the Meshcat to draw on.
-        frame_rate: publish rate of the visualizer [1/s].
-    """
-    scene_graph = ports.scene_graph
-    if scene_graph is None:
-        scene_graph = builder.AddNamedSystem("scene_graph", SceneGraph())
-        add_planar_robot_geometry(builder, ports.state, ports.wheel_speed, scene_graph,
-                                  config.robot.wheel_radius)
-    visualizer = MeshcatVisualizer.AddToBuilder(
-        builder, scene_graph, meshcat,
-        MeshcatVisualizerParams(publish_period=1.0 / frame_rate))
-    robot = config.robot
-    size = (robot.half_wheelbase + robot.wheel_radius, robot.half_track + robot.wheel_radius)
-    drawer = builder.AddNamedSystem("path_drawer", PathDrawer(
-        meshcat, config.trajectory, config.duration, size, frame_rate))
-    builder.Connect(ports.state, drawer.state_input)
-    return visualizer
-
-
-def frame_camera(meshcat: Meshcat, config: "SimulationConfig") -> None:
-    """Aim Meshcat's camera at the run: the reference path and the start, from the
-    south (-y) and above, far enough to see all of it.
+def frame_camera(meshcat: Meshcat, trajectory: Trajectory, duration: float,
+                 start_xy) -> None:
+    """Aim Meshcat's camera at a run: the reference path and the start ``start_xy``,
+    from the south (-y) and above, far enough to see all of it.
 
     It also hides Meshcat's gradient background, which renders as large grey slabs
     from a camera this far out (seen in headless Chromium); the grid stays.
     """
-    eta_d = config.trajectory.evaluate(np.linspace(0.0, config.duration, 100))[0][:, :2]
-    points = np.vstack([eta_d, eta_d[0] + np.array(config.initial_error[:2])])
+    eta_d = trajectory.evaluate(np.linspace(0.0, duration, 100))[0][:, :2]
+    points = np.vstack([eta_d, start_xy])
     low, high = points.min(axis=0), points.max(axis=0)
     centre = np.array([*(0.5 * (low + high)), 0.0])
     extent = max(float(np.max(high - low)), 1.0)
-    meshcat.SetCameraPose(centre + extent * np.array([0.0, -0.4, 0.45]), centre)
+    meshcat.SetCameraPose(centre + extent * np.array([0.0, -0.55, 0.6]), centre)
     meshcat.SetProperty("/Background", "visible", False)
