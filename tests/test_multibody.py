@@ -156,7 +156,7 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     assert nu[-1, 1] < -0.2                       # a large sideways velocity develops
     error_with = np.sqrt(np.mean(np.sum((nu - with_term) ** 2, axis=1)))
     error_without = np.sqrt(np.mean(np.sum((nu - without_term) ** 2, axis=1)))
-    assert error_with < 0.1 * error_without
+    assert error_with < 0.02 * error_without      # measured: 4e-4 against 0.12
 
 
 @pytest.mark.parametrize("case", ["case1", "case2"])
