@@ -32,13 +32,17 @@ from fwmr_drake.systems.motor import DcMotorStage
 from fwmr_drake.systems.plant import MecanumPlant
 from fwmr_drake.systems.reference import TrajectorySource
 
-# Fixed-step RK3 at the control period: between samples the torque is held and the
-# plant is smooth, so one third-order step per period keeps the integration error
-# (measured: < 1e-9 in e against an error-controlled run at 1e-12) far below the 1e-6
-# settling band, at three derivative evaluations per period. Continuous control
-# (period 0) takes 1 ms steps.
+# Sampled control: fixed-step RK3 at the control period. Between samples the torque is
+# held and the plant is smooth, so one third-order step per period costs three
+# derivative evaluations; against error-controlled RK5 at 1e-13 the error in e stays
+# below 1e-6 (measured 1e-7 to 9e-7 in the transient where |e| ~ 1, far less once
+# settled).
+# Continuous control (period 0): error-controlled RK3. The law is not Lipschitz at the
+# origin (its slope grows like |e|^(alpha - 1)), so any fixed step eventually goes
+# unstable near it (measured: bursts to 1e-5 at 0.25 ms); accuracy 1e-8 resolves z2 to
+# 1e-8 in Cases 1 and 2.
 INTEGRATION_SCHEME = "runge_kutta3"
-CONTINUOUS_CONTROL_STEP = 1e-3
+CONTINUOUS_CONTROL_ACCURACY = 1e-8
 
 
 @dataclass
@@ -229,8 +233,9 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0) -> Result:
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=INTEGRATION_SCHEME,
-        max_step_size=config.period or CONTINUOUS_CONTROL_STEP,
-        use_error_control=False, target_realtime_rate=realtime_rate), simulator)
+        max_step_size=config.period or DEFAULT_PERIOD,
+        accuracy=CONTINUOUS_CONTROL_ACCURACY, use_error_control=config.period == 0.0,
+        target_realtime_rate=realtime_rate), simulator)
     context = simulator.get_mutable_context()
     loop.plant.set_initial_state(context, *initial_state(config))
     start = time.perf_counter()
