@@ -89,19 +89,28 @@ def test_multibody_run_draws_terrain_hump_and_robot_and_keeps_the_results(meshca
     np.testing.assert_array_equal(result.eta, simulate(config).eta)
 
 
-def _pixels_of_hue(png, rgb, hue_tolerance=0.035):
-    """Count saturated, not dark pixels whose hue is within ``hue_tolerance`` of rgb's."""
+def _mask_of_hue(png, rgb, hue_tolerance=0.035):
+    """The saturated, not dark pixels whose hue is within ``hue_tolerance`` of rgb's."""
     hsv = np.asarray(Image.open(png).convert("RGB").convert("HSV"), dtype=float) / 255.0
     hue = colorsys.rgb_to_hsv(*rgb)[0]
     distance = np.abs((hsv[..., 0] - hue + 0.5) % 1.0 - 0.5)
-    return int(np.count_nonzero((distance < hue_tolerance) & (hsv[..., 1] > 0.45)
-                                & (hsv[..., 2] > 0.25)))
+    return (distance < hue_tolerance) & (hsv[..., 1] > 0.45) & (hsv[..., 2] > 0.25)
+
+
+def _pixels_of_hue(png, rgb):
+    return int(np.count_nonzero(_mask_of_hue(png, rgb)))
+
+
+def _centre_of_hue(png, rgb):
+    rows, columns = np.nonzero(_mask_of_hue(png, rgb))
+    return np.array([columns.mean(), rows.mean()])
 
 
 @pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed")
 def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_view, tmp_path):
     """The exported HTML, opened offline in headless Chromium, draws a scene with the
-    robot's chassis colour in it; with the robot hidden, that colour is gone."""
+    robot's chassis colour in it, and plays: early in the recording the robot is
+    elsewhere. With the robot hidden, its colour is gone."""
     rgb = chassis_rgb(robot_view)
     config = case_config("case1", initial_error=(0.8, -0.5, 0.6), duration=2.0)
     simulate_with_meshcat(config, meshcat, live=False)
@@ -113,6 +122,9 @@ def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_view, tmp_path
     assert not_white > 0.02 * pixels.shape[0] * pixels.shape[1], "blank screenshot"
     robot_pixels = _pixels_of_hue(shown, rgb)
     assert robot_pixels > 500, f"only {robot_pixels} pixels of the chassis colour"
+    early = screenshot(tmp_path / "run.html", tmp_path / "early.png", virtual_time_ms=300)
+    moved = np.linalg.norm(_centre_of_hue(early, rgb) - _centre_of_hue(shown, rgb))
+    assert moved > 50, f"the robot moved {moved:.0f} pixels during the replay"
 
     meshcat.SetProperty("visualizer", "visible", False)
     write_html(meshcat, tmp_path / "hidden.html")
