@@ -22,5 +22,5 @@ def meshcat_display(meshcat: Meshcat, height: int = 480) -> HTML:
     """Meshcat's scene and published recording as a self-contained inline frame that
     plays without the server (the same HTML as ``write_html``)."""
     page = html.escape(meshcat.StaticHtml(), quote=True)
-    return HTML(f'<iframe srcdoc="{page}" style="width: 100%; height: {height}px; '
-                f'border: none"></iframe>')
+    return HTML(f'<div><iframe srcdoc="{page}" style="width: 100%; height: {height}px; '
+                f'border: none"></iframe></div>')
