@@ -5,8 +5,8 @@ Usage: ``python benchmarks/bench_multibody.py [--repeat N]``. Prints the best wa
 and real-time factor of each closed-loop run on the MultibodyPlant (Case 3 with both
 controllers, Cases 1 and 2), then the real-time factor of each discrete contact
 approximation driving the robot open loop (a wheel-speed servo, 5 s, flat ground) and
-how far its body velocity is from J rho'. Exits 1 if Case 3 runs below 10 times real
-time.
+how far its body velocity is from J rho', and the same for the explicit-roller wheel
+model. Exits 1 if Case 3 runs below 10 times real time.
 """
 
 from __future__ import annotations
@@ -25,17 +25,18 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
 from fwmr_drake.multibody import (CONTACT_APPROXIMATIONS, add_multibody_robot,
                                   advance_with_roller_reset)
+from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
 
 TARGET_REAL_TIME_FACTOR = 10.0   # Case 3
 OPEN_LOOP_DURATION = 5.0
 SERVO_GAIN = 0.05
 
 
-def open_loop(contact_approximation: str, nu_target) -> tuple[float, float]:
+def open_loop(add_robot, contact_approximation: str, nu_target) -> tuple[float, float]:
     """Real-time factor and relative |nu - J rho'| of a wheel-speed servo run."""
     params = RobotParameters()
     builder = DiagramBuilder()
-    robot = add_multibody_robot(builder, params, contact_approximation=contact_approximation)
+    robot = add_robot(builder, params, contact_approximation=contact_approximation)
     target = builder.AddSystem(ConstantVectorSource(
         SERVO_GAIN * wheel_jacobian_pinv(params) @ np.asarray(nu_target)))
     feedback = builder.AddSystem(Gain(-SERVO_GAIN, 4))
@@ -82,12 +83,15 @@ def main() -> int:
         print(f"  {case} alpha={alpha:<4g} {config.duration:4.0f} s simulated, wall "
               f"{wall:.2f} s, real-time factor {factor:5.1f}{verdict}")
     print(f"open loop, wheel-speed servo, {OPEN_LOOP_DURATION:g} s on flat ground:")
-    for approximation in CONTACT_APPROXIMATIONS:
+    models = [(f"carrier, {approximation}", add_multibody_robot, approximation)
+              for approximation in CONTACT_APPROXIMATIONS]
+    models.append(("8 explicit rollers, tamsi", add_explicit_roller_robot, "tamsi"))
+    for label, add_robot, approximation in models:
         for motion, nu_target in (("body x", (0.3, 0, 0)), ("body y", (0, 0.3, 0)),
                                   ("rotation", (0, 0, 1.0))):
-            factor, error = max(open_loop(approximation, nu_target)
+            factor, error = max(open_loop(add_robot, approximation, nu_target)
                                 for _ in range(args.repeat))
-            print(f"  {approximation:8s} {motion:9s} real-time factor {factor:5.1f}, "
+            print(f"  {label:26s} {motion:9s} real-time factor {factor:5.1f}, "
                   f"|nu - J rho'| / |J rho'| = {100 * error:.2f}%")
     return 1 if missed else 0
 

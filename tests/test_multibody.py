@@ -19,17 +19,17 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
 from fwmr_drake.multibody import Hump, add_multibody_robot, advance_with_roller_reset
+from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
 
 PARAMS = RobotParameters()
 SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
 
 
 def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump=None,
-           initial_pose=(0.0, 0.0, 0.0)):
+           initial_pose=(0.0, 0.0, 0.0), add_robot=add_multibody_robot):
     """Robot driven by constant torques, or by a wheel-speed servo toward ``servo_speeds``."""
     builder = DiagramBuilder()
-    robot = add_multibody_robot(builder, PARAMS, hump=hump,
-                                contact_approximation=contact_approximation)
+    robot = add_robot(builder, PARAMS, hump=hump, contact_approximation=contact_approximation)
     if servo_speeds is None:
         source = builder.AddSystem(ConstantVectorSource(np.asarray(torque_source)))
         builder.Connect(source.get_output_port(), robot.wheel_torque_input_port())
@@ -80,6 +80,23 @@ def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximat
     scale = np.array([1.0, 1.0, PARAMS.lever_arm])
     error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
     assert error < 0.02
+
+
+@pytest.mark.parametrize("motion, tolerance", [("body_x", 0.01), ("body_y", 0.05),
+                                               ("rotation", 0.03)])
+def test_explicit_roller_wheels_follow_the_kinematics_less_closely(motion, tolerance):
+    """The alternative model, 8 physical rollers per wheel: measured 0.1%, 2.4% and 1.1%
+    from J rho' (the roller-carrier model: 0.02%), and no reset needed."""
+    nu_target = np.array(MOTIONS[motion])
+    _, state, speed = _run(3.0, torque_source=None, add_robot=add_explicit_roller_robot,
+                           servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
+    steady = slice(len(state) // 2, None)
+    nu = state[steady, 3:].mean(axis=0)
+    kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
+    scale = np.array([1.0, 1.0, PARAMS.lever_arm])
+    assert abs(kinematic[np.argmax(np.abs(nu_target))]) > 0.9 * np.max(np.abs(nu_target))
+    error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
+    assert error < tolerance
 
 
 def test_roller_reset_is_what_keeps_sideways_motion_kinematic():

@@ -117,6 +117,9 @@ class MultibodyRobot:
         adapter: the :class:`MultibodyToPlanarAdapter`.
         params: the parameters the planar model shares with this robot.
         time_step: the plant's step [s].
+        roller_carrier: True for the roller-carrier wheels, whose roller joints
+            (``<wheel>_roller``) the simulation loop resets; False for a model without
+            such joints (:mod:`fwmr_drake.multibody.explicit_rollers`).
     """
 
     plant: object
@@ -125,13 +128,14 @@ class MultibodyRobot:
     adapter: MultibodyToPlanarAdapter
     params: RobotParameters
     time_step: float
+    roller_carrier: bool = True
 
     def __post_init__(self) -> None:
         self._rollers = [self.plant.GetJointByName(f"{w}_roller", self.model_instance)
-                         for w in WHEEL_PREFIXES]
+                         for w in WHEEL_PREFIXES] if self.roller_carrier else []
         self._spins = [self.plant.GetJointByName(f"{w}_spin", self.model_instance)
                        for w in WHEEL_PREFIXES]
-        self._roller_q = np.array([j.position_start() for j in self._rollers])
+        self._roller_q = np.array([j.position_start() for j in self._rollers], dtype=int)
 
     def wheel_torque_input_port(self):
         """The wheel spin actuators' torque input (4, N m, paper wheel order)."""
@@ -155,7 +159,8 @@ class MultibodyRobot:
         The chassis sits at axle height with every joint angle zero; the spin and roller
         rates are those of rolling without slip (``rolling_joint_rates``), so the run
         starts without a contact transient beyond settling into the ground by a fraction
-        of a millimetre.
+        of a millimetre. (Without roller-carrier joints, the explicit rollers start at
+        rest.)
         """
         eta = np.asarray(eta, dtype=float)
         nu = np.asarray(nu, dtype=float)
@@ -206,6 +211,24 @@ def add_multibody_robot(builder, params: RobotParameters | None = None,
         :func:`advance_with_roller_reset`.
     """
     params = params or RobotParameters()
+    plant, scene_graph = add_plant_and_terrain(builder, params, hump, time_step,
+                                               contact_approximation)
+    (robot,) = make_parser(plant).AddModels(url=ROBOT_URL)
+    for wheel in WHEEL_PREFIXES:
+        plant.GetJointByName(f"{wheel}_spin", robot).set_default_damping(
+            params.wheel_viscous_friction)
+    plant.Finalize()
+    _check_model_matches(plant, scene_graph, robot, params)
+    return finish_robot(builder, plant, scene_graph, robot, params, time_step)
+
+
+def add_plant_and_terrain(builder, params: RobotParameters, hump: Hump | None,
+                          time_step: float, contact_approximation: str):
+    """Validate the options, add the discrete MultibodyPlant and the ground (and hump).
+
+    Returns:
+        (plant, scene_graph), the plant not yet finalized.
+    """
     require_positive("time_step", time_step)
     if contact_approximation not in CONTACT_APPROXIMATIONS:
         raise ValueError(f"contact_approximation must be one of "
@@ -216,22 +239,22 @@ def add_multibody_robot(builder, params: RobotParameters | None = None,
         time_step=time_step, contact_model="point",
         discrete_contact_approximation=contact_approximation,
         sap_near_rigid_threshold=0.0), builder)
-    parser = make_parser(plant)
-    (robot,) = parser.AddModels(url=ROBOT_URL)
-    (ground,) = parser.AddModels(url=GROUND_URL)
+    (ground,) = make_parser(plant).AddModels(url=GROUND_URL)
     if hump is not None:
         ground_body = plant.GetBodyByName("ground", ground)
         (ground_geometry,) = plant.GetCollisionGeometriesForBody(ground_body)
         add_hump(plant, scene_graph, ground_geometry, hump)
-    for wheel in WHEEL_PREFIXES:
-        plant.GetJointByName(f"{wheel}_spin", robot).set_default_damping(
-            params.wheel_viscous_friction)
-    plant.Finalize()
-    _check_model_matches(plant, scene_graph, robot, params)
+    return plant, scene_graph
+
+
+def finish_robot(builder, plant, scene_graph, robot, params: RobotParameters,
+                 time_step: float, roller_carrier: bool = True) -> MultibodyRobot:
+    """Add the adapter to a finalized plant and return the :class:`MultibodyRobot`."""
     adapter = builder.AddSystem(MultibodyToPlanarAdapter(plant, robot))
     adapter.set_name("multibody_to_planar")
     builder.Connect(plant.get_state_output_port(), adapter.GetInputPort("multibody_state"))
-    return MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step)
+    return MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step,
+                          roller_carrier)
 
 
 def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) -> None:
@@ -241,8 +264,12 @@ def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) 
     after a step as read-only (``const`` in C++), and changing state from it would
     bypass the Simulator's bookkeeping. Here each ``AdvanceTo`` stops on a plant step
     boundary, before the discrete update scheduled there, so the update always starts
-    from a reset roller angle. The cost is one Python round trip per step.
+    from a reset roller angle. The cost is one Python round trip per step (measured:
+    none beyond the noise). A robot without roller-carrier joints just advances.
     """
+    if not robot.roller_carrier:
+        simulator.AdvanceTo(t_final)
+        return
     context = simulator.get_mutable_context()
     plant_context = robot.plant.GetMyMutableContextFromRoot(context)
     step = robot.time_step
@@ -255,37 +282,48 @@ def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) 
         simulator.AdvanceTo(t_final)
 
 
-def _check_model_matches(plant, scene_graph, robot, params: RobotParameters) -> None:
-    """Raise ValueError unless the loaded model carries ``params``' values."""
+def check_rigid_body_matches(plant, robot, params: RobotParameters) -> None:
+    """Raise ValueError unless the robot's mass, yaw inertia, centre of mass and wheel
+    centres (the spin joints' child bodies) are ``params``' values."""
     context = plant.CreateDefaultContext()
     chassis = plant.GetBodyByName("chassis", robot)
-    bodies = plant.GetBodyIndices(robot)
-    inertia = plant.CalcSpatialInertia(context, chassis.body_frame(), bodies)
+    inertia = plant.CalcSpatialInertia(context, chassis.body_frame(),
+                                       plant.GetBodyIndices(robot))
     about_com = inertia.Shift(inertia.get_com()).CalcRotationalInertia()
+    hubs = [plant.GetJointByName(f"{w}_spin", robot).child_body() for w in WHEEL_PREFIXES]
+    centres = np.array([plant.CalcRelativeTransform(context, chassis.body_frame(),
+                                                    hub.body_frame()).translation()[:2]
+                        for hub in hubs])
+    if np.linalg.norm(inertia.get_com()[:2]) > 1e-4:
+        raise ValueError(f"the multibody model's centre of mass must lie on the chassis "
+                         f"z axis, as the planar model's does, got {inertia.get_com()}")
+    _require_matches({
+        "mass": (inertia.get_mass(), params.mass),
+        "yaw_inertia": (about_com[2, 2], params.yaw_inertia),
+        "half_wheelbase and half_track": (centres, wheel_positions(params)),
+    })
+
+
+def _check_model_matches(plant, scene_graph, robot, params: RobotParameters) -> None:
+    """Raise ValueError unless the loaded roller-carrier model carries ``params``' values."""
+    check_rigid_body_matches(plant, robot, params)
     inspector = scene_graph.model_inspector()
     wheels = [plant.GetBodyByName(f"{w}_wheel", robot) for w in WHEEL_PREFIXES]
     radii = [inspector.GetShape(plant.GetCollisionGeometriesForBody(w)[0]).radius()
              for w in wheels]
-    centres = np.array([plant.CalcRelativeTransform(context, chassis.body_frame(),
-                                                    w.body_frame()).translation()[:2]
-                        for w in wheels])
     # Spin inertia: the wheel body's own about the axle plus the actuator's rotor inertia.
     spin_inertia = [w.default_rotational_inertia().get_moments()[1]
                     + plant.GetJointActuatorByName(f"{name}_spin", robot)
                     .default_reflected_inertia()
                     for name, w in zip(WHEEL_PREFIXES, wheels)]
-    checks = {
-        "mass": (inertia.get_mass(), params.mass),
-        "yaw_inertia": (about_com[2, 2], params.yaw_inertia),
+    _require_matches({
         "wheel_radius": (np.array(radii), params.wheel_radius),
-        "half_wheelbase and half_track": (centres, wheel_positions(params)),
         "wheel_spin_inertia": (np.array(spin_inertia), params.wheel_spin_inertia),
-    }
-    if np.linalg.norm(inertia.get_com()[:2]) > 1e-4:
-        raise ValueError(f"the multibody model's centre of mass must lie on the chassis "
-                         f"z axis, as the planar model's does, got {inertia.get_com()}")
+    })
+
+
+def _require_matches(checks: dict) -> None:
     for name, (model_value, value) in checks.items():
         if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
-            raise ValueError(f"{name} must match the multibody model "
-                             f"({ROBOT_URL}): {np.round(model_value, 6).tolist()}, "
-                             f"got {value!r}")
+            raise ValueError(f"{name} must match the multibody model's "
+                             f"{np.round(model_value, 6).tolist()}, got {value!r}")
