@@ -81,3 +81,12 @@ def _as_float(name: str, value) -> float:
     if not math.isfinite(value):
         raise ValueError(f"{name} must be a finite number, got {value!r}")
     return value
+
+
+def require_finite_signal(system: str, port: str, value, time: float) -> None:
+    """Raise ``RuntimeError`` if a signal entering ``system`` at ``port`` is not finite,
+    so that no NaN or inf propagates out of a system. (A sum of the values is finite
+    exactly when they all are, barring overflow, and is the cheapest test.)"""
+    if not math.isfinite(sum(np.asarray(value, dtype=float).tolist())):
+        raise RuntimeError(f"{system}: non-finite {port} at t = {time}: "
+                           f"{np.asarray(value).tolist()}")

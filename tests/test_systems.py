@@ -135,3 +135,18 @@ def test_controller_refuses_to_output_non_finite_commands():
 def test_negative_period_is_rejected():
     with pytest.raises(ValueError, match="period must be finite and >= 0"):
         FiniteTimeController(period=-0.01)
+
+
+def test_plant_and_motors_refuse_non_finite_inputs():
+    plant = MecanumPlant()
+    context = plant.CreateDefaultContext()
+    plant.GetInputPort("wheel_torque").FixValue(context, [0.0, np.inf, 0.0, 0.0])
+    with pytest.raises(RuntimeError, match="MecanumPlant: non-finite wheel torque"):
+        plant.CalcTimeDerivatives(context, plant.AllocateTimeDerivatives())
+    for mode in ("ideal", "limited"):
+        motors = DcMotorStage(mode)
+        context = motors.CreateDefaultContext()
+        motors.GetInputPort("torque_command").FixValue(context, [np.nan, 0, 0, 0])
+        motors.GetInputPort("wheel_speed").FixValue(context, np.zeros(4))
+        with pytest.raises(RuntimeError, match="DcMotorStage: non-finite torque_command"):
+            motors.GetOutputPort("wheel_torque").Eval(context)

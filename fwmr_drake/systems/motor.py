@@ -7,7 +7,7 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from fwmr_drake.validation import require_positive
+from fwmr_drake.validation import require_finite_signal, require_positive
 
 NUM_WHEELS = 4
 MOTOR_MODES = ("ideal", "limited")
@@ -96,7 +96,8 @@ class DcMotorStage(LeafSystem):
     ``wheel_speed`` (which may stay unconnected). In ``limited`` mode the output is
     :meth:`DcMotorParameters.delivered_torque`: supply-voltage saturation and back-EMF.
     All ports are 4-vectors in the wheel order front-left, rear-left, rear-right,
-    front-right; torques in N m, speeds in rad/s.
+    front-right; torques in N m, speeds in rad/s. A non-finite input raises
+    ``RuntimeError``.
     """
 
     def __init__(self, mode: str = "ideal", parameters: DcMotorParameters | None = None):
@@ -119,8 +120,16 @@ class DcMotorStage(LeafSystem):
                                        self.wheel_speed_input.ticket()})
 
     def _calc_ideal(self, context, output: BasicVector):
-        output.SetFromVector(self.torque_command_input.Eval(context))
+        output.SetFromVector(self._finite(context, "torque_command",
+                                          self.torque_command_input))
 
     def _calc_limited(self, context, output: BasicVector):
         output.SetFromVector(self.parameters.delivered_torque(
-            self.torque_command_input.Eval(context), self.wheel_speed_input.Eval(context)))
+            self._finite(context, "torque_command", self.torque_command_input),
+            self._finite(context, "wheel_speed", self.wheel_speed_input)))
+
+    @staticmethod
+    def _finite(context, name, port):
+        value = port.Eval(context)
+        require_finite_signal("DcMotorStage", name, value, context.get_time())
+        return value

@@ -6,6 +6,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import MecanumDynamics, RobotParameters
+from fwmr_drake.validation import require_finite_signal
 
 STATE_SIZE = 6
 NUM_WHEELS = 4
@@ -32,7 +33,8 @@ class MecanumPlant(LeafSystem):
     ``wheel_torque`` and ``disturbance_torque`` (tau_d, optional: zero when unconnected)
     are the four wheel torques [N m] in the order front-left, rear-left, rear-right,
     front-right. ``state`` is the 6-vector above and ``wheel_speed`` is rho' = J+ nu
-    [rad/s]. Neither output depends on an input, so the plant closes loops freely.
+    [rad/s]. Neither output depends on an input, so the plant closes loops freely. A
+    non-finite input torque raises ``RuntimeError`` rather than entering the state.
     """
 
     def __init__(self, params: RobotParameters | None = None):
@@ -56,6 +58,7 @@ class MecanumPlant(LeafSystem):
         torque = self.wheel_torque_input.Eval(context)
         if self.disturbance_input.HasValue(context):
             torque = torque + self.disturbance_input.Eval(context)
+        require_finite_signal("MecanumPlant", "wheel torque", torque, context.get_time())
         derivatives.SetFromVector(self.dynamics.state_rate(x, torque))
 
     def _calc_wheel_speed(self, context, output: BasicVector):
