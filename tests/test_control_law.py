@@ -203,3 +203,34 @@ def test_disturbance_bound_formula_and_its_growth_as_alpha_falls():
 def test_invalid_gains_name_the_parameter_and_range(kwargs, match):
     with pytest.raises(ValueError, match=match):
         ControlGains(**kwargs)
+
+
+def test_the_printed_cross_term_breaks_the_identity_and_can_raise_v():
+    """With the paper's printed -Q^T e instead of -Q e, V' gains z2.(Q e - Q^T e): the
+    closed loop then lets V grow at some states, where the corrected law never does."""
+    trajectory = SCurveReference()
+    gains = ControlGains(alpha=0.75, k_eta=(0.3, 0.3, 0.3), k_z=(0.3, 0.3, 0.3))
+    rng = np.random.default_rng(4)
+    rises = 0
+    for _ in range(200):
+        t = rng.uniform(0.0, 20.0)
+        state = np.concatenate([trajectory.evaluate(t)[0] + rng.normal(size=3) * 0.5,
+                                rng.normal(size=3)])
+        reference = trajectory.evaluate(t)
+        law = control(state[:3], state[3:], *reference, gains, DYNAMICS)
+        q = rotation(state[2])
+        printed_tau_bar = law.tau_bar + q @ law.e - q.T @ law.e
+        printed_rate = DYNAMICS.state_rate(state, DYNAMICS.wheel_torques(printed_tau_bar))
+        correct_rate = closed_loop_rate(state, t, trajectory, gains, DYNAMICS)
+        h = 1e-6
+
+        def v_rate(rate):
+            return (lyapunov_along(state + h * rate, t + h, trajectory, gains)
+                    - lyapunov_along(state - h * rate, t - h, trajectory, gains)) / (2 * h)
+
+        expected = lyapunov_rate_bound(law.e, law.z2, gains)
+        assert v_rate(correct_rate) == pytest.approx(expected, rel=1e-4, abs=1e-6)
+        assert v_rate(printed_rate) == pytest.approx(
+            expected + law.z2 @ (q @ law.e - q.T @ law.e), rel=1e-4, abs=1e-6)
+        rises += v_rate(printed_rate) > 0.0
+    assert rises > 0
