@@ -20,7 +20,8 @@ A batch shares everything that the code paths take as scalars (reference, durati
 period, alpha, motor mode, robot and controller model); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance.
 :func:`simulate_many` groups an arbitrary list of configurations into such batches and
-runs what does not batch in the Drake diagram.
+runs other plants in the Drake diagram. A batch of one run uses unbatched ``(6,)``
+vectors, which take the functions' scalar path, as the Drake systems do.
 """
 
 from __future__ import annotations
@@ -44,10 +45,10 @@ from fwmr_drake.systems.motor import DcMotorParameters
 CONTINUOUS_CONTROL_STEP = 1e-3
 
 
-# Below this many runs per batch, one Drake run after another is faster: the Drake
-# systems evaluate the law on numpy scalars (~100 us a period), the batch on arrays
-# (~300 us a period, nearly independent of the batch size).
-MIN_BATCH = 4
+# Below this many runs, one run after another is faster than a batch: a single run takes
+# the functions' scalar path (numpy float64 scalars, ~35 us a period: 0.09 s for Case 1),
+# a batch their array path (~230 us a period nearly independent of the batch size).
+MIN_BATCH = 8
 
 
 class _StackedGains(NamedTuple):
@@ -101,16 +102,20 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     motor = DcMotorParameters() if first.motor == "limited" else None
     disturbance = np.array([config.disturbance_torque for config in configs])
     x = np.array([np.concatenate(initial_state(config)) for config in configs])
+    single = len(configs) == 1
+    if single:  # one run: unbatched (6,) vectors take the functions' fast scalar path
+        disturbance, x = disturbance[0], x[0]
     trajectory = first.trajectory
 
     def law(t, state):
-        return control(state[:, :3], state[:, 3:], *trajectory.evaluate(t), gains, model)
+        return control(state[..., :3], state[..., 3:], *trajectory.evaluate(t), gains,
+                       model)
 
     def applied(command, state):
         """The wheel torque the motor stage delivers at ``state``."""
         if motor is None:
             return command
-        return motor.delivered_torque(command, plant.wheel_speeds(state[:, 3:]))
+        return motor.delivered_torque(command, plant.wheel_speeds(state[..., 3:]))
 
     def plant_rate(state, command):
         return plant.state_rate(state, applied(command, state) + disturbance)
@@ -146,11 +151,17 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
 
     wall_time = (time.perf_counter() - start) / len(configs)
     t = np.array(times)
-    state = np.stack(states, axis=1)
+
+    def series(samples_list):
+        """(B, N, n) from N samples of shape (B, n), or of shape (n) for one run."""
+        stacked = np.stack(samples_list, axis=-2)
+        return stacked[None] if single else stacked
+
+    state = series(states)
     eta_d = trajectory.evaluate(t)[0]
-    fields = {name: np.stack([getattr(out, name) for out in laws], axis=1)
+    fields = {name: series([getattr(out, name) for out in laws])
               for name in ("e", "z2", "tau_bar", "wheel_torque")}
-    applied_torque = np.stack(torques, axis=1)
+    applied_torque = series(torques)
     return [Result(config=config, t=t, eta=state[i, :, :3], nu=state[i, :, 3:],
                    eta_d=eta_d, e=fields["e"][i], z2=fields["z2"][i],
                    tau_bar=fields["tau_bar"][i],
@@ -166,9 +177,8 @@ def simulate_many(configs: Sequence[SimulationConfig],
     come back in the order of ``configs``.
 
     Planar configurations that share :func:`batch_key` run together in
-    :func:`simulate_batch`; groups smaller than ``min_batch`` and other plants run
-    one by one in the Drake diagram (:func:`fwmr_drake.diagrams.simulate`), which is the
-    faster driver for a single run.
+    :func:`simulate_batch`, or one by one there if fewer than ``min_batch`` share it;
+    other plants run in the Drake diagram (:func:`fwmr_drake.diagrams.simulate`).
     """
     configs = list(configs)
     groups: dict[tuple, list[int]] = {}
@@ -177,10 +187,12 @@ def simulate_many(configs: Sequence[SimulationConfig],
     results: list[Result | None] = [None] * len(configs)
     for indices in groups.values():
         members = [configs[i] for i in indices]
-        if members[0].plant == "planar" and len(members) >= min_batch:
+        if members[0].plant != "planar":
+            group_results = [simulate(config) for config in members]
+        elif len(members) >= min_batch:
             group_results = simulate_batch(members)
         else:
-            group_results = [simulate(config) for config in members]
+            group_results = [simulate_batch([config])[0] for config in members]
         for index, result in zip(indices, group_results):
             results[index] = result
     return results

@@ -81,10 +81,13 @@ def test_simulate_many_groups_into_batches_and_keeps_the_order():
                case_config("case1", alpha=0.75, initial_error=(1.0, 0.0, 0.0)).with_changes(
                    duration=1.0)]
     assert batch_key(configs[0]) == batch_key(configs[2]) != batch_key(configs[1])
-    results = simulate_many(configs, min_batch=2)
-    assert [r.config for r in results] == configs
-    np.testing.assert_array_equal(results[1].e, simulate(configs[1]).e)  # a lone run
+    results = simulate_many(configs + [configs[0].with_changes(plant="multibody")],
+                            min_batch=2)
+    assert [r.config for r in results[:3]] == configs
+    np.testing.assert_array_equal(results[1].e, simulate_batch([configs[1]])[0].e)
     np.testing.assert_array_equal(results[2].e, simulate_batch(configs[::2])[1].e)
+    # another plant runs in the Drake diagram
+    assert results[3].config.plant == "multibody" and results[3].t[-1] == 1.0
 
 
 def test_batch_rejects_what_it_cannot_integrate():
