@@ -29,6 +29,17 @@ def test_disturbance_estimate_vanishes_on_the_nominal_plant():
     assert np.max(np.linalg.norm(misaligned, axis=1)) > 0.1
 
 
+def test_the_controller_samples_the_state_the_logs_show(finite_time_run):
+    """The held command logged at t_k is the law at the state logged at t_(k-1): the
+    controller and the loggers see the same plant state. (With the MultibodyPlant's
+    sampled output ports its update ran before the controller's at each sample, so the
+    controller acted on the state one plant step ahead; at 0.3 m/s that left a steady
+    0.3 mm error along the path.)"""
+    result = finite_time_run
+    np.testing.assert_allclose(result.logged_tau_bar[1:], result.tau_bar[:-1], atol=1e-9)
+    assert abs(result.e[-1, 0]) < 1e-5
+
+
 def test_hump_window_covers_every_wheel_on_the_hump():
     start, end = hump_window(Hump(height=0.025, length=0.3, x=1.5), RobotParameters())
     assert np.isclose(start, 1.5 - 0.15 - 0.05 - 0.15)

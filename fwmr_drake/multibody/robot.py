@@ -235,10 +235,14 @@ def add_plant_and_terrain(builder, params: RobotParameters, hump: Hump | None,
                          f"{', '.join(CONTACT_APPROXIMATIONS)}, got {contact_approximation!r}")
     if hump is not None:
         require_hump_below_axle(hump, params.wheel_radius)
+    # use_sampled_output_ports=False: with sampled ports the plant advances its state in
+    # an unrestricted update, which the Simulator runs before the controller's discrete
+    # update at the same instant, so the controller would sample the state one plant
+    # step ahead of the time it is stamped with (a steady 0.3 mm lag at 0.3 m/s).
     plant, scene_graph = AddMultibodyPlant(MultibodyPlantConfig(
         time_step=time_step, contact_model="point",
         discrete_contact_approximation=contact_approximation,
-        sap_near_rigid_threshold=0.0), builder)
+        sap_near_rigid_threshold=0.0, use_sampled_output_ports=False), builder)
     (ground,) = make_parser(plant).AddModels(url=GROUND_URL)
     if hump is not None:
         ground_body = plant.GetBodyByName("ground", ground)
