@@ -15,12 +15,13 @@ from __future__ import annotations
 
 import time
 from dataclasses import dataclass, field
+from functools import partial
 from typing import Callable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
 
 from fwmr_drake.analysis.metrics import TrackingMetrics, tracking_metrics
 from fwmr_drake.cases import SimulationConfig
@@ -28,6 +29,8 @@ from fwmr_drake.control_law import control, tracking_errors
 from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.multibody import add_multibody_robot, advance_with_roller_reset
 from fwmr_drake.systems.controller import DEFAULT_PERIOD, FiniteTimeController
+from fwmr_drake.systems.gazebo import (ForceBasedMoveBody, GazeboParameters,
+                                       VelocityCommandConverter)
 from fwmr_drake.systems.motor import DcMotorStage
 from fwmr_drake.systems.plant import MecanumPlant
 from fwmr_drake.systems.reference import TrajectorySource
@@ -102,9 +105,55 @@ def add_multibody_plant(builder: DiagramBuilder, config: SimulationConfig) -> Pl
                       {"chassis_position": robot.chassis_position_output_port()})
 
 
+def add_gazebo_plant(builder: DiagramBuilder, config: SimulationConfig,
+                     pipeline: GazeboParameters | None = None) -> PlantPorts:
+    """Add the paper's Gazebo pipeline (DESIGN.md section 4, :mod:`fwmr_drake.systems.gazebo`):
+    the wheel torques become a velocity command by an Euler step of the controller's
+    model, and a plugin-driven rigid body follows it; the controller measures the body
+    through odometry held at the pipeline's rate. It has no disturbance input.
+
+    Args:
+        builder: the builder to add to.
+        config: the run; its period (> 0) is the Euler step's.
+        pipeline: the plugin and converter settings; the defaults by default.
+    """
+    pipeline = pipeline or GazeboParameters()
+    if any(config.disturbance_torque):
+        raise ValueError(f"plant {config.plant!r} has no wheel-torque disturbance input")
+    if not config.period > 0.0:
+        raise ValueError(f"plant {config.plant!r} needs a sampled controller (period > 0)")
+    body = builder.AddNamedSystem("body", ForceBasedMoveBody(config.robot, pipeline))
+    converter = builder.AddNamedSystem("velocity_command", VelocityCommandConverter(
+        config.model_robot, config.period, pipeline.integrate_command))
+    builder.Connect(converter.GetOutputPort("velocity_command"),
+                    body.GetInputPort("velocity_command"))
+    measured = body.GetOutputPort("state")
+    odometry = None
+    if pipeline.odometry_period > 0.0:
+        odometry = builder.AddNamedSystem("odometry",
+                                          ZeroOrderHold(pipeline.odometry_period, 6))
+        builder.Connect(measured, odometry.get_input_port())
+        measured = odometry.get_output_port()
+    builder.Connect(measured, converter.GetInputPort("state"))
+
+    def set_initial_state(root_context, eta, nu):
+        body.set_state(body.GetMyMutableContextFromRoot(root_context), eta, nu)
+        if odometry is not None:
+            odometry.SetVectorState(odometry.GetMyMutableContextFromRoot(root_context),
+                                    np.concatenate([eta, nu]))
+
+    return PlantPorts(measured, body.GetOutputPort("wheel_speed"),
+                      converter.GetInputPort("wheel_torque"), None, set_initial_state)
+
+
 PLANTS: dict[str, Callable[[DiagramBuilder, SimulationConfig], PlantPorts]] = {
     "planar": add_planar_plant,
     "multibody": add_multibody_plant,
+    "gazebo": add_gazebo_plant,
+    "gazebo-clipped": partial(add_gazebo_plant,
+                              pipeline=GazeboParameters(clip_commands=True)),
+    "gazebo-rebased": partial(add_gazebo_plant,
+                              pipeline=GazeboParameters(integrate_command=False)),
 }
 
 
