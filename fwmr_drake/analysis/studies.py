@@ -1,0 +1,489 @@
+"""The paper's parameter studies, and a sampling study beyond it.
+
+Each study is a frozen dataclass of its parameters (validated on construction). Its
+``configs()`` lists the closed-loop runs, :func:`run_study` simulates them through an
+:class:`~fwmr_drake.analysis.execution.Execution` (in chunks, batched where the runs
+share a batch key) and its ``assemble()`` turns the per-run summaries into a result
+dataclass of arrays with ``to_json()``.
+
+* :class:`GainStudy`: the ``fig:3dmesh`` and ``tradeoff`` figures, a grid over
+  K_eta = diag(l1, l1, l1/2), K_z = diag(l2, l2, l2/2) on Case 1.
+* :class:`AlphaStudy`: the ``fig:alphaTV``, ``fig:alphaT`` and ``fig:robust2`` figures.
+* :class:`DisturbanceStudy`: Monte Carlo over constant tau_bar_d with
+  ||tau_bar_d|| <= Upsilon(D_eta, D_z), testing the corollary (eq. ``normbound``).
+* :class:`MismatchStudy`: the controller's mass and yaw inertia off by up to 20%.
+* :class:`SamplingStudy`: the control period against alpha.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, replace
+from typing import Sequence
+
+import numpy as np
+
+from fwmr_drake.analysis.execution import Execution
+from fwmr_drake.analysis.metrics import (NEIGHBOURHOOD_SIZE, STEADY_TAIL_FRACTION,
+                                         settling_time)
+from fwmr_drake.batch import batch_key, simulate_many
+from fwmr_drake.cases import SimulationConfig, case_config
+from fwmr_drake.control_law import ControlGains, disturbance_bound
+from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.systems.controller import DEFAULT_PERIOD
+from fwmr_drake.validation import require_alpha, require_non_negative, require_positive
+
+THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
+CHUNK_SIZE = 64                   # runs per task: one batch, and one cache entry
+DEFAULT_LAMBDAS = tuple(float(x) for x in np.linspace(0.5, 5.0, 15))
+DEFAULT_ALPHAS = tuple(float(x) for x in np.linspace(0.55, 1.0, 10))
+
+
+# --------------------------------------------------------------------------- runs
+
+
+def run_summary(result) -> dict:
+    """What the studies keep of a run: its metrics and a few norms (all JSON-ready).
+
+    Besides :meth:`TrackingMetrics.to_json`: the settling times of e and z2 into each
+    band of :data:`THRESHOLDS`, the final and the largest-over-the-tail (last
+    ``STEADY_TAIL_FRACTION`` of the run) norms ||e|| and ||z2||, and the tail's RMS of
+    ||e||.
+    """
+    t, e, z2 = result.t, result.e, result.z2
+    norm_e, norm_z2 = np.linalg.norm(e, axis=1), np.linalg.norm(z2, axis=1)
+    tail = slice(-max(1, int(round(STEADY_TAIL_FRACTION * len(t)))), None)
+    return {
+        **result.metrics.to_json(),
+        "settling_eta_bands": [settling_time(t, e, band) for band in THRESHOLDS],
+        "settling_z2_bands": [settling_time(t, z2, band) for band in THRESHOLDS],
+        "final_norm_e": float(norm_e[-1]),
+        "final_norm_z2": float(norm_z2[-1]),
+        "tail_max_norm_e": float(norm_e[tail].max()),
+        "tail_max_norm_z2": float(norm_z2[tail].max()),
+        "tail_rms_norm_e": float(np.sqrt(np.mean(norm_e[tail] ** 2))),
+        "wall_time": result.wall_time,
+    }
+
+
+@dataclass(frozen=True)
+class SimulationChunk:
+    """A task: simulate these runs (batched where it pays) and summarise each."""
+
+    configs: tuple[SimulationConfig, ...]
+
+    def run(self) -> list[dict]:
+        return [run_summary(result) for result in simulate_many(self.configs)]
+
+
+def chunk_configs(configs: Sequence[SimulationConfig],
+                  size: int = CHUNK_SIZE) -> list[SimulationChunk]:
+    """Split runs into tasks of at most ``size`` runs that share a batch key, in a
+    deterministic order (so the same study always makes the same tasks)."""
+    groups: dict[tuple, list[SimulationConfig]] = {}
+    for config in configs:
+        groups.setdefault(batch_key(config), []).append(config)
+    return [SimulationChunk(tuple(group[i:i + size]))
+            for group in groups.values() for i in range(0, len(group), size)]
+
+
+def run_configs(configs: Sequence[SimulationConfig], execution: Execution,
+                description: str = "runs") -> list[dict]:
+    """The :func:`run_summary` of every run, in the order of ``configs``."""
+    configs = list(configs)
+    chunks = chunk_configs(configs)
+    summaries: dict[SimulationConfig, dict] = {}
+    for chunk, results in zip(chunks, execution.map(chunks, description)):
+        summaries.update(zip(chunk.configs, results))
+    return [summaries[config] for config in configs]
+
+
+def run_study(study, execution: Execution | None = None):
+    """Run every configuration of ``study`` and return its assembled result."""
+    execution = execution or Execution()
+    return study.assemble(run_configs(study.configs(), execution, study.name))
+
+
+def _require_grid(name: str, values, lower: float = 0.0) -> tuple[float, ...]:
+    values = tuple(float(v) for v in values)
+    if not values:
+        raise ValueError(f"{name} must not be empty")
+    for value in values:
+        if not (math.isfinite(value) and value > lower):
+            raise ValueError(f"{name} must be finite and > {lower:g}, got {value!r}")
+    return values
+
+
+def _column(summaries, key, index=None, none=np.nan) -> np.ndarray:
+    """``summary[key]`` (or its ``index``-th entry) for every run; None becomes ``none``
+    (NaN for a settling that never happened, inf for the bound T of alpha = 1)."""
+    values = [s[key] if index is None else s[key][index] for s in summaries]
+    return np.array([none if v is None else v for v in values], dtype=float)
+
+
+def _plain(value):
+    """JSON-ready, recursively: arrays to lists, tuples to lists, NaN and inf to None."""
+    if isinstance(value, np.ndarray):
+        value = value.tolist()
+    if isinstance(value, dict):
+        return {key: _plain(item) for key, item in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_plain(item) for item in value]
+    if isinstance(value, (float, np.floating)):
+        return float(value) if math.isfinite(value) else None
+    return value
+
+
+# --------------------------------------------------------------------------- gains
+
+
+@dataclass(frozen=True)
+class GainStudy:
+    """The gain surface on a case: K_eta = diag(l1, l1, l1/2), K_z = diag(l2, l2, l2/2)."""
+
+    lambdas_eta: tuple[float, ...] = DEFAULT_LAMBDAS
+    lambdas_z: tuple[float, ...] = DEFAULT_LAMBDAS
+    alpha: float = 0.75
+    case: str = "case1"
+    period: float = DEFAULT_PERIOD
+
+    name = "gains"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "lambdas_eta", _require_grid("lambdas_eta", self.lambdas_eta))
+        object.__setattr__(self, "lambdas_z", _require_grid("lambdas_z", self.lambdas_z))
+        object.__setattr__(self, "alpha", require_alpha(self.alpha))
+        require_non_negative("period", self.period)
+
+    def configs(self) -> list[SimulationConfig]:
+        return [case_config(self.case, period=self.period, gains=ControlGains(
+                    self.alpha, (l1, l1, 0.5 * l1), (l2, l2, 0.5 * l2)))
+                for l1 in self.lambdas_eta for l2 in self.lambdas_z]
+
+    def assemble(self, summaries: list[dict]) -> "GainSurface":
+        shape = (len(self.lambdas_eta), len(self.lambdas_z))
+
+        def grid(key, index=None, none=np.nan):
+            return _column(summaries, key, index, none).reshape(shape)
+
+        return GainSurface(
+            study=self, bound_T=grid("bound_T", none=np.inf), settling_eta=grid("settling_time_eta"),
+            settling_eta_1e4=grid("settling_eta_bands", 1),
+            settling_z2_1e4=grid("settling_z2_bands", 1),
+            tv_total=grid("tv_tau_bar", 0) + grid("tv_tau_bar", 1) + grid("tv_tau_bar", 2))
+
+
+@dataclass
+class GainSurface:
+    """Arrays of shape (len(lambdas_eta), len(lambdas_z)); NaN where a run never settled.
+
+    ``settling_eta`` is the settling of e into 1e-6; the ``_1e4`` arrays are the
+    settling into 1e-4, which z2 reaches under the sampled law (it chatters above 1e-6).
+    """
+
+    study: GainStudy
+    bound_T: np.ndarray
+    settling_eta: np.ndarray
+    settling_eta_1e4: np.ndarray
+    settling_z2_1e4: np.ndarray
+    tv_total: np.ndarray
+
+    def to_json(self) -> dict:
+        return _plain({"lambdas_eta": list(self.study.lambdas_eta),
+                         "lambdas_z": list(self.study.lambdas_z), "alpha": self.study.alpha,
+                         "case": self.study.case, "bound_T": self.bound_T,
+                         "settling_eta": self.settling_eta,
+                         "settling_eta_1e4": self.settling_eta_1e4,
+                         "settling_z2_1e4": self.settling_z2_1e4,
+                         "tv_total": self.tv_total})
+
+
+# --------------------------------------------------------------------------- alpha
+
+
+@dataclass(frozen=True)
+class AlphaStudy:
+    """The alpha sweep on a case with the paper's gains."""
+
+    alphas: tuple[float, ...] = DEFAULT_ALPHAS
+    case: str = "case1"
+    period: float = DEFAULT_PERIOD
+    neighbourhood: float = NEIGHBOURHOOD_SIZE
+
+    name = "alpha"
+
+    def __post_init__(self) -> None:
+        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
+        object.__setattr__(self, "alphas", alphas)
+        require_non_negative("period", self.period)
+        require_positive("neighbourhood", self.neighbourhood)
+
+    def configs(self) -> list[SimulationConfig]:
+        return [case_config(self.case, alpha=alpha, period=self.period)
+                for alpha in self.alphas]
+
+    def assemble(self, summaries: list[dict]) -> "AlphaSweep":
+        delta = self.neighbourhood
+        upsilon = np.array([disturbance_bound(delta, delta, ControlGains(alpha))
+                            for alpha in self.alphas])
+        asymptotic = disturbance_bound(delta, delta, ControlGains(1.0))
+        tv = np.stack([_column(summaries, "tv_tau_bar", i) for i in range(3)], axis=1)
+        return AlphaSweep(
+            study=self, alphas=np.array(self.alphas),
+            bound_T=_column(summaries, "bound_T", none=np.inf),
+            settling_eta=_column(summaries, "settling_time_eta"),
+            settling_z2_1e4=_column(summaries, "settling_z2_bands", 1),
+            tv=tv, upsilon=upsilon, upsilon_normalised=upsilon / asymptotic,
+            steady_band_z2=_column(summaries, "steady_band_z2"))
+
+
+@dataclass
+class AlphaSweep:
+    """One entry per alpha. ``upsilon`` is Upsilon(D, D) with D the study's
+    neighbourhood, ``upsilon_normalised`` the same over its value at alpha = 1."""
+
+    study: AlphaStudy
+    alphas: np.ndarray
+    bound_T: np.ndarray
+    settling_eta: np.ndarray
+    settling_z2_1e4: np.ndarray
+    tv: np.ndarray          # (n, 3)
+    upsilon: np.ndarray
+    upsilon_normalised: np.ndarray
+    steady_band_z2: np.ndarray
+
+    @property
+    def tv_total(self) -> np.ndarray:
+        return self.tv.sum(axis=1)
+
+    def to_json(self) -> dict:
+        return _plain({"case": self.study.case, "neighbourhood": self.study.neighbourhood,
+                         "alphas": self.alphas, "bound_T": self.bound_T,
+                         "settling_eta": self.settling_eta,
+                         "settling_z2_1e4": self.settling_z2_1e4, "tv": self.tv,
+                         "tv_total": self.tv_total, "upsilon": self.upsilon,
+                         "upsilon_normalised": self.upsilon_normalised,
+                         "steady_band_z2": self.steady_band_z2})
+
+
+# --------------------------------------------------------------------------- robustness
+
+
+@dataclass(frozen=True)
+class DisturbanceStudy:
+    """Constant body-frame disturbances tau_bar_d drawn uniformly in the ball
+    ||tau_bar_d|| <= scale * Upsilon(D_eta, D_z), for each alpha (seeded).
+
+    A disturbance tau_bar_d = B tau_d enters the plant as the wheel torque
+    tau_d = J^T M_q tau_bar_d. A run "ends inside N" when ||e|| <= D_eta and
+    ||z2|| <= D_z over the whole tail of the run (its last ``STEADY_TAIL_FRACTION``).
+    """
+
+    alphas: tuple[float, ...] = (0.75, 1.0)
+    samples: int = 200
+    delta_eta: float = NEIGHBOURHOOD_SIZE
+    delta_z: float = NEIGHBOURHOOD_SIZE
+    scale: float = 1.0
+    seed: int = 0
+    case: str = "case1"
+    period: float = DEFAULT_PERIOD
+
+    name = "disturbance"
+
+    def __post_init__(self) -> None:
+        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
+        object.__setattr__(self, "alphas", alphas)
+        if int(self.samples) != self.samples or self.samples < 1:
+            raise ValueError(f"samples must be a whole number >= 1, got {self.samples!r}")
+        for name in ("delta_eta", "delta_z", "scale"):
+            require_positive(name, getattr(self, name))
+        require_non_negative("period", self.period)
+
+    def upsilon(self, alpha: float) -> float:
+        return disturbance_bound(self.delta_eta, self.delta_z, ControlGains(alpha))
+
+    def disturbances(self) -> np.ndarray:
+        """tau_bar_d, shape (len(alphas), samples, 3): the same unit directions and
+        radii for every alpha, scaled by each alpha's Upsilon."""
+        rng = np.random.default_rng(self.seed)
+        directions = rng.normal(size=(self.samples, 3))
+        directions /= np.linalg.norm(directions, axis=1, keepdims=True)
+        radii = rng.uniform(size=(self.samples, 1)) ** (1.0 / 3.0)
+        return np.stack([self.scale * self.upsilon(alpha) * radii * directions
+                         for alpha in self.alphas])
+
+    def configs(self) -> list[SimulationConfig]:
+        base = case_config(self.case, period=self.period)
+        to_wheels = MecanumDynamics(base.robot).wheel_torques
+        return [case_config(self.case, alpha=alpha, period=self.period,
+                            disturbance_torque=tuple(to_wheels(tau_bar_d)))
+                for alpha, row in zip(self.alphas, self.disturbances()) for tau_bar_d in row]
+
+    def assemble(self, summaries: list[dict]) -> "DisturbanceRobustness":
+        shape = (len(self.alphas), self.samples)
+        tail_e = _column(summaries, "tail_max_norm_e").reshape(shape)
+        tail_z2 = _column(summaries, "tail_max_norm_z2").reshape(shape)
+        return DisturbanceRobustness(
+            study=self, tau_bar_d=self.disturbances(),
+            upsilon=np.array([self.upsilon(a) for a in self.alphas]),
+            inside=(tail_e <= self.delta_eta) & (tail_z2 <= self.delta_z),
+            final_norm_e=_column(summaries, "final_norm_e").reshape(shape),
+            final_norm_z2=_column(summaries, "final_norm_z2").reshape(shape),
+            tail_max_norm_e=tail_e, tail_max_norm_z2=tail_z2)
+
+
+@dataclass
+class DisturbanceRobustness:
+    """Arrays of shape (len(alphas), samples) (``tau_bar_d``: (..., 3))."""
+
+    study: DisturbanceStudy
+    tau_bar_d: np.ndarray
+    upsilon: np.ndarray
+    inside: np.ndarray
+    final_norm_e: np.ndarray
+    final_norm_z2: np.ndarray
+    tail_max_norm_e: np.ndarray
+    tail_max_norm_z2: np.ndarray
+
+    @property
+    def fraction_inside(self) -> np.ndarray:
+        return self.inside.mean(axis=1)
+
+    def to_json(self) -> dict:
+        study = self.study
+        return _plain({
+            "case": study.case, "alphas": list(study.alphas), "samples": study.samples,
+            "seed": study.seed, "delta_eta": study.delta_eta, "delta_z": study.delta_z,
+            "scale": study.scale, "upsilon": self.upsilon,
+            "fraction_inside": self.fraction_inside,
+            "worst_final_norm_e": self.final_norm_e.max(axis=1),
+            "worst_final_norm_z2": self.final_norm_z2.max(axis=1),
+            "worst_tail_norm_e": self.tail_max_norm_e.max(axis=1),
+            "worst_tail_norm_z2": self.tail_max_norm_z2.max(axis=1)})
+
+
+@dataclass(frozen=True)
+class MismatchStudy:
+    """The controller's model with the mass and the yaw inertia scaled by factors (the
+    plant keeps the true values), on Case 2."""
+
+    mass_factors: tuple[float, ...] = (0.8, 0.9, 1.0, 1.1, 1.2)
+    inertia_factors: tuple[float, ...] = (0.8, 1.0, 1.2)
+    alphas: tuple[float, ...] = (0.75, 1.0)
+    case: str = "case2"
+    period: float = DEFAULT_PERIOD
+
+    name = "mismatch"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "mass_factors",
+                           _require_grid("mass_factors", self.mass_factors))
+        object.__setattr__(self, "inertia_factors",
+                           _require_grid("inertia_factors", self.inertia_factors))
+        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
+        object.__setattr__(self, "alphas", alphas)
+        require_non_negative("period", self.period)
+
+    def configs(self) -> list[SimulationConfig]:
+        robot = case_config(self.case).robot
+        return [case_config(self.case, alpha=alpha, period=self.period,
+                            controller_robot=replace(robot, mass=robot.mass * fm,
+                                                     yaw_inertia=robot.yaw_inertia * fi))
+                for alpha in self.alphas for fm in self.mass_factors
+                for fi in self.inertia_factors]
+
+    def assemble(self, summaries: list[dict]) -> "ParametricMismatch":
+        shape = (len(self.alphas), len(self.mass_factors), len(self.inertia_factors))
+        return ParametricMismatch(
+            study=self,
+            tail_max_norm_e=_column(summaries, "tail_max_norm_e").reshape(shape),
+            tail_rms_norm_e=_column(summaries, "tail_rms_norm_e").reshape(shape),
+            settling_eta_1e2=_column(summaries, "settling_eta_bands", 2).reshape(shape))
+
+
+@dataclass
+class ParametricMismatch:
+    """Arrays of shape (len(alphas), len(mass_factors), len(inertia_factors)): the
+    tracking error over the tail of the run, and the settling of e into 1e-2."""
+
+    study: MismatchStudy
+    tail_max_norm_e: np.ndarray
+    tail_rms_norm_e: np.ndarray
+    settling_eta_1e2: np.ndarray
+
+    def matched(self) -> tuple[int, int]:
+        """The indices of the matched model (factors 1, 1), if on the grid."""
+        return (self.study.mass_factors.index(1.0), self.study.inertia_factors.index(1.0))
+
+    def to_json(self) -> dict:
+        study = self.study
+        return _plain({"case": study.case, "alphas": list(study.alphas),
+                         "mass_factors": list(study.mass_factors),
+                         "inertia_factors": list(study.inertia_factors),
+                         "tail_max_norm_e": self.tail_max_norm_e,
+                         "tail_rms_norm_e": self.tail_rms_norm_e,
+                         "settling_eta_1e2": self.settling_eta_1e2})
+
+
+# --------------------------------------------------------------------------- sampling
+
+
+@dataclass(frozen=True)
+class SamplingStudy:
+    """The control period (0 is continuous control) against alpha, on a case."""
+
+    periods: tuple[float, ...] = (0.0, 0.002, 0.005, 0.01, 0.015, 0.02)
+    alphas: tuple[float, ...] = (0.6, 0.75, 0.9, 1.0)
+    case: str = "case1"
+    duration: float = 20.0
+
+    name = "sampling"
+
+    def __post_init__(self) -> None:
+        periods = _require_grid("periods", self.periods, lower=-1.0)
+        object.__setattr__(self, "periods",
+                           tuple(require_non_negative("period", p) for p in periods))
+        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
+        object.__setattr__(self, "alphas", alphas)
+        require_positive("duration", self.duration)
+
+    def configs(self) -> list[SimulationConfig]:
+        return [case_config(self.case, alpha=alpha, period=period, duration=self.duration)
+                for period in self.periods for alpha in self.alphas]
+
+    def assemble(self, summaries: list[dict]) -> "SamplingEffects":
+        shape = (len(self.periods), len(self.alphas))
+
+        def grid(key, index=None):
+            return _column(summaries, key, index).reshape(shape)
+
+        return SamplingEffects(
+            study=self, band_eta=grid("steady_band_eta"), band_z2=grid("steady_band_z2"),
+            settling_eta=np.stack([grid("settling_eta_bands", i)
+                                   for i in range(len(THRESHOLDS))], axis=-1),
+            settling_z2=np.stack([grid("settling_z2_bands", i)
+                                  for i in range(len(THRESHOLDS))], axis=-1))
+
+
+@dataclass
+class SamplingEffects:
+    """``band_*``: (len(periods), len(alphas)), the largest |component| over the tail of
+    the run. ``settling_*``: (..., len(THRESHOLDS)), NaN where never settled."""
+
+    study: SamplingStudy
+    band_eta: np.ndarray
+    band_z2: np.ndarray
+    settling_eta: np.ndarray
+    settling_z2: np.ndarray
+
+    def to_json(self) -> dict:
+        study = self.study
+        return _plain({"case": study.case, "periods": list(study.periods),
+                         "alphas": list(study.alphas), "thresholds": list(THRESHOLDS),
+                         "band_eta": self.band_eta, "band_z2": self.band_z2,
+                         "settling_eta": self.settling_eta,
+                         "settling_z2": self.settling_z2})
+
+
+STUDIES = {"gains": GainStudy, "alpha": AlphaStudy, "disturbance": DisturbanceStudy,
+           "mismatch": MismatchStudy, "sampling": SamplingStudy}

@@ -1,0 +1,187 @@
+"""The studies on small grids, and the execution layer: pool, Dask, cache, errors."""
+
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwmr_drake.analysis.execution import Execution, task_key
+from fwmr_drake.analysis.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
+                                         MismatchStudy, SamplingStudy, chunk_configs,
+                                         run_study)
+from fwmr_drake.cases import case_config
+from fwmr_drake.control_law import ControlGains, settling_time_bound
+from fwmr_drake.model import MecanumDynamics
+
+LOCAL = Execution(workers=1, cache_dir=None, progress=False)
+
+
+def test_gain_surface_reproduces_the_paper_tuning_and_its_trade_off():
+    surface = run_study(GainStudy(lambdas_eta=(1.0, 2.0), lambdas_z=(1.0, 2.0)), LOCAL)
+    assert surface.bound_T.shape == (2, 2)
+    # lambda_1 = lambda_2 = 2 is the paper's tuning: T = 6.4031 s, e settles at 4.04 s.
+    assert surface.bound_T[1, 1] == pytest.approx(6.4031, abs=5e-5)
+    assert surface.settling_eta[1, 1] == pytest.approx(4.04)
+    # T only depends on the smaller gain; a larger one shortens T and costs TV.
+    assert surface.bound_T[0, 1] == surface.bound_T[1, 0] == surface.bound_T[0, 0]
+    assert surface.bound_T[1, 1] < surface.bound_T[0, 0]
+    assert surface.tv_total[1, 1] > surface.tv_total[0, 0]
+
+
+def test_alpha_sweep_bounds_and_normalised_upsilon():
+    sweep = run_study(AlphaStudy(alphas=(0.75, 1.0)), LOCAL)
+    case = case_config("case1")
+    v0 = 0.5 * (np.dot(case.initial_error, case.initial_error)
+                + np.dot(case.initial_z2, case.initial_z2))
+    assert sweep.bound_T[0] == pytest.approx(settling_time_bound(v0, ControlGains(0.75)))
+    assert math.isinf(sweep.bound_T[1])
+    assert sweep.settling_eta.tolist() == pytest.approx([4.04, 13.0])
+    # Upsilon(D, D) = (1 + 1) D^alpha with lambda_min = 1, so the ratio is D^(alpha - 1).
+    assert sweep.upsilon_normalised.tolist() == pytest.approx([0.1 ** -0.25, 1.0])
+    assert sweep.tv.shape == (2, 3)
+    assert sweep.to_json()["bound_T"][1] is None
+
+
+def test_disturbances_are_seeded_and_inside_the_bound():
+    study = DisturbanceStudy(samples=6, seed=3)
+    tau_bar_d = study.disturbances()
+    np.testing.assert_array_equal(tau_bar_d, DisturbanceStudy(samples=6, seed=3).disturbances())
+    assert not np.array_equal(tau_bar_d, DisturbanceStudy(samples=6, seed=4).disturbances())
+    norms = np.linalg.norm(tau_bar_d, axis=-1)
+    assert np.all(norms <= np.array([study.upsilon(a) for a in study.alphas])[:, None])
+    # The wheel torque of each run maps back to its tau_bar_d through B.
+    torque_map = MecanumDynamics().torque_map
+    configs = study.configs()
+    np.testing.assert_allclose(torque_map @ np.array(configs[7].disturbance_torque),
+                               tau_bar_d[1, 1], atol=1e-12)
+
+
+def test_corollary_fails_for_finite_time_along_the_weakest_axis():
+    # A yaw disturbance at the bound: at alpha = 1 the equilibrium sits on the boundary
+    # of N (e = z2 = 0.1); at alpha = 0.75 the larger Upsilon pushes z2 out to ~0.168.
+    study = DisturbanceStudy(samples=1)
+    result = run_study(study, LOCAL)
+    assert result.inside.shape == (2, 1)
+    yaw = [case_config("case1", alpha=a, disturbance_torque=tuple(
+        MecanumDynamics().wheel_torques((0.0, 0.0, study.upsilon(a))))) for a in study.alphas]
+    finite, asymptotic = (run_study(_Fixed(tuple([c])), LOCAL)[0] for c in yaw)
+    assert finite["final_norm_z2"] == pytest.approx(0.1683, abs=1e-3)
+    assert asymptotic["final_norm_z2"] == pytest.approx(0.1, abs=1e-4)
+
+
+@dataclass(frozen=True)
+class _Fixed:
+    """A study of given runs, returning their summaries."""
+
+    runs: tuple
+    name = "fixed"
+
+    def configs(self):
+        return list(self.runs)
+
+    def assemble(self, summaries):
+        return summaries
+
+
+def test_mismatch_degrades_tracking():
+    mismatch = run_study(MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0, 0.8),
+                                       alphas=(0.75,)), LOCAL)
+    error = mismatch.tail_max_norm_e[0]
+    assert mismatch.matched() == (0, 0)
+    assert error[0, 0] < 1e-5
+    assert error[1, 0] > 3 * error[0, 0] and error[0, 1] > 3 * error[0, 0]
+
+
+def test_sampling_widens_the_chattering_band():
+    effects = run_study(SamplingStudy(periods=(0.0, 0.02), alphas=(0.75,), duration=8.0),
+                        LOCAL)
+    assert effects.band_z2[1, 0] > 1e3 * effects.band_z2[0, 0]
+    assert effects.settling_eta.shape == (2, 1, 3)
+    assert effects.settling_eta[0, 0, 0] == pytest.approx(4.0, abs=0.1)
+
+
+@pytest.mark.parametrize("make, message", [
+    (lambda: GainStudy(lambdas_eta=()), "must not be empty"),
+    (lambda: GainStudy(lambdas_z=(1.0, -1.0)), "> 0"),
+    (lambda: AlphaStudy(alphas=(0.5,)), "alpha"),
+    (lambda: AlphaStudy(alphas=(1.01,)), "alpha"),
+    (lambda: DisturbanceStudy(samples=0), "samples"),
+    (lambda: SamplingStudy(periods=(-0.01,)), "period"),
+    (lambda: Execution(workers=0), "workers"),
+])
+def test_bad_study_input_is_a_value_error(make, message):
+    with pytest.raises(ValueError, match=message):
+        make()
+
+
+def test_chunks_are_deterministic_and_share_a_batch_key():
+    configs = GainStudy(lambdas_eta=(1.0, 2.0, 3.0)).configs() + AlphaStudy().configs()
+    chunks = chunk_configs(configs, size=16)
+    assert chunks == chunk_configs(configs, size=16)
+    assert sum(len(chunk.configs) for chunk in chunks) == len(configs)
+    assert max(len(chunk.configs) for chunk in chunks) == 16
+    assert task_key(chunks[0]) == task_key(chunk_configs(configs, size=16)[0])
+    assert len({task_key(chunk) for chunk in chunks}) == len(chunks)
+
+
+SMALL = GainStudy(lambdas_eta=(1.0, 3.0), lambdas_z=(2.0,))
+
+
+def _same(a, b):
+    for name in ("bound_T", "settling_eta", "tv_total"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def _timeless(summaries):
+    return [{k: v for k, v in s.items() if k != "wall_time"} for s in summaries]
+
+
+def test_process_pool_gives_the_local_results():
+    study = _Fixed(tuple(AlphaStudy(alphas=(0.75, 1.0)).configs()))   # two tasks
+    serial = run_study(study, LOCAL)
+    pooled = run_study(study, Execution(workers=2, cache_dir=None, progress=False))
+    assert _timeless(pooled) == _timeless(serial)
+
+
+def test_dask_cluster_gives_the_local_results():
+    distributed = pytest.importorskip("distributed")
+    with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,
+                                  dashboard_address=None) as cluster:
+        remote = run_study(SMALL, Execution(scheduler=cluster.scheduler_address,
+                                            cache_dir=None, progress=False))
+    _same(remote, run_study(SMALL, LOCAL))
+
+
+def test_unreachable_scheduler_is_a_clear_error_within_10_s():
+    start = time.perf_counter()
+    with pytest.raises(ValueError, match="cannot reach the Dask scheduler"):
+        run_study(SMALL, Execution(scheduler="tcp://127.0.0.1:9", cache_dir=None,
+                                   progress=False))
+    assert time.perf_counter() - start < 10.0
+
+
+@dataclass(frozen=True)
+class _Counted:
+    """A task that records each time it really runs."""
+
+    log: str
+    value: float
+
+    def run(self):
+        with open(self.log, "a") as handle:
+            handle.write(f"{self.value}\n")
+        return self.value * 2
+
+
+def test_cache_reuses_finished_tasks_and_no_cache_bypasses_it(tmp_path: Path):
+    log = str(tmp_path / "runs.log")
+    tasks = [_Counted(log, 1.0), _Counted(log, 2.0)]
+    cached = Execution(workers=1, cache_dir=tmp_path / "cache", progress=False)
+    assert cached.map(tasks) == [2.0, 4.0]
+    assert cached.map(tasks + [_Counted(log, 3.0)]) == [2.0, 4.0, 6.0]
+    assert Path(log).read_text().split() == ["1.0", "2.0", "3.0"]
+    Execution(workers=1, cache_dir=None, progress=False).map(tasks)
+    assert Path(log).read_text().split() == ["1.0", "2.0", "3.0", "1.0", "2.0"]
