@@ -7,7 +7,9 @@ scalar speed for a single state and vectorized for a batch of states:
   Python floats, and :func:`cos`, :func:`sin`, :func:`sqrt` and :func:`arctan2` use the
   ``math`` module, so the arithmetic never touches a small numpy array;
 * for a batch (arrays of shape ``(..., n)``, as the batch simulator passes them) the
-  components are arrays and the same functions use numpy.
+  components are arrays and the same functions use numpy;
+* for Drake's AutoDiffXd and symbolic scalars (object arrays, as the scalar-converted
+  plant passes them) the components are those scalars, which numpy's functions accept.
 
 For one state this is about ten times faster than numpy on 3-vectors, which is what
 lets a 25 s run finish in a fraction of a second.
@@ -22,8 +24,11 @@ import numpy as np
 
 def unpack(vector):
     """The components of ``vector`` (shape ``(..., n)``) along its last axis: floats for
-    a single vector, arrays of shape ``(...)`` for a batch."""
-    vector = np.asarray(vector, dtype=float)
+    a single vector, arrays of shape ``(...)`` for a batch. Vectors of Drake's
+    AutoDiffXd or symbolic scalars (object arrays) keep their scalar type."""
+    vector = np.asarray(vector)
+    if vector.dtype != object:
+        vector = vector.astype(float, copy=False)
     return vector.tolist() if vector.ndim == 1 else np.moveaxis(vector, -1, 0)
 
 
@@ -33,6 +38,8 @@ def pack(*components) -> np.ndarray:
         array = np.array(components, dtype=float)
     except ValueError:  # scalars mixed with arrays
         array = np.array(np.broadcast_arrays(*components), dtype=float)
+    except TypeError:  # AutoDiffXd or symbolic scalars
+        array = np.array(components, dtype=object)
     return array if array.ndim == 1 else np.moveaxis(array, 0, -1)
 
 

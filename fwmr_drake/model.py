@@ -263,7 +263,7 @@ class MecanumDynamics:
 
     def _acceleration_components(self, u, v, omega, wheel_torque):
         drift = self.drift_components(u, v, omega)
-        actuation = unpack(np.asarray(wheel_torque, dtype=float) @ self.torque_map.T)
+        actuation = unpack(np.asarray(wheel_torque) @ self.torque_map.T)
         return tuple(a + b for a, b in zip(drift, actuation))
 
     def wheel_torques(self, tau_bar):
@@ -272,7 +272,7 @@ class MecanumDynamics:
 
     def wheel_speeds(self, nu):
         """rho' = J+ nu, shape ``(..., 4)``."""
-        return np.asarray(nu, dtype=float) @ self.wheel_speed_map.T
+        return np.asarray(nu) @ self.wheel_speed_map.T
 
     def pose_rate(self, eta, nu):
         """eta' = Q(theta)^T nu, shape ``(..., 3)``."""

@@ -150,3 +150,40 @@ def test_plant_and_motors_refuse_non_finite_inputs():
         motors.GetInputPort("wheel_speed").FixValue(context, np.zeros(4))
         with pytest.raises(RuntimeError, match="DcMotorStage: non-finite torque_command"):
             motors.GetOutputPort("wheel_torque").Eval(context)
+
+
+def test_plant_converts_to_autodiff_and_linearizes_to_the_model_jacobians():
+    """The scalar-templated plant linearizes through Drake's AutoDiffXd; its A and B
+    match central differences of the numpy model, and its symbolic form is the model."""
+    from pydrake.symbolic import MakeVectorVariable
+    from pydrake.systems.framework import InputPortIndex, OutputPortIndex
+    from pydrake.systems.primitives import FirstOrderTaylorApproximation
+
+    plant = MecanumPlant()
+    context = plant.CreateDefaultContext()
+    torque = np.array([0.1, 0.2, -0.1, 0.05])
+    context.SetContinuousState(STATE)
+    plant.GetInputPort("wheel_torque").FixValue(context, torque)
+    linear = FirstOrderTaylorApproximation(plant, context, input_port_index=InputPortIndex(0),
+                                           output_port_index=OutputPortIndex(0))
+    dynamics = MecanumDynamics(RobotParameters())
+    h = 1e-6
+    jacobian = np.column_stack([
+        (dynamics.state_rate(STATE + h * d, torque) - dynamics.state_rate(STATE - h * d, torque))
+        / (2 * h) for d in np.eye(6)])
+    np.testing.assert_allclose(linear.A(), jacobian, atol=1e-8)
+    np.testing.assert_allclose(linear.B()[3:], dynamics.torque_map, atol=1e-12)
+    np.testing.assert_allclose(linear.B()[:3], 0.0)
+
+    symbolic = plant.ToSymbolic()
+    symbolic_context = symbolic.CreateDefaultContext()
+    x, tau = MakeVectorVariable(6, "x"), MakeVectorVariable(4, "tau")
+    symbolic_context.SetContinuousState(x)
+    symbolic.GetInputPort("wheel_torque").FixValue(symbolic_context, tau)
+    # numpy's object loop over Drake Expressions can report a stale floating-point
+    # "invalid" flag; the arguments are symbols, not NaN, and the result is checked below.
+    with np.errstate(invalid="ignore"):
+        rate = symbolic.EvalTimeDerivatives(symbolic_context).CopyToVector()
+    values = dict(zip(list(x) + list(tau), list(STATE) + list(torque)))
+    np.testing.assert_allclose([r.Evaluate(values) for r in rate],
+                               dynamics.state_rate(STATE, torque), atol=1e-12)
