@@ -18,13 +18,13 @@ import time
 import numpy as np
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, LogVectorOutput
+from pydrake.systems.primitives import LogVectorOutput
 
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
 from fwmr_drake.multibody import (CONTACT_APPROXIMATIONS, add_multibody_robot,
-                                  advance_with_roller_reset)
+                                  add_wheel_speed_servo, advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
 
 TARGET_REAL_TIME_FACTOR = 10.0   # Case 3
@@ -37,14 +37,8 @@ def open_loop(add_robot, contact_approximation: str, nu_target) -> tuple[float, 
     params = RobotParameters()
     builder = DiagramBuilder()
     robot = add_robot(builder, params, contact_approximation=contact_approximation)
-    target = builder.AddSystem(ConstantVectorSource(
-        SERVO_GAIN * wheel_jacobian_pinv(params) @ np.asarray(nu_target)))
-    feedback = builder.AddSystem(Gain(-SERVO_GAIN, 4))
-    adder = builder.AddSystem(Adder(2, 4))
-    builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
-    builder.Connect(target.get_output_port(), adder.get_input_port(0))
-    builder.Connect(feedback.get_output_port(), adder.get_input_port(1))
-    builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
+    add_wheel_speed_servo(builder, robot, wheel_jacobian_pinv(params) @ np.asarray(nu_target),
+                          SERVO_GAIN)
     state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
     speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
     simulator = Simulator(builder.Build())

@@ -12,13 +12,14 @@ import numpy as np
 import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
-from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain, LogVectorOutput
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
-from fwmr_drake.multibody import Hump, add_multibody_robot, advance_with_roller_reset
+from fwmr_drake.multibody import (Hump, add_multibody_robot, add_wheel_speed_servo,
+                                  advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
 
 PARAMS = RobotParameters()
@@ -34,14 +35,7 @@ def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump
         source = builder.AddSystem(ConstantVectorSource(np.asarray(torque_source)))
         builder.Connect(source.get_output_port(), robot.wheel_torque_input_port())
     else:
-        # tau = k (rho'_target - rho'), from stock systems.
-        target = builder.AddSystem(ConstantVectorSource(SERVO_GAIN * np.asarray(servo_speeds)))
-        feedback = builder.AddSystem(Gain(-SERVO_GAIN, 4))
-        adder = builder.AddSystem(Adder(2, 4))
-        builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
-        builder.Connect(target.get_output_port(), adder.get_input_port(0))
-        builder.Connect(feedback.get_output_port(), adder.get_input_port(1))
-        builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
+        add_wheel_speed_servo(builder, robot, servo_speeds, SERVO_GAIN)
     state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
     speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
     position_log = LogVectorOutput(robot.chassis_position_output_port(), builder, 0.01)

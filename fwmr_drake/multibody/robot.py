@@ -29,6 +29,7 @@ from pydrake.multibody.parsing import Parser
 from pydrake.multibody.plant import AddMultibodyPlant, MultibodyPlantConfig
 from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
 from fwmr_drake.model import RobotParameters, wheel_positions
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
@@ -259,6 +260,26 @@ def finish_robot(builder, plant, scene_graph, robot, params: RobotParameters,
     builder.Connect(plant.get_state_output_port(), adapter.GetInputPort("multibody_state"))
     return MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step,
                           roller_carrier)
+
+
+def add_wheel_speed_servo(builder, robot: MultibodyRobot, wheel_speeds, gain: float) -> None:
+    """Drive ``robot``'s wheels toward constant ``wheel_speeds`` [rad/s] with the torque
+    tau = gain (rho'_target - rho') [N m], from stock systems: an open-loop test drive.
+
+    Args:
+        builder: the builder that holds ``robot``.
+        robot: the robot whose wheel-torque input to drive.
+        wheel_speeds: the four target wheel speeds.
+        gain: the servo gain [N m s/rad], > 0.
+    """
+    require_positive("gain", gain)
+    target = builder.AddSystem(ConstantVectorSource(gain * np.asarray(wheel_speeds)))
+    feedback = builder.AddSystem(Gain(-gain, 4))
+    adder = builder.AddSystem(Adder(2, 4))
+    builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
+    builder.Connect(target.get_output_port(), adder.get_input_port(0))
+    builder.Connect(feedback.get_output_port(), adder.get_input_port(1))
+    builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
 
 
 def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) -> None:
