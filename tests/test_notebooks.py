@@ -1,6 +1,5 @@
 """Execute every notebook in notebooks/ with shortened runs; a failing cell fails."""
 
-import os
 from pathlib import Path
 
 import nbformat
