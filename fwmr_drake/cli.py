@@ -1,7 +1,8 @@
-"""Command-line front end: ``python run.py [case1|case2] [options]``.
+"""Command-line front end: ``python run.py [case1|case2|case3|paper|study] [options]``.
 
 With no command it runs the main job: every case with the finite-time (alpha = 0.75)
-and the asymptotic (alpha = 1) controller, written to ``results/``.
+and the asymptotic (alpha = 1) controller, written to ``results/``. ``paper`` runs
+everything and writes ``results/report.md``; ``study NAME`` runs one study.
 """
 
 from __future__ import annotations
@@ -11,6 +12,7 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
 from pydrake.geometry import Meshcat
 
 from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
@@ -86,15 +88,112 @@ def build_parser() -> argparse.ArgumentParser:
                     "Without a command, runs every case with the finite-time and the "
                     "asymptotic controller and writes results/ and results/summary.md.")
     commands = parser.add_subparsers(dest="command", parser_class=_Parser,
-                                     metavar="{" + ",".join(CASES) + "}")
+                                     metavar="{" + ",".join([*CASES, "paper", "study"]) + "}")
     for name, definition in CASES.items():
         case_parser = commands.add_parser(name, help=definition.title,
                                           description=definition.title)
         _add_run_options(case_parser, definition)
         case_parser.set_defaults(handler=_run_case)
+    _add_study_commands(commands)
     _add_no_animation(parser)
     parser.set_defaults(handler=_run_all)
     return parser
+
+
+def _add_execution_options(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--workers", type=int, help="local worker processes "
+                        "(default: every core; 1 runs in this process)")
+    parser.add_argument("--scheduler", metavar="ADDRESS",
+                        help="run on the Dask scheduler at ADDRESS (tcp://host:8786); "
+                             "needs the 'cluster' extra")
+    parser.add_argument("--no-cache", action="store_true",
+                        help="recompute every run instead of reusing results/cache")
+    parser.add_argument("--out", type=Path, default=RESULTS, metavar="DIR",
+                        help="output folder (default %(default)s)")
+
+
+def _add_study_commands(commands) -> None:
+    paper = commands.add_parser(
+        "paper", help="run every case on every plant and every study; write "
+        "results/report.md", description="Reproduce the paper: every case with both "
+        "controllers on every plant, every study, and results/report.md with its PNGs.")
+    _add_execution_options(paper)
+    paper.set_defaults(handler=_run_paper)
+    study = commands.add_parser("study", help="run one study",
+                                description="Run one study and write its JSON and "
+                                            "figures under results/studies/NAME.")
+    names = study.add_subparsers(dest="study", parser_class=_Parser, required=True,
+                                 metavar="{gains,alpha,robustness,sampling}")
+    gains = names.add_parser("gains", help="gain surface (fig:3dmesh, tradeoff)")
+    gains.add_argument("--lambdas", type=float, nargs=3, default=(0.5, 5.0, 15),
+                       metavar=("LOW", "HIGH", "N"),
+                       help="N values of lambda_1 and of lambda_2 in [LOW, HIGH] "
+                            "(default 0.5 5 15)")
+    gains.add_argument("--alpha", type=float, default=FINITE_TIME_ALPHA,
+                       help="finite-time exponent in (0.5, 1] (default %(default)s)")
+    alpha = names.add_parser("alpha", help="alpha sweep (fig:alphaTV, alphaT, robust2)")
+    alpha.add_argument("--alphas", type=float, nargs="*",
+                       help="values of alpha in (0.5, 1] (default: 10 in [0.55, 1])")
+    robustness = names.add_parser("robustness",
+                                  help="disturbance Monte Carlo and parametric mismatch")
+    robustness.add_argument("--alphas", type=float, nargs="*", default=[0.75, 1.0],
+                            help="values of alpha (default 0.75 1)")
+    robustness.add_argument("--samples", type=int, default=200,
+                            help="disturbances per alpha (default %(default)s)")
+    robustness.add_argument("--seed", type=int, default=0,
+                            help="seed of the disturbance draw (default %(default)s)")
+    sampling = names.add_parser("sampling", help="control period against alpha")
+    sampling.add_argument("--periods", type=float, nargs="*",
+                          help="control periods [s], 0 for continuous "
+                               "(default 0 0.002 0.005 0.01 0.015 0.02)")
+    sampling.add_argument("--alphas", type=float, nargs="*",
+                          help="values of alpha (default 0.6 0.75 0.9 1)")
+    for subparser in (gains, alpha, robustness, sampling):
+        _add_execution_options(subparser)
+        subparser.set_defaults(handler=_run_study)
+
+
+def _execution(args):
+    from fwmr_drake.analysis.execution import Execution
+    return Execution(workers=args.workers, scheduler=args.scheduler,
+                     cache_dir=None if args.no_cache else args.out / "cache")
+
+
+def _studies_from_args(args) -> dict:
+    from fwmr_drake.analysis import studies
+    if args.study == "gains":
+        low, high, count = args.lambdas
+        if count != int(count) or count < 0:
+            raise ValueError(f"the number of lambdas must be a whole number >= 0, "
+                             f"got {count:g}")
+        grid = tuple(float(x) for x in np.linspace(low, high, int(count)))
+        return {"gains": studies.GainStudy(grid, grid, alpha=args.alpha)}
+    if args.study == "alpha":
+        return {"alpha": studies.AlphaStudy(
+            studies.DEFAULT_ALPHAS if args.alphas is None else tuple(args.alphas))}
+    if args.study == "robustness":
+        alphas = tuple(args.alphas)
+        return {"disturbance": studies.DisturbanceStudy(alphas, args.samples, seed=args.seed),
+                "disturbance_common": studies.DisturbanceStudy(
+                    alphas, args.samples, seed=args.seed, bound_alpha=1.0),
+                "mismatch": studies.MismatchStudy(alphas=alphas)}
+    defaults = studies.SamplingStudy()
+    return {"sampling": studies.SamplingStudy(
+        defaults.periods if args.periods is None else tuple(args.periods),
+        defaults.alphas if args.alphas is None else tuple(args.alphas))}
+
+
+def _run_study(args) -> None:
+    from fwmr_drake.analysis.report import write_study
+    selected = _studies_from_args(args)
+    execution = _execution(args)
+    for name, study in selected.items():
+        print(f"{name}: {write_study(name, study, args.out, execution)}")
+
+
+def _run_paper(args) -> None:
+    from fwmr_drake.analysis.report import write_report
+    print(f"report: {write_report(args.out, _execution(args))}")
 
 
 def _config_from_args(args):

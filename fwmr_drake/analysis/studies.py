@@ -272,7 +272,9 @@ class AlphaSweep:
 @dataclass(frozen=True)
 class DisturbanceStudy:
     """Constant body-frame disturbances tau_bar_d drawn uniformly in the ball
-    ||tau_bar_d|| <= scale * Upsilon(D_eta, D_z), for each alpha (seeded).
+    ||tau_bar_d|| <= scale * Upsilon(D_eta, D_z), for each alpha (seeded). With
+    ``bound_alpha`` set, every alpha faces the ball of Upsilon at that alpha instead
+    (the same disturbances for all, to compare the controllers).
 
     A disturbance tau_bar_d = B tau_d enters the plant as the wheel torque
     tau_d = J^T M_q tau_bar_d. A run "ends inside N" when ||e|| <= D_eta and
@@ -287,6 +289,7 @@ class DisturbanceStudy:
     seed: int = 0
     case: str = "case1"
     period: float = DEFAULT_PERIOD
+    bound_alpha: float | None = None
 
     name = "disturbance"
 
@@ -298,9 +301,13 @@ class DisturbanceStudy:
         for name in ("delta_eta", "delta_z", "scale"):
             require_positive(name, getattr(self, name))
         require_non_negative("period", self.period)
+        if self.bound_alpha is not None:
+            require_alpha(self.bound_alpha)
 
     def upsilon(self, alpha: float) -> float:
-        return disturbance_bound(self.delta_eta, self.delta_z, ControlGains(alpha))
+        """The radius of the disturbance ball the controller with ``alpha`` faces."""
+        return disturbance_bound(self.delta_eta, self.delta_z,
+                                 ControlGains(self.bound_alpha or alpha))
 
     def disturbances(self) -> np.ndarray:
         """tau_bar_d, shape (len(alphas), samples, 3): the same unit directions and
@@ -354,7 +361,7 @@ class DisturbanceRobustness:
         return _plain({
             "case": study.case, "alphas": list(study.alphas), "samples": study.samples,
             "seed": study.seed, "delta_eta": study.delta_eta, "delta_z": study.delta_z,
-            "scale": study.scale, "upsilon": self.upsilon,
+            "scale": study.scale, "bound_alpha": study.bound_alpha, "upsilon": self.upsilon,
             "fraction_inside": self.fraction_inside,
             "worst_final_norm_e": self.final_norm_e.max(axis=1),
             "worst_final_norm_z2": self.final_norm_z2.max(axis=1),

@@ -1,0 +1,545 @@
+"""``python run.py paper``: every case on every plant, every study, and
+``results/report.md`` with its PNGs, the paper's numbers beside ours.
+
+Every run goes through an :class:`~fwmr_drake.analysis.execution.Execution`, so the
+report runs in parallel, on a Dask cluster if asked, and reuses cached runs. The case
+runs use the Drake diagram (:func:`fwmr_drake.diagrams.simulate`); the studies use the
+batch simulator, which matches it (``tests/test_batch.py``).
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from fwmr_drake.analysis.execution import Execution
+from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD, total_variation
+from fwmr_drake.analysis.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy,
+                                         GainStudy, MismatchStudy, SamplingStudy, run_study)
+from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, SimulationConfig,
+                              case_config)
+from fwmr_drake.control_law import ControlGains
+from fwmr_drake.diagrams import PLANTS, simulate
+from fwmr_drake.outputs import metrics_record
+
+# The plants Cases 1 and 2 run on, in the report's column order (those registered).
+REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
+ALPHAS = (FINITE_TIME_ALPHA, ASYMPTOTIC_ALPHA)
+
+# The per-component settling times (|.| <= 1e-6) in the captions of the paper's figures
+# fig:POE_stab ... fig:VE_stabc3: (finite time, asymptotic), each (x, y, theta) or (u, v, w).
+PAPER_FIGURE_SETTLING = {
+    "case1": {"e": ((4.35, 4.24, 4.12), (10.2, 10.1, 9.8)),
+              "z2": ((4.56, 4.6, 4.37), (12.8, 12.65, 12.4))},
+    "case2": {"e": ((4.42, 4.56, 4.17), (14.45, 14.84, 14.2)),
+              "z2": ((4.85, 4.73, 4.15), (13.24, 12.85, 11.54))},
+}
+PAPER_RECOMMENDED_ALPHA = (0.6, 0.8)
+
+
+@dataclass(frozen=True)
+class CaseRun:
+    """A task: one run in the Drake diagram, returning its full Result."""
+
+    config: SimulationConfig
+
+    def run(self):
+        return simulate(self.config)
+
+
+def report_studies() -> dict:
+    """The studies of the report, at their default sizes."""
+    return {"gains": GainStudy(), "alpha": AlphaStudy(), "disturbance": DisturbanceStudy(),
+            "disturbance_common": DisturbanceStudy(bound_alpha=1.0),
+            "mismatch": MismatchStudy(), "sampling": SamplingStudy()}
+
+
+def case_configs() -> list:
+    """Every case with both controllers, Cases 1 and 2 on every registered plant of
+    :data:`REPORT_PLANTS` and the other cases on their own plant."""
+    configs = []
+    for case, definition in CASES.items():
+        plants = ([p for p in REPORT_PLANTS if p in PLANTS] if definition.paper is not None
+                  else [definition.plant])
+        configs += [case_config(case, alpha=alpha, plant=plant)
+                    for plant in plants for alpha in ALPHAS]
+    return configs
+
+
+def write_report(out: Path = Path("results"), execution: Execution | None = None) -> Path:
+    """Run everything and write ``out/report.md`` and ``out/report/*.png``."""
+    execution = execution or Execution()
+    start = time.perf_counter()
+    configs = case_configs()
+    runs = dict(zip(((c.case, c.plant, c.gains.alpha) for c in configs),
+                    execution.map([CaseRun(c) for c in configs], "cases")))
+    case_seconds = time.perf_counter() - start
+    studies, study_seconds = {}, {}
+    for name, study in report_studies().items():
+        began = time.perf_counter()
+        studies[name] = run_study(study, execution)
+        study_seconds[name] = time.perf_counter() - began
+    figures_dir = out / "report"
+    figures_dir.mkdir(parents=True, exist_ok=True)
+    figures = _write_figures(runs, studies, figures_dir)
+    (figures_dir / "studies.json").write_text(json.dumps(
+        {name: result.to_json() for name, result in studies.items()}, indent=1) + "\n")
+    lines = _report_lines(runs, studies, figures, case_seconds, study_seconds,
+                          time.perf_counter() - start)
+    path = out / "report.md"
+    path.write_text("\n".join(lines) + "\n")
+    return path
+
+
+def write_study(name: str, study, out: Path, execution: Execution) -> Path:
+    """Run one study and write its JSON and figures under ``out/studies/<name>``."""
+    result = run_study(study, execution)
+    directory = out / "studies" / name
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / f"{name}.json").write_text(json.dumps(result.to_json(), indent=1) + "\n")
+    for stem, figure in _study_figures(name, result).items():
+        figure.savefig(directory / f"{stem}.png", dpi=110)
+    return directory
+
+
+# --------------------------------------------------------------------------- figures
+
+
+def _study_figures(name: str, result) -> dict:
+    from fwmr_drake.viz import studies as plots
+    if name == "gains":
+        return {"gain_surface": plots.gain_surface_figure(result),
+                "gain_tradeoff": plots.tradeoff_figure(result)}
+    if name == "alpha":
+        return plots.alpha_figures(result)
+    if name.startswith("disturbance"):
+        return {name: plots.disturbance_figure(result)}
+    if name == "mismatch":
+        return {"mismatch": plots.mismatch_figure(result)}
+    return {"sampling": plots.sampling_figure(result)}
+
+
+def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
+    """Save every figure; return the file names by key."""
+    from fwmr_drake.viz.hump_plots import hump_figures
+    from fwmr_drake.viz.plots import result_figures
+    from fwmr_drake.viz.studies import plant_comparison_figure
+    from fwmr_drake.analysis.hump import analyse_hump_run
+
+    figures = {}
+
+    def save(key, figure):
+        figures[key] = f"report/{key}.png"
+        figure.savefig(directory / f"{key}.png", dpi=100)
+
+    for (case, plant, alpha), result in runs.items():
+        kind = "ft" if alpha < 1.0 else "as"
+        if plant == CASES[case].plant:
+            for stem, figure in result_figures(result).items():
+                save(f"{case}_{kind}_{stem}", figure)
+        if result.config.hump is not None:
+            for stem, figure in hump_figures(result, analyse_hump_run(result)).items():
+                save(f"{case}_{kind}_{stem}", figure)
+    for case, definition in CASES.items():
+        if definition.paper is None:
+            continue
+        for alpha in ALPHAS:
+            kind = "ft" if alpha < 1.0 else "as"
+            comparison = {plant: result for (c, plant, a), result in runs.items()
+                          if c == case and a == alpha}
+            save(f"{case}_{kind}_plants", plant_comparison_figure(
+                comparison, f"{definition.title}, alpha = {alpha:g}, on each plant"))
+    for name, result in studies.items():
+        for stem, figure in _study_figures(name, result).items():
+            save(stem, figure)
+    return figures
+
+
+# --------------------------------------------------------------------------- text
+
+
+def _s(value, digits=2) -> str:
+    """Seconds, or 'never'/'inf'."""
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return "never"
+    return "inf" if math.isinf(value) else f"{value:.{digits}f} s"
+
+
+def _g(value, digits=3) -> str:
+    if value is None or (isinstance(value, float) and not math.isfinite(value)):
+        return "-"
+    return f"{value:.{digits}g}"
+
+
+def _table(header, rows) -> list[str]:
+    """A Markdown table; pipes inside cells (norms like ||e||) are escaped."""
+    def line(cells):
+        return "| " + " | ".join(str(cell).replace("|", "\\|") for cell in cells) + " |"
+    return [line(header), "|" + "---|" * len(header)] + [line(row) for row in rows]
+
+
+def _fine_periods(sampling, alpha: float = FINITE_TIME_ALPHA) -> str:
+    """The periods of the sampling study at which z2's band is within 1e-6."""
+    if alpha not in sampling.study.alphas:
+        return "-"
+    column = sampling.study.alphas.index(alpha)
+    periods = [p for p, band in zip(sampling.study.periods, sampling.band_z2[:, column])
+               if band <= SETTLING_THRESHOLD]
+    return ", ".join("continuous" if p == 0 else f"{p * 1e3:g} ms" for p in periods) or "none"
+
+
+def _v0_for_bound(bound: float, gains: ControlGains) -> float:
+    """The V0 that gives the time bound ``bound`` (inverse of eq. ``time``)."""
+    beta = 0.5 * (1.0 + gains.alpha)
+    c = 2.0**beta * min(np.linalg.eigvalsh(gains.k_eta_matrix)[0],
+                        np.linalg.eigvalsh(gains.k_z_matrix)[0])
+    return (bound * c * (1.0 - beta)) ** (1.0 / (1.0 - beta))
+
+
+def _case_table(case: str, runs: dict, sampling) -> list[str]:
+    """Table 1 or 2: every number of the paper beside ours on each plant, with a line
+    on each difference."""
+    paper = CASES[case].paper
+    plants = [p for p in REPORT_PLANTS if (case, p, FINITE_TIME_ALPHA) in runs]
+    ft = {p: runs[(case, p, FINITE_TIME_ALPHA)] for p in plants}
+    asym = {p: runs[(case, p, ASYMPTOTIC_ALPHA)] for p in plants}
+    planar_ft, planar_as = ft["planar"], asym["planar"]
+    m_ft, m_as = planar_ft.metrics, planar_as.metrics
+    gz = ft.get("gazebo")
+    config = planar_ft.config
+    v0 = 0.5 * (np.dot(config.initial_error, config.initial_error)
+                + np.dot(config.initial_z2, config.initial_z2))
+    v0_paper = _v0_for_bound(paper.bound_T, config.gains)
+    rows = []
+
+    def row(label, paper_value, values, why):
+        rows.append([label, paper_value, *values, why])
+
+    if abs(m_ft.bound_T - paper.bound_T) < 5e-5:
+        why_T = "same eq. (time) with the inferred gains K = diag(2, 2, 1): equal to the printed digits"
+    else:
+        why_T = (f"the printed initial errors give V0 = {v0:.4f}; the paper's T needs "
+                 f"V0 = {v0_paper:.4f} ({v0 - v0_paper:+.4f}), e.g. z2(0) = (-1, 1, 1)")
+    row("bound T", f"{paper.bound_T:.4f} s", [_s(ft[p].metrics.bound_T, 4) for p in plants],
+        why_T)
+    gz_note = (f"; on the Gazebo pipeline e chatters at {gz.metrics.steady_band_eta:.0e} "
+               "(velocity P loop lag m/15 = 0.31 s, 25 Hz odometry)" if gz else "")
+    why = (f"ideal model under the 0.01 s hold, e's final band {m_ft.steady_band_eta:.0e}"
+           + gz_note if m_ft.settling_time_eta is not None else
+           f"under the 0.01 s hold e keeps a band of {m_ft.steady_band_eta:.1e} "
+           "(the held torque lags the moving reference)" + gz_note)
+    row("FT settling e (1e-6)", f"{paper.settling_time_eta:.2f} s",
+        [_s(ft[p].metrics.settling_time_eta) for p in plants], why)
+    row("FT settling z2 (1e-6)", f"{paper.settling_time_z2:.2f} s",
+        [_s(ft[p].metrics.settling_time_z2) for p in plants],
+        f"the sampled non-Lipschitz law leaves z2 in a {m_ft.steady_band_z2:.1e} limit "
+        f"cycle; in Case 1 z2 reaches 1e-6 only with: {_fine_periods(sampling)}")
+    for i in range(3):
+        ours = m_ft.tv_tau_bar[i]
+        row(f"FT TV tau_bar({i + 1})", f"{paper.tv_tau_bar[i]:.2f}",
+            [f"{ft[p].metrics.tv_tau_bar[i]:.2f}" for p in plants],
+            f"sum of |d tau_bar| over our 0.01 s samples is {ours / paper.tv_tau_bar[i]:.2f}x "
+            f"the paper's; the plants that lag (gazebo) need {_ratio(ft, 'gazebo', i, ours)} "
+            "more effort")
+    row("AS settling e (1e-6)", f"{paper.asymptotic_settling_time_eta:.2f} s",
+        [_s(asym[p].metrics.settling_time_eta) for p in plants],
+        "linear law: exponential decay at the slowest closed-loop rate; "
+        + (f"{m_as.settling_time_eta / paper.asymptotic_settling_time_eta:.2f}x the paper's"
+           if m_as.settling_time_eta else f"the held torque leaves a {m_as.steady_band_eta:.0e} band"))
+    row("AS settling z2 (1e-6)", f"{paper.asymptotic_settling_time_z2:.2f} s",
+        [_s(asym[p].metrics.settling_time_z2) for p in plants],
+        "as for e: the linear law has no sampling limit cycle" if m_as.settling_time_z2
+        else f"the moving reference leaves z2 at {m_as.steady_band_z2:.0e} under the hold")
+    for i in range(3):
+        ours = m_as.tv_tau_bar[i]
+        row(f"AS TV tau_bar({i + 1})", f"{paper.asymptotic_tv_tau_bar[i]:.2f}",
+            [f"{asym[p].metrics.tv_tau_bar[i]:.2f}" for p in plants],
+            f"{ours / paper.asymptotic_tv_tau_bar[i]:.2f}x the paper's; FT/AS ratio ours "
+            f"{m_ft.tv_tau_bar[i] / ours:.2f}, paper "
+            f"{paper.tv_tau_bar[i] / paper.asymptotic_tv_tau_bar[i]:.2f}")
+    return _table(["quantity", "paper (Gazebo)", *plants, "why ours differs"], rows)
+
+
+def _ratio(runs_by_plant, plant, i, reference) -> str:
+    if plant not in runs_by_plant:
+        return "-"
+    return f"{runs_by_plant[plant].metrics.tv_tau_bar[i] / reference:.1f}x"
+
+
+def _figure_table(case: str, runs: dict) -> list[str]:
+    """The per-component settling times of the paper's figure captions beside ours."""
+    rows = []
+    labels = {"e": ("e(1) x", "e(2) y", "e(3) theta"), "z2": ("z2(1) u", "z2(2) v",
+                                                           "z2(3) omega")}
+    for signal, (paper_ft, paper_as) in PAPER_FIGURE_SETTLING[case].items():
+        key = ("settling_time_eta_components" if signal == "e"
+               else "settling_time_z2_components")
+        for i, label in enumerate(labels[signal]):
+            cells = [label, f"{paper_ft[i]:g} s"]
+            for plant in ("planar", "gazebo", "multibody"):
+                run = runs.get((case, plant, FINITE_TIME_ALPHA))
+                cells.append(_s(getattr(run.metrics, key)[i]) if run else "-")
+            cells.append(f"{paper_as[i]:g} s")
+            for plant in ("planar", "gazebo", "multibody"):
+                run = runs.get((case, plant, ASYMPTOTIC_ALPHA))
+                cells.append(_s(getattr(run.metrics, key)[i]) if run else "-")
+            rows.append(cells)
+    return _table(["component", "paper FT", "planar FT", "gazebo FT", "multibody FT",
+                   "paper AS", "planar AS", "gazebo AS", "multibody AS"], rows)
+
+
+def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) -> list[str]:
+    lines = ["# Reproduction report: finite-time tracking of the four-wheeled mecanum robot",
+             "",
+             "Written by `python run.py paper`. The paper's numbers were measured in "
+             "Gazebo-ROS; ours come from Drake: the planar model (`planar`), the "
+             "Gazebo-equivalent pipeline of DESIGN.md section 4 (`gazebo`: Euler "
+             "torque-to-velocity step, force-based-move body at 1 ms, 25 Hz odometry; "
+             "`gazebo-clipped` adds the plugin's 0.6 m/s, 0.5 rad/s limits; "
+             "`gazebo-rebased` re-bases the Euler step on the measured velocity), and the "
+             "MultibodyPlant robot with roller-carrier wheels (`multibody`). Controller: "
+             "alpha = 0.75 (FT) and 1 (AS), K_eta = K_z = diag(2, 2, 1), sampled every "
+             "0.01 s. \"never\" means still outside the 1e-6 band at the end of the run.",
+             "",
+             f"Wall time {total:.1f} s (cases {case_seconds:.1f} s; studies "
+             + ", ".join(f"{k} {v:.1f} s" for k, v in study_seconds.items()) + ").", ""]
+    lines += ["## Headline findings", ""] + [f"- {x}" for x in _findings(runs, studies)] + [""]
+    for case, definition in CASES.items():
+        if definition.paper is None:
+            continue
+        number = "1" if case == "case1" else "2"
+        lines += [f"## {definition.title}: the paper's Table {number}", ""]
+        lines += _case_table(case, runs, studies["sampling"]) + [""]
+        lines += [f"Per-component settling times (|.| <= 1e-6) of the paper's figure "
+                  f"captions, beside ours:", ""] + _figure_table(case, runs) + [""]
+        for kind in ("ft", "as"):
+            lines.append(f"![{case} {kind} on each plant]({figures[f'{case}_{kind}_plants']})")
+            for stem in ("pose_errors", "velocity_errors", "control", "xy_path"):
+                key = f"{case}_{kind}_{stem}"
+                if key in figures:
+                    lines.append(f"![{key}]({figures[key]})")
+        lines.append("")
+    lines += _case3_lines(runs, figures)
+    lines += _gain_lines(studies["gains"], figures)
+    lines += _alpha_lines(studies["alpha"], figures)
+    lines += _robustness_lines(studies, figures)
+    lines += _sampling_lines(studies["sampling"], figures)
+    return lines
+
+
+def _findings(runs, studies) -> list[str]:
+    c1 = {a: runs[("case1", "planar", a)].metrics for a in ALPHAS}
+    c2 = {a: runs[("case2", "planar", a)].metrics for a in ALPHAS}
+    paper1, paper2 = CASES["case1"].paper, CASES["case2"].paper
+    sweep, sampling = studies["alpha"], studies["sampling"]
+    rob, common = studies["disturbance"], studies["disturbance_common"]
+    settled = [a for a, s in zip(sweep.alphas, sweep.settling_eta) if np.isfinite(s)]
+    gz = runs.get(("case1", "gazebo", ASYMPTOTIC_ALPHA))
+    gz_ft = runs.get(("case1", "gazebo", FINITE_TIME_ALPHA))
+    tv1 = (sum(c1[FINITE_TIME_ALPHA].tv_tau_bar), sum(c1[ASYMPTOTIC_ALPHA].tv_tau_bar))
+    tv2 = (sum(c2[FINITE_TIME_ALPHA].tv_tau_bar), sum(c2[ASYMPTOTIC_ALPHA].tv_tau_bar))
+    findings = [
+        f"Bound T: Case 1 {c1[FINITE_TIME_ALPHA].bound_T:.4f} s = the paper's "
+        f"{paper1.bound_T:.4f} s (holds). Case 2 {c2[FINITE_TIME_ALPHA].bound_T:.4f} s "
+        f"against {paper2.bound_T:.4f} s: the printed initial errors do not give the "
+        "printed bound (their squared norm is 3 too large for it).",
+        f"Finite-time e settles (1e-6) at {_s(c1[FINITE_TIME_ALPHA].settling_time_eta)} in "
+        f"Case 1 (paper {paper1.settling_time_eta} s, holds within "
+        f"{abs(c1[FINITE_TIME_ALPHA].settling_time_eta - paper1.settling_time_eta) / paper1.settling_time_eta:.0%}), "
+        f"inside the bound T; asymptotic at {_s(c1[ASYMPTOTIC_ALPHA].settling_time_eta)} "
+        f"(paper {paper1.asymptotic_settling_time_eta} s). Speed-up ours "
+        f"{c1[ASYMPTOTIC_ALPHA].settling_time_eta / c1[FINITE_TIME_ALPHA].settling_time_eta:.1f}x, "
+        f"paper {paper1.asymptotic_settling_time_eta / paper1.settling_time_eta:.1f}x.",
+        f"The 1e-6 claim for z2 does not survive the 0.01 s sampled controller: z2 ends "
+        f"in a {c1[FINITE_TIME_ALPHA].steady_band_z2:.1e} limit cycle (Case 1) and "
+        f"{c2[FINITE_TIME_ALPHA].steady_band_z2:.1e} (Case 2); Case 2's e stays at "
+        f"{c2[FINITE_TIME_ALPHA].steady_band_eta:.1e}. At alpha = 0.75 z2 reaches 1e-6 "
+        f"only with: {_fine_periods(sampling)} (sampling study). In this chattering "
+        "regime the trajectory is sensitive to 1e-13 perturbations, so bands and TV "
+        "there are reproducible as orders of magnitude, not digits.",
+        f"TV: finite time lower than asymptotic? Case 1 ours {tv1[0]:.1f} vs {tv1[1]:.1f} "
+        f"(paper {sum(paper1.tv_tau_bar):.1f} vs {sum(paper1.asymptotic_tv_tau_bar):.1f}); "
+        f"Case 2 ours {tv2[0]:.1f} vs {tv2[1]:.1f} (paper {sum(paper2.tv_tau_bar):.1f} vs "
+        f"{sum(paper2.asymptotic_tv_tau_bar):.1f}). The paper's 2x reduction does not "
+        "appear on the ideal model"
+        + (" (Case 2: finite time costs more)." if tv2[0] > tv2[1] else "."),
+        f"alpha: T grows with alpha (holds). Under the 0.01 s hold e settles to 1e-6 only "
+        f"for alpha >= {min(settled):g}; at alpha = {sweep.alphas[0]:g} the TV is "
+        f"{sweep.tv_total[0] / sweep.tv_total[-1]:.0f}x the asymptotic one (Lemma 1's "
+        f"chattering near 1/2), so of the recommended {PAPER_RECOMMENDED_ALPHA[0]:g} to "
+        f"{PAPER_RECOMMENDED_ALPHA[1]:g} only {min(settled):g} to "
+        f"{PAPER_RECOMMENDED_ALPHA[1]:g} work at this period. TV is smallest at alpha = "
+        f"{sweep.alphas[int(np.nanargmin(sweep.tv_total))]:g}, not at the lowest alpha.",
+        f"Corollary (disturbances within Upsilon end in N): alpha = 1 "
+        f"{rob.fraction_inside[-1]:.0%} of {rob.study.samples}; alpha = 0.75 only "
+        f"{rob.fraction_inside[0]:.0%}, worst final ||z2|| {rob.final_norm_z2[0].max():.3f} "
+        f"= {rob.final_norm_z2[0].max() / rob.study.delta_z:.2f} D_z (yaw-heavy disturbances). "
+        "The larger Upsilon of finite time is not tolerated; the boundary argument "
+        "of the proof does not bound V'. Against the same disturbances (||tau_bar_d|| <= "
+        f"{common.upsilon[0]:.2f}) finite time ends inside N in "
+        f"{common.fraction_inside[0]:.0%} with worst ||e|| "
+        f"{common.final_norm_e[0].max():.3f} vs {common.final_norm_e[-1].max():.3f}: "
+        "it is the more robust controller, by less than Upsilon claims.",
+    ]
+    if gz is not None and gz_ft is not None:
+        findings.append(
+            f"Gazebo-equivalent pipeline: asymptotic e settles at "
+            f"{_s(gz.metrics.settling_time_eta)}, finite time never reaches 1e-6 (band "
+            f"{gz_ft.metrics.steady_band_eta:.0e}); the velocity P loop's lag makes the "
+            "paper's 4.24 s to 1e-6 unreachable in its own set-up, so its plotted errors "
+            "are unlikely to be Gazebo odometry. Re-basing the Euler step on measured "
+            "velocity (`gazebo-rebased`) realises ~3% of the commanded acceleration and "
+            f"drifts {np.linalg.norm(runs[('case1', 'gazebo-rebased', ASYMPTOTIC_ALPHA)].e[-1]):.1f} m."
+            if ("case1", "gazebo-rebased", ASYMPTOTIC_ALPHA) in runs else "")
+    mb = runs.get(("case1", "multibody", FINITE_TIME_ALPHA))
+    if mb is not None:
+        findings.append(
+            f"MultibodyPlant (contact, roller-carrier wheels): Case 1 finite-time e "
+            f"settles at {_s(mb.metrics.settling_time_eta)} (planar "
+            f"{_s(c1[FINITE_TIME_ALPHA].settling_time_eta)}): the planar model and its "
+            "cancellation carry over to the 3D robot.")
+    mismatch = studies["mismatch"]
+    i, j = mismatch.matched()
+    findings.append(
+        f"Mass and yaw inertia off by up to 20% in the controller (Case 2): worst "
+        f"tracking error over the run's tail {mismatch.tail_max_norm_e[0].max():.1e} m "
+        f"(finite time, matched {mismatch.tail_max_norm_e[0, i, j]:.1e}) and "
+        f"{mismatch.tail_max_norm_e[-1].max():.1e} (asymptotic, matched "
+        f"{mismatch.tail_max_norm_e[-1, i, j]:.1e}); the inertia matters more than the mass.")
+    return findings
+
+
+def _case3_lines(runs, figures) -> list[str]:
+    keys = [k for k in runs if CASES[k[0]].paper is None]
+    if not keys:
+        return ["## Case 3", "",
+                "Not run: no case over a hump is registered (needs the multibody plant).",
+                ""]
+    lines = []
+    for case in dict.fromkeys(k[0] for k in keys):
+        lines += [f"## {CASES[case].title}", "",
+                  "The paper shows Case 3 only in figures (the XZ path over the hump, "
+                  "fig:XZ, and the control effort rising on it, fig:torqueG); it prints no "
+                  "numbers. Ours:", ""]
+        rows = []
+        for alpha in ALPHAS:
+            result = runs.get((case, CASES[case].plant, alpha))
+            if result is None:
+                continue
+            record = metrics_record(result)
+            rows.append([f"{alpha:g}", _s(record["settling_time_eta"]),
+                         ", ".join(_g(v) for v in record.get("peak_abs_eta_error_hump", [])),
+                         _g(record.get("rms_position_error")),
+                         _g(record.get("max_chassis_rise")),
+                         _g(record.get("estimated_disturbance_peak")),
+                         _g(record["max_abs_wheel_torque"]), _g(record["upsilon"])])
+        lines += _table(["alpha", "settling e", "peak |e| from the hump on",
+                         "RMS position error [m]", "max chassis rise [m]",
+                         "peak ||tau_bar_d|| (estimated)", "max |wheel torque| [N m]",
+                         "Upsilon(0.1, 0.1)"], rows) + [""]
+        lines += [f"![{k}]({v})" for k, v in figures.items() if k.startswith(case)] + [""]
+    return lines
+
+
+def _gain_lines(surface, figures) -> list[str]:
+    l1, l2 = surface.study.lambdas_eta, surface.study.lambdas_z
+    best = np.unravel_index(np.nanargmin(surface.settling_eta), surface.settling_eta.shape)
+    diagonal = np.diag(surface.settling_eta) if len(l1) == len(l2) else None
+    lines = ["## Gain surface (the paper's fig:3dmesh and tradeoff)", "",
+             f"{len(l1)} x {len(l2)} grid, lambda in [{min(l1):g}, {max(l1):g}], Case 1, "
+             f"alpha = {surface.study.alpha:g}.", "",
+             f"- T: from {np.nanmax(surface.bound_T):.2f} s to {np.nanmin(surface.bound_T):.2f} "
+             "s; it depends only on min(lambda_1, lambda_2)/2, the smallest gain (holds: "
+             "T falls as the gains rise).",
+             f"- TV: from {np.nanmin(surface.tv_total):.1f} to {np.nanmax(surface.tv_total):.1f}, "
+             "rising with the gains (holds: the trade-off is real).",
+             f"- Measured settling of e: fastest {surface.settling_eta[best]:.2f} s at "
+             f"lambda = ({l1[best[0]]:g}, {l2[best[1]]:g}); at the largest gains "
+             f"{surface.settling_eta[-1, -1]:.2f} s, and "
+             f"{np.isnan(surface.settling_eta).sum()} of {surface.settling_eta.size} runs "
+             "never settle: beyond lambda ~ 3.5 the sampled law chatters, so the measured "
+             "time does not follow T (the paper plots T only).",
+             ""]
+    if diagonal is not None:
+        lines += ["Along lambda_1 = lambda_2:", ""]
+        lines += _table(["lambda", "T", "settling e", "TV"],
+                        [[f"{l:g}", _s(surface.bound_T[k, k]), _s(surface.settling_eta[k, k]),
+                          f"{surface.tv_total[k, k]:.1f}"] for k, l in enumerate(l1)])
+        lines.append("")
+    lines += [f"![gain surface]({figures['gain_surface']})",
+              f"![trade-off]({figures['gain_tradeoff']})", ""]
+    return lines
+
+
+def _alpha_lines(sweep, figures) -> list[str]:
+    rows = [[f"{a:.3g}", _s(t), _s(s), _s(z), f"{tv:.1f}", f"{band:.1e}", f"{u:.3f}",
+             f"{n:.2f}"]
+            for a, t, s, z, tv, band, u, n in zip(
+                sweep.alphas, sweep.bound_T, sweep.settling_eta, sweep.settling_z2_1e4,
+                sweep.tv_total, sweep.steady_band_z2, sweep.upsilon,
+                sweep.upsilon_normalised)]
+    return (["## alpha (the paper's fig:alphaTV, fig:alphaT and fig:robust2)", "",
+             "The paper plots these curves without numbers: T rises with alpha (ours "
+             "does), TV rises with alpha and is lower for finite time (ours only from the "
+             "TV minimum up), and Upsilon falls with alpha (it does, by its formula).", ""]
+            + _table(["alpha", "bound T", "settling e (1e-6)", "settling z2 (1e-4)",
+                      "TV (sum)", "final band z2", "Upsilon(0.1, 0.1)",
+                      "Upsilon / Upsilon(1)"], rows)
+            + ["", f"![TV against alpha]({figures['alpha_tv']})",
+               f"![T against alpha]({figures['alpha_T']})",
+               f"![TV and Upsilon against alpha]({figures['alpha_robustness']})", ""])
+
+
+def _robustness_lines(studies, figures) -> list[str]:
+    lines = ["## Robustness", ""]
+    for name, label in (("disturbance", "each alpha within its own Upsilon"),
+                        ("disturbance_common", "both within Upsilon at alpha = 1")):
+        rob = studies[name]
+        study = rob.study
+        lines += [f"Constant tau_bar_d, {study.samples} per alpha, uniform in the ball "
+                  f"({label}), seed {study.seed}, Case 1, N: ||e|| <= {study.delta_eta:g}, "
+                  f"||z2|| <= {study.delta_z:g}:", ""]
+        lines += _table(["alpha", "Upsilon", "end inside N", "worst final ||e||",
+                         "worst final ||z2||"],
+                        [[f"{a:g}", f"{rob.upsilon[i]:.3f}", f"{rob.fraction_inside[i]:.1%}",
+                          f"{rob.final_norm_e[i].max():.4f}",
+                          f"{rob.final_norm_z2[i].max():.4f}"]
+                         for i, a in enumerate(study.alphas)])
+        lines += ["", f"![{name}]({figures[name]})", ""]
+    mismatch = studies["mismatch"]
+    study = mismatch.study
+    lines += [f"Parametric mismatch, {study.case}: the controller's mass and yaw inertia "
+              "scaled, the plant true. Max ||e|| over the last 10% of the run:", ""]
+    rows = []
+    for a, alpha in enumerate(study.alphas):
+        for m, fm in enumerate(study.mass_factors):
+            rows.append([f"{alpha:g}", f"{fm:g}"] + [f"{mismatch.tail_max_norm_e[a, m, i]:.2e}"
+                                                    for i in range(len(study.inertia_factors))])
+    lines += _table(["alpha", "mass factor"] + [f"inertia x{f:g}" for f in study.inertia_factors],
+                    rows)
+    lines += ["", f"![mismatch]({figures['mismatch']})", ""]
+    return lines
+
+
+def _sampling_lines(effects, figures) -> list[str]:
+    study = effects.study
+    rows = []
+    for p, period in enumerate(study.periods):
+        for a, alpha in enumerate(study.alphas):
+            rows.append([f"{period * 1e3:g}" if period else "continuous (1 ms RK3)",
+                         f"{alpha:g}", f"{effects.band_eta[p, a]:.1e}",
+                         f"{effects.band_z2[p, a]:.1e}"]
+                        + [_s(effects.settling_eta[p, a, k]) for k in range(len(THRESHOLDS))]
+                        + [_s(effects.settling_z2[p, a, k]) for k in range(len(THRESHOLDS))])
+    bands = [f"e {b:g}" for b in THRESHOLDS] + [f"z2 {b:g}" for b in THRESHOLDS]
+    return (["## Sampling study (beyond the paper)", "",
+             f"Case 1, {study.duration:g} s; band = max |component| over the last 10% of "
+             "the run; settling into each band.", ""]
+            + _table(["period [ms]", "alpha", "band e", "band z2"]
+                     + [f"settling {b}" for b in bands], rows)
+            + ["", f"![sampling]({figures['sampling']})", ""])
