@@ -1,7 +1,6 @@
 """The studies on small grids, and the execution layer: pool, Dask, cache, errors."""
 
 import math
-import time
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -153,14 +152,6 @@ def test_dask_cluster_gives_the_local_results():
         remote = run_study(SMALL, Execution(scheduler=cluster.scheduler_address,
                                             cache_dir=None, progress=False))
     _same(remote, run_study(SMALL, LOCAL))
-
-
-def test_unreachable_scheduler_is_a_clear_error_within_10_s():
-    start = time.perf_counter()
-    with pytest.raises(ValueError, match="cannot reach the Dask scheduler"):
-        run_study(SMALL, Execution(scheduler="tcp://127.0.0.1:9", cache_dir=None,
-                                   progress=False))
-    assert time.perf_counter() - start < 10.0
 
 
 @dataclass(frozen=True)

@@ -176,6 +176,22 @@ def _g(value, digits=3) -> str:
     return f"{value:.{digits}g}"
 
 
+def _quotient(numerator, denominator) -> str:
+    """``numerator / denominator`` as '2.4x', or '-' if either is missing."""
+    if numerator is None or denominator is None or not denominator:
+        return "-"
+    return f"{numerator / denominator:.1f}x"
+
+
+def _verdict(ours, paper: float, tolerance: float) -> str:
+    """'holds' if ``ours`` is within the relative ``tolerance`` of the paper's value,
+    else by how much it differs."""
+    if ours is None:
+        return "does not hold: never reached"
+    difference = (ours - paper) / paper
+    return "holds" if abs(difference) <= tolerance else f"differs by {difference:+.1%}"
+
+
 def _table(header, rows) -> list[str]:
     """A Markdown table; pipes inside cells (norms like ||e||) are escaped."""
     def line(cells):
@@ -344,17 +360,19 @@ def _findings(runs, studies) -> list[str]:
     tv1 = (sum(c1[FINITE_TIME_ALPHA].tv_tau_bar), sum(c1[ASYMPTOTIC_ALPHA].tv_tau_bar))
     tv2 = (sum(c2[FINITE_TIME_ALPHA].tv_tau_bar), sum(c2[ASYMPTOTIC_ALPHA].tv_tau_bar))
     findings = [
-        f"Bound T: Case 1 {c1[FINITE_TIME_ALPHA].bound_T:.4f} s = the paper's "
-        f"{paper1.bound_T:.4f} s (holds). Case 2 {c2[FINITE_TIME_ALPHA].bound_T:.4f} s "
-        f"against {paper2.bound_T:.4f} s: the printed initial errors do not give the "
-        "printed bound (their squared norm is 3 too large for it).",
+        f"Bound T: Case 1 {c1[FINITE_TIME_ALPHA].bound_T:.4f} s against the paper's "
+        f"{paper1.bound_T:.4f} s ({_verdict(c1[FINITE_TIME_ALPHA].bound_T, paper1.bound_T, 1e-5)}). "
+        f"Case 2 {c2[FINITE_TIME_ALPHA].bound_T:.4f} s against {paper2.bound_T:.4f} s "
+        f"({_verdict(c2[FINITE_TIME_ALPHA].bound_T, paper2.bound_T, 1e-5)}): the printed "
+        "initial errors do not give the printed bound (their squared norm is 3 too large).",
         f"Finite-time e settles (1e-6) at {_s(c1[FINITE_TIME_ALPHA].settling_time_eta)} in "
-        f"Case 1 (paper {paper1.settling_time_eta} s, holds within "
-        f"{abs(c1[FINITE_TIME_ALPHA].settling_time_eta - paper1.settling_time_eta) / paper1.settling_time_eta:.0%}), "
-        f"inside the bound T; asymptotic at {_s(c1[ASYMPTOTIC_ALPHA].settling_time_eta)} "
-        f"(paper {paper1.asymptotic_settling_time_eta} s). Speed-up ours "
-        f"{c1[ASYMPTOTIC_ALPHA].settling_time_eta / c1[FINITE_TIME_ALPHA].settling_time_eta:.1f}x, "
-        f"paper {paper1.asymptotic_settling_time_eta / paper1.settling_time_eta:.1f}x.",
+        f"Case 1 (paper {paper1.settling_time_eta} s: "
+        f"{_verdict(c1[FINITE_TIME_ALPHA].settling_time_eta, paper1.settling_time_eta, 0.1)}), "
+        f"against the bound T {c1[FINITE_TIME_ALPHA].bound_T:.2f} s; asymptotic at "
+        f"{_s(c1[ASYMPTOTIC_ALPHA].settling_time_eta)} (paper "
+        f"{paper1.asymptotic_settling_time_eta} s). Speed-up ours "
+        f"{_quotient(c1[ASYMPTOTIC_ALPHA].settling_time_eta, c1[FINITE_TIME_ALPHA].settling_time_eta)}, "
+        f"paper {_quotient(paper1.asymptotic_settling_time_eta, paper1.settling_time_eta)}.",
         f"The 1e-6 claim for z2 does not survive the 0.01 s sampled controller: z2 ends "
         f"in a {c1[FINITE_TIME_ALPHA].steady_band_z2:.1e} limit cycle (Case 1) and "
         f"{c2[FINITE_TIME_ALPHA].steady_band_z2:.1e} (Case 2); Case 2's e stays at "
