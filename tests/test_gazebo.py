@@ -9,8 +9,8 @@ from pydrake.systems.primitives import ConstantVectorSource
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import PLANTS, simulate
 from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.systems.gazebo import (ForceBasedMoveBody, GazeboParameters,
-                                       VelocityCommandConverter, force_based_move_step)
+from fwmr_drake.systems.gazebo import (GazeboParameters, VelocityCommandConverter,
+                                       force_based_move_step)
 
 ROBOT = RobotParameters()
 

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD, total_variation
+from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD
 from fwmr_drake.analysis.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy,
                                          GainStudy, MismatchStudy, SamplingStudy, run_study)
 from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, SimulationConfig,
@@ -331,8 +331,8 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
         number = "1" if case == "case1" else "2"
         lines += [f"## {definition.title}: the paper's Table {number}", ""]
         lines += _case_table(case, runs, studies["sampling"]) + [""]
-        lines += [f"Per-component settling times (|.| <= 1e-6) of the paper's figure "
-                  f"captions, beside ours:", ""] + _figure_table(case, runs) + [""]
+        lines += ["Per-component settling times (|.| <= 1e-6) of the paper's figure "
+                  "captions, beside ours:", ""] + _figure_table(case, runs) + [""]
         for kind in ("ft", "as"):
             lines.append(f"![{case} {kind} on each plant]({figures[f'{case}_{kind}_plants']})")
             for stem in ("pose_errors", "velocity_errors", "control", "xy_path"):
