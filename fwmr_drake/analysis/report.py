@@ -189,7 +189,10 @@ def _verdict(ours, paper: float, tolerance: float) -> str:
     if ours is None:
         return "does not hold: never reached"
     difference = (ours - paper) / paper
-    return "holds" if abs(difference) <= tolerance else f"differs by {difference:+.1%}"
+    if difference == 0.0 or abs(difference) < 1e-9:
+        return "holds"
+    return (f"holds, {difference:+.1%}" if abs(difference) <= tolerance
+            else f"does not hold, {difference:+.1%}")
 
 
 def _table(header, rows) -> list[str]:
@@ -207,6 +210,12 @@ def _fine_periods(sampling, alpha: float = FINITE_TIME_ALPHA) -> str:
     periods = [p for p, band in zip(sampling.study.periods, sampling.band_z2[:, column])
                if band <= SETTLING_THRESHOLD]
     return ", ".join("continuous" if p == 0 else f"{p * 1e3:g} ms" for p in periods) or "none"
+
+
+def _v0(config) -> float:
+    """V0 = (|e(0)|^2 + |z2(0)|^2) / 2 of a run."""
+    return 0.5 * (float(np.dot(config.initial_error, config.initial_error))
+                  + float(np.dot(config.initial_z2, config.initial_z2)))
 
 
 def _v0_for_bound(bound: float, gains: ControlGains) -> float:
@@ -228,8 +237,7 @@ def _case_table(case: str, runs: dict, sampling) -> list[str]:
     m_ft, m_as = planar_ft.metrics, planar_as.metrics
     gz = ft.get("gazebo")
     config = planar_ft.config
-    v0 = 0.5 * (np.dot(config.initial_error, config.initial_error)
-                + np.dot(config.initial_z2, config.initial_z2))
+    v0 = _v0(config)
     v0_paper = _v0_for_bound(paper.bound_T, config.gains)
     rows = []
 
@@ -364,7 +372,8 @@ def _findings(runs, studies) -> list[str]:
         f"{paper1.bound_T:.4f} s ({_verdict(c1[FINITE_TIME_ALPHA].bound_T, paper1.bound_T, 1e-5)}). "
         f"Case 2 {c2[FINITE_TIME_ALPHA].bound_T:.4f} s against {paper2.bound_T:.4f} s "
         f"({_verdict(c2[FINITE_TIME_ALPHA].bound_T, paper2.bound_T, 1e-5)}): the printed "
-        "initial errors do not give the printed bound (their squared norm is 3 too large).",
+        "initial errors do not give the printed bound (their squared norm is "
+        f"{2 * (_v0(runs[('case2', 'planar', FINITE_TIME_ALPHA)].config) - _v0_for_bound(paper2.bound_T, ControlGains())):.3f} too large for it).",
         f"Finite-time e settles (1e-6) at {_s(c1[FINITE_TIME_ALPHA].settling_time_eta)} in "
         f"Case 1 (paper {paper1.settling_time_eta} s: "
         f"{_verdict(c1[FINITE_TIME_ALPHA].settling_time_eta, paper1.settling_time_eta, 0.1)}), "
@@ -397,8 +406,9 @@ def _findings(runs, studies) -> list[str]:
         f"{rob.fraction_inside[-1]:.0%} of {rob.study.samples}; alpha = 0.75 only "
         f"{rob.fraction_inside[0]:.0%}, worst final ||z2|| {rob.final_norm_z2[0].max():.3f} "
         f"= {rob.final_norm_z2[0].max() / rob.study.delta_z:.2f} D_z (yaw-heavy disturbances). "
-        "The larger Upsilon of finite time is not tolerated; the boundary argument "
-        "of the proof does not bound V'. Against the same disturbances (||tau_bar_d|| <= "
+        "The larger Upsilon of finite time is not tolerated: the proof bounds V' only "
+        "where ||e|| = D_eta and ||z2|| = D_z at once, and elsewhere on N's boundary V' "
+        "can be positive. Against the same disturbances (||tau_bar_d|| <= "
         f"{common.upsilon[0]:.2f}) finite time ends inside N in "
         f"{common.fraction_inside[0]:.0%} with worst ||e|| "
         f"{common.final_norm_e[0].max():.3f} vs {common.final_norm_e[-1].max():.3f}: "
@@ -412,7 +422,7 @@ def _findings(runs, studies) -> list[str]:
             "paper's 4.24 s to 1e-6 unreachable in its own set-up, so its plotted errors "
             "are unlikely to be Gazebo odometry. Re-basing the Euler step on measured "
             "velocity (`gazebo-rebased`) realises ~3% of the commanded acceleration and "
-            f"drifts {np.linalg.norm(runs[('case1', 'gazebo-rebased', ASYMPTOTIC_ALPHA)].e[-1]):.1f} m."
+            f"ends {np.linalg.norm(runs[('case1', 'gazebo-rebased', ASYMPTOTIC_ALPHA)].e[-1]):.1f} m off (asymptotic law)."
             if ("case1", "gazebo-rebased", ASYMPTOTIC_ALPHA) in runs else "")
     mb = runs.get(("case1", "multibody", FINITE_TIME_ALPHA))
     if mb is not None:
