@@ -13,19 +13,25 @@ from fwmr_drake.control_law import (ControlGains, disturbance_bound, lyapunov,
 SETTLING_THRESHOLD = 1e-6
 NEIGHBOURHOOD_SIZE = 0.1  # default Delta_eta = Delta_z2 for the Upsilon bound
 STEADY_TAIL_FRACTION = 0.1  # the end of a run that measures the residual band
+SETTLING_DWELL = 1.0  # [s] a settled signal must have stayed in its band by the run's end
 
 
-def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD):
+def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD,
+                  min_dwell: float = SETTLING_DWELL):
     """First time after which every sample of ``signal`` stays within ``threshold``.
 
     Args:
         t: sample times, shape ``(N,)``.
         signal: samples, shape ``(N,)`` or ``(N, k)``; for several components the
             settling time is that of the slowest one.
+        threshold: the band's half-width.
+        min_dwell: how long [s] the signal must have stayed in the band by the end of
+            the run; a chattering signal that is inside only at the last samples has
+            not settled.
 
     Returns:
-        the settling time [s], or ``None`` if the signal is outside the band at the last
-        sample (it never settles within the run).
+        the settling time [s], or ``None`` if the signal does not stay in the band for
+        ``min_dwell`` before the run ends.
     """
     t = np.asarray(t, dtype=float)
     outside = np.abs(np.asarray(signal, dtype=float)) > threshold
@@ -34,7 +40,9 @@ def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD):
     if not outside.any():
         return float(t[0])
     last = int(np.flatnonzero(outside)[-1])
-    return None if last == len(t) - 1 else float(t[last + 1])
+    if last == len(t) - 1 or t[-1] - t[last + 1] < min_dwell:
+        return None
+    return float(t[last + 1])
 
 
 def component_settling_times(t, signal, threshold: float = SETTLING_THRESHOLD):
