@@ -43,9 +43,12 @@ from fwmr_drake.systems.reference import TrajectorySource
 # Continuous control (period 0): error-controlled RK3. The law is not Lipschitz at the
 # origin (its slope grows like |e|^(alpha - 1)), so any fixed step eventually goes
 # unstable near it (measured: bursts to 1e-5 at 0.25 ms); accuracy 1e-8 resolves z2 to
-# 1e-8 in Cases 1 and 2.
+# 1e-8 in Cases 1 and 2 (2.2 s and 9.8 s of wall time). Where the law chatters even so
+# (alpha = 0.6), the step would shrink without end; it stops at 0.1 ms, which bounds a
+# 25 s run to about 40 s and leaves z2 in a 2e-6 band there.
 INTEGRATION_SCHEME = "runge_kutta3"
 CONTINUOUS_CONTROL_ACCURACY = 1e-8
+CONTINUOUS_CONTROL_MIN_STEP = 1e-4
 
 
 @dataclass
@@ -285,6 +288,10 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0) -> Result:
         max_step_size=config.period or DEFAULT_PERIOD,
         accuracy=CONTINUOUS_CONTROL_ACCURACY, use_error_control=config.period == 0.0,
         target_realtime_rate=realtime_rate), simulator)
+    if config.period == 0.0:
+        integrator = simulator.get_mutable_integrator()
+        integrator.set_requested_minimum_step_size(CONTINUOUS_CONTROL_MIN_STEP)
+        integrator.set_throw_on_minimum_step_size_violation(False)
     context = simulator.get_mutable_context()
     loop.plant.set_initial_state(context, *initial_state(config))
     start = time.perf_counter()
