@@ -112,7 +112,8 @@ def _hump_table(title: str, finite: dict, asymptotic: dict | None) -> list[str]:
              f"A hump {hump['height'] * 100:g} cm high and {hump['length']:g} m long at "
              f"x = {hump['x']:g} m; alpha = {finite['alpha']:g} against 1, period "
              f"{finite['period']:g} s, plant {finite['plant']}, motors {finite['motor']}. "
-             "The paper has no such case.", "",
+             "The paper shows this case only in figures (fig:XZ, fig:torqueG), without "
+             "numbers to compare.", "",
              "| metric | finite time | asymptotic |", "|---|---|---|"]
     for label, key, text in rows:
         lines.append(f"| {label} | {text(finite[key])} | "
