@@ -486,9 +486,9 @@ def _gain_lines(surface, figures) -> list[str]:
              "T falls as the gains rise).",
              f"- TV: from {np.nanmin(surface.tv_total):.1f} to {np.nanmax(surface.tv_total):.1f}, "
              "rising with the gains (holds: the trade-off is real).",
-             f"- Measured settling of e: fastest {surface.settling_eta[best]:.2f} s at "
+             f"- Measured settling of e: fastest {_s(surface.settling_eta[best])} at "
              f"lambda = ({l1[best[0]]:g}, {l2[best[1]]:g}); at the largest gains "
-             f"{surface.settling_eta[-1, -1]:.2f} s, and "
+             f"{_s(surface.settling_eta[-1, -1])}, and "
              f"{np.isnan(surface.settling_eta).sum()} of {surface.settling_eta.size} runs "
              "never settle: beyond lambda ~ 3.5 the sampled law chatters, so the measured "
              "time does not follow T (the paper plots T only).",
