@@ -23,7 +23,7 @@ from fwmr_drake.analysis.studies import (THRESHOLDS, AlphaStudy, DisturbanceStud
                                          GainStudy, MismatchStudy, SamplingStudy, run_study)
 from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, SimulationConfig,
                               case_config)
-from fwmr_drake.control_law import ControlGains
+from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import PLANTS, simulate
 from fwmr_drake.outputs import metrics_record
 
@@ -214,16 +214,14 @@ def _fine_periods(sampling, alpha: float = FINITE_TIME_ALPHA) -> str:
 
 def _v0(config) -> float:
     """V0 = (|e(0)|^2 + |z2(0)|^2) / 2 of a run."""
-    return 0.5 * (float(np.dot(config.initial_error, config.initial_error))
-                  + float(np.dot(config.initial_z2, config.initial_z2)))
+    return float(lyapunov(config.initial_error, config.initial_z2))
 
 
 def _v0_for_bound(bound: float, gains: ControlGains) -> float:
-    """The V0 that gives the time bound ``bound`` (inverse of eq. ``time``)."""
+    """The V0 that gives the time bound ``bound`` (inverse of eq. ``time``): T grows as
+    V0^(1 - beta), so V0 = (T / T(V0 = 1))^(1 / (1 - beta))."""
     beta = 0.5 * (1.0 + gains.alpha)
-    c = 2.0**beta * min(np.linalg.eigvalsh(gains.k_eta_matrix)[0],
-                        np.linalg.eigvalsh(gains.k_z_matrix)[0])
-    return (bound * c * (1.0 - beta)) ** (1.0 / (1.0 - beta))
+    return (bound / settling_time_bound(1.0, gains)) ** (1.0 / (1.0 - beta))
 
 
 def _case_table(case: str, runs: dict, sampling) -> list[str]:
