@@ -56,12 +56,17 @@ def total_variation(samples) -> np.ndarray:
     return np.sum(np.abs(np.diff(np.asarray(samples, dtype=float), axis=0)), axis=0)
 
 
+def steady_tail(num_samples: int, tail_fraction: float = STEADY_TAIL_FRACTION) -> slice:
+    """The slice of the last ``tail_fraction`` of ``num_samples`` samples (at least one):
+    the end of a run over which its residual band is measured."""
+    return slice(-max(1, int(round(tail_fraction * num_samples))), None)
+
+
 def steady_band(signal, tail_fraction: float = STEADY_TAIL_FRACTION) -> float:
     """The largest |component| over the last ``tail_fraction`` of the samples: the
     residual band a sampled finite-time law chatters in at the end of a run."""
     signal = np.asarray(signal, dtype=float)
-    tail = max(1, int(round(tail_fraction * len(signal))))
-    return float(np.max(np.abs(signal[-tail:])))
+    return float(np.max(np.abs(signal[steady_tail(len(signal), tail_fraction)])))
 
 
 @dataclass(frozen=True)

@@ -24,8 +24,7 @@ from typing import Sequence
 import numpy as np
 
 from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.metrics import (NEIGHBOURHOOD_SIZE, STEADY_TAIL_FRACTION,
-                                         settling_time)
+from fwmr_drake.analysis.metrics import NEIGHBOURHOOD_SIZE, settling_time, steady_tail
 from fwmr_drake.batch import batch_key, simulate_many
 from fwmr_drake.cases import SimulationConfig, case_config
 from fwmr_drake.control_law import ControlGains, disturbance_bound
@@ -52,7 +51,7 @@ def run_summary(result) -> dict:
     """
     t, e, z2 = result.t, result.e, result.z2
     norm_e, norm_z2 = np.linalg.norm(e, axis=1), np.linalg.norm(z2, axis=1)
-    tail = slice(-max(1, int(round(STEADY_TAIL_FRACTION * len(t)))), None)
+    tail = steady_tail(len(t))
     return {
         **result.metrics.to_json(),
         "settling_eta_bands": [settling_time(t, e, band) for band in THRESHOLDS],
