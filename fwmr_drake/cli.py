@@ -19,7 +19,7 @@ from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_h
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import PLANTS, simulate
-from fwmr_drake.outputs import write_json, write_run, write_summary
+from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
 from fwmr_drake.systems.motor import MOTOR_MODES
 
 RESULTS = Path("results")
@@ -262,13 +262,11 @@ def _run_all(args) -> None:
 
 
 def _print_run(record: dict, out: Path) -> None:
-    def seconds(value):
-        return "never" if value is None else f"{value:.2f} s"
-
-    bound = record["bound_T"]
-    print(f"{record['case']} alpha={record['alpha']:g}: settling e {seconds(record['settling_time_eta'])}, "
-          f"z2 {seconds(record['settling_time_z2'])}, bound T "
-          f"{'inf' if bound is None else f'{bound:.4f} s'}, TV "
+    bound = record["bound_T"]   # None in JSON: the asymptotic law's infinite bound
+    print(f"{record['case']} alpha={record['alpha']:g}: settling e "
+          f"{format_seconds(record['settling_time_eta'])}, "
+          f"z2 {format_seconds(record['settling_time_z2'])}, bound T "
+          f"{'inf' if bound is None else format_seconds(bound, 4)}, TV "
           f"{', '.join(f'{v:.2f}' for v in record['tv_tau_bar'])}, "
           f"real-time factor {record['real_time_factor']:.0f} -> {out}")
 

@@ -61,23 +61,25 @@ def write_run(result, directory: Path) -> dict:
     return record
 
 
-def _seconds(value) -> str:
-    if value is None:
+def format_seconds(value, digits: int = 2) -> str:
+    """A time for a table: ``"4.24 s"``, ``"inf"``, or ``"never"`` for a settling that
+    did not happen (``None``, or NaN in a study's arrays)."""
+    if value is None or math.isnan(value):
         return "never"
-    return "inf" if math.isinf(value) else f"{value:.2f} s"
+    return "inf" if math.isinf(value) else f"{value:.{digits}f} s"
 
 
 def _summary_rows(finite: dict, asymptotic: dict | None, paper) -> list[tuple]:
-    rows = [("guaranteed bound T", _seconds(finite["bound_T"]),
+    rows = [("guaranteed bound T", format_seconds(finite["bound_T"]),
              f"{paper.bound_T:.4f} s" if paper else "", "inf (alpha = 1)", "")]
     for key, label, paper_ft, paper_as in (
             ("settling_time_eta", "settling e (1e-6)", "settling_time_eta",
              "asymptotic_settling_time_eta"),
             ("settling_time_z2", "settling z2 (1e-6)", "settling_time_z2",
              "asymptotic_settling_time_z2")):
-        rows.append((label, _seconds(finite[key]),
+        rows.append((label, format_seconds(finite[key]),
                      f"{getattr(paper, paper_ft):.2f} s" if paper else "",
-                     _seconds(asymptotic[key]) if asymptotic else "",
+                     format_seconds(asymptotic[key]) if asymptotic else "",
                      f"{getattr(paper, paper_as):.2f} s" if paper else ""))
     for i in range(3):
         rows.append((f"TV tau_bar({i + 1})", f"{finite['tv_tau_bar'][i]:.2f}",

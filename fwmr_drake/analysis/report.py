@@ -25,6 +25,7 @@ from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, Simula
                               case_config)
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import PLANTS, simulate
+from fwmr_drake.outputs import format_seconds as _s
 from fwmr_drake.outputs import metrics_record
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
@@ -161,13 +162,6 @@ def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
 
 
 # --------------------------------------------------------------------------- text
-
-
-def _s(value, digits=2) -> str:
-    """Seconds, or 'never'/'inf'."""
-    if value is None or (isinstance(value, float) and math.isnan(value)):
-        return "never"
-    return "inf" if math.isinf(value) else f"{value:.{digits}f} s"
 
 
 def _g(value, digits=3) -> str:
