@@ -31,6 +31,8 @@ import numpy as np
 from fwmr_drake.components import cos, matvec, pack, rotate, rotate_back, sin, unpack
 from fwmr_drake.validation import require_non_negative, require_positive
 
+NUM_WHEELS = 4   # the columns of J: front-left, rear-left, rear-right, front-right
+
 
 @dataclass(frozen=True)
 class RobotParameters:

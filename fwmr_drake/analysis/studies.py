@@ -490,6 +490,3 @@ class SamplingEffects:
                          "settling_eta": self.settling_eta,
                          "settling_z2": self.settling_z2})
 
-
-STUDIES = {"gains": GainStudy, "alpha": AlphaStudy, "disturbance": DisturbanceStudy,
-           "mismatch": MismatchStudy, "sampling": SamplingStudy}

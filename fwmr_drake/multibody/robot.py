@@ -31,7 +31,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
-from fwmr_drake.model import RobotParameters, wheel_positions
+from fwmr_drake.model import NUM_WHEELS, RobotParameters, wheel_positions
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.multibody.terrain import Hump, add_hump, require_hump_below_axle
 from fwmr_drake.validation import require_positive
@@ -41,7 +41,6 @@ ROBOT_URL = "package://fwmr_drake/mecanum_robot.sdf"
 GROUND_URL = "package://fwmr_drake/ground.sdf"
 CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 WHEEL_PREFIXES = ("fl", "rl", "rr", "fr")   # paper order: 1 FL, 2 RL, 3 RR, 4 FR
-NUM_WHEELS = 4
 
 
 def make_parser(plant) -> Parser:
@@ -274,8 +273,8 @@ def add_wheel_speed_servo(builder, robot: MultibodyRobot, wheel_speeds, gain: fl
     """
     require_positive("gain", gain)
     target = builder.AddSystem(ConstantVectorSource(gain * np.asarray(wheel_speeds)))
-    feedback = builder.AddSystem(Gain(-gain, 4))
-    adder = builder.AddSystem(Adder(2, 4))
+    feedback = builder.AddSystem(Gain(-gain, NUM_WHEELS))
+    adder = builder.AddSystem(Adder(2, NUM_WHEELS))
     builder.Connect(robot.wheel_speed_output_port(), feedback.get_input_port())
     builder.Connect(target.get_output_port(), adder.get_input_port(0))
     builder.Connect(feedback.get_output_port(), adder.get_input_port(1))

@@ -30,10 +30,9 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
-from fwmr_drake.model import MecanumDynamics, RobotParameters, to_body, to_inertial
+from fwmr_drake.model import (NUM_WHEELS, MecanumDynamics, RobotParameters, to_body,
+                              to_inertial)
 from fwmr_drake.validation import require_non_negative, require_positive
-
-NUM_WHEELS = 4
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
+from fwmr_drake.model import NUM_WHEELS
 from fwmr_drake.validation import require_finite_signal, require_positive
 
-NUM_WHEELS = 4
 MOTOR_MODES = ("ideal", "limited")
 
 

@@ -6,11 +6,8 @@ import numpy as np
 from pydrake.systems.framework import BasicVector_, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
-from fwmr_drake.model import MecanumDynamics, RobotParameters
+from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.validation import require_finite_signal
-
-STATE_SIZE = 6
-NUM_WHEELS = 4
 
 
 @TemplateSystem.define("MecanumPlant_")
