@@ -103,14 +103,17 @@ def run_study(study, execution: Execution | None = None):
     return study.assemble(run_configs(study.configs(), execution, study.name))
 
 
-def _require_grid(name: str, values, lower: float = 0.0) -> tuple[float, ...]:
-    values = tuple(float(v) for v in values)
+def _require_grid(name: str, values, check=require_positive) -> tuple[float, ...]:
+    """``values`` as a non-empty tuple of floats, each passed through
+    ``check(name, value)`` (by default: finite and > 0)."""
+    values = tuple(values)
     if not values:
         raise ValueError(f"{name} must not be empty")
-    for value in values:
-        if not (math.isfinite(value) and value > lower):
-            raise ValueError(f"{name} must be finite and > {lower:g}, got {value!r}")
-    return values
+    return tuple(check(name, value) for value in values)
+
+
+def _require_alphas(values) -> tuple[float, ...]:
+    return _require_grid("alphas", values, lambda _, alpha: require_alpha(alpha))
 
 
 def _column(summaries, key, index=None, none=np.nan) -> np.ndarray:
@@ -212,8 +215,7 @@ class AlphaStudy:
     name = "alpha"
 
     def __post_init__(self) -> None:
-        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
-        object.__setattr__(self, "alphas", alphas)
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
         require_non_negative("period", self.period)
         require_positive("neighbourhood", self.neighbourhood)
 
@@ -293,8 +295,7 @@ class DisturbanceStudy:
     name = "disturbance"
 
     def __post_init__(self) -> None:
-        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
-        object.__setattr__(self, "alphas", alphas)
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
         if int(self.samples) != self.samples or self.samples < 1:
             raise ValueError(f"samples must be a whole number >= 1, got {self.samples!r}")
         for name in ("delta_eta", "delta_z", "scale"):
@@ -386,8 +387,7 @@ class MismatchStudy:
                            _require_grid("mass_factors", self.mass_factors))
         object.__setattr__(self, "inertia_factors",
                            _require_grid("inertia_factors", self.inertia_factors))
-        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
-        object.__setattr__(self, "alphas", alphas)
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
         require_non_negative("period", self.period)
 
     def configs(self) -> list[SimulationConfig]:
@@ -446,11 +446,9 @@ class SamplingStudy:
     name = "sampling"
 
     def __post_init__(self) -> None:
-        periods = _require_grid("periods", self.periods, lower=-1.0)
         object.__setattr__(self, "periods",
-                           tuple(require_non_negative("period", p) for p in periods))
-        alphas = tuple(require_alpha(a) for a in _require_grid("alphas", self.alphas))
-        object.__setattr__(self, "alphas", alphas)
+                           _require_grid("periods", self.periods, require_non_negative))
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
         require_positive("duration", self.duration)
 
     def configs(self) -> list[SimulationConfig]:
