@@ -42,7 +42,7 @@ def lyapunov_along(state, t, trajectory, gains):
     return lyapunov(e, z2)
 
 
-@settings(max_examples=150, deadline=None)
+@settings(max_examples=150, deadline=None, derandomize=True)
 @given(eta=vector3, nu=vector3, alpha=alphas, k_eta=spd_gains(), k_z=spd_gains(),
        t=st.floats(0.0, 20.0))
 def test_lyapunov_identity_holds_along_the_closed_loop(eta, nu, alpha, k_eta, k_z, t):
