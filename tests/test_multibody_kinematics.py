@@ -24,7 +24,7 @@ def test_spin_axes_make_the_no_slip_condition_row_of_r_jplus():
     np.testing.assert_array_equal(spin_axes()[:, 1], [-1, 1, -1, 1])
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(finite, finite, finite)
 def test_rolling_rates_are_jplus_nu_and_leave_the_contact_at_rest(u, v, omega):
     nu = np.array([u, v, omega])
@@ -38,7 +38,7 @@ def test_rolling_rates_are_jplus_nu_and_leave_the_contact_at_rest(u, v, omega):
     np.testing.assert_allclose(contact, 0.0, atol=1e-9)
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(st.floats(-3.1, 3.1), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3))
 def test_quaternion_to_rotation_matches_drake(yaw, pitch, roll):
     rotation = RotationMatrix(RollPitchYaw(roll, pitch, yaw))
@@ -47,7 +47,7 @@ def test_quaternion_to_rotation_matches_drake(yaw, pitch, roll):
                                atol=1e-12)
 
 
-@settings(max_examples=50, deadline=None)
+@settings(max_examples=50, deadline=None, derandomize=True)
 @given(st.floats(-3.1, 3.1), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
        finite, finite, finite)
 def test_planar_state_heading_rate_is_the_derivative_of_the_heading(yaw, pitch, roll,
