@@ -20,6 +20,7 @@ from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_co
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import PLANTS, simulate
 from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
+from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import MOTOR_MODES
 
 RESULTS = Path("results")
@@ -47,7 +48,7 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
                         help="z2(0) = nu(0) - Psi(0) (default: the case's)")
     parser.add_argument("--duration", type=float, help="simulated time [s], > 0 "
                         "(default: the case's, 25 s)")
-    parser.add_argument("--period", type=float, default=0.01,
+    parser.add_argument("--period", type=float, default=DEFAULT_PERIOD,
                         help="controller sampling period [s], >= 0; 0 is continuous "
                              "control (default %(default)s)")
     parser.add_argument("--motor", choices=MOTOR_MODES, default="ideal",
@@ -251,8 +252,7 @@ def _run_all(args) -> None:
     for case in CASES:
         for alpha, folder in ((FINITE_TIME_ALPHA, case),
                               (ASYMPTOTIC_ALPHA, f"{case}_asymptotic")):
-            config = case_config(case)
-            config = replace(config, gains=replace(config.gains, alpha=alpha))
+            config = case_config(case, alpha=alpha)
             html = None if args.no_animation else RESULTS / folder / "animation.html"
             record = write_run(_simulate(config, html), RESULTS / folder)
             records.append(record)
