@@ -4,13 +4,15 @@ It integrates many runs at once, as arrays of shape ``(B, 6)``, and calls the sa
 functions as the Drake systems: :func:`fwmr_drake.control_law.control` (the
 ``FiniteTimeController``), :meth:`MecanumDynamics.state_rate` (the ``MecanumPlant``),
 :meth:`Trajectory.evaluate` (the ``TrajectorySource``) and
-:meth:`DcMotorParameters.delivered_torque` (the ``DcMotorStage``). It reproduces the
-integration of :func:`fwmr_drake.diagrams.simulate`:
+:meth:`DcMotorParameters.delivered_torque` (the ``DcMotorStage``). Its integration:
 
 * zero-order-hold control (``period > 0``): the law is sampled at t_k = k * period and
-  held; the plant takes one fixed step of Drake's ``RungeKutta3Integrator`` per period;
-* continuous control (``period = 0``): the law is evaluated at every stage of the fixed
-  1 ms RK3 steps, and the run is logged every ``DEFAULT_PERIOD``.
+  held; the plant takes one fixed step of Drake's ``RungeKutta3Integrator`` per period,
+  exactly as :func:`fwmr_drake.diagrams.simulate` does;
+* continuous control (``period = 0``): the law is evaluated at every stage of fixed
+  1 ms RK3 steps, and the run is logged every ``DEFAULT_PERIOD``. The Drake diagram
+  integrates period 0 with error-controlled RK3 instead (its step floored at 0.1 ms),
+  so here the two drivers agree to the integration error only.
 
 Drake's RK3 is Kutta's third-order scheme (Butcher tableau c = (0, 1/2, 1);
 a21 = 1/2, a31 = -1, a32 = 2; b = (1/6, 2/3, 1/6)); its embedded error estimate plays no

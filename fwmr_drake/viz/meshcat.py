@@ -115,7 +115,7 @@ def add_multibody_visualizer(builder: DiagramBuilder, ports: "PlantPorts",
                              meshcat: Meshcat) -> MeshcatVisualizer:
     """Draw a plant's own SceneGraph (the multibody robot, the ground and the hump) on
     ``meshcat`` from inside the closed loop: a ``visualize`` hook of
-    :func:`fwmr_drake.diagrams.simulate`."""
+    :func:`fwmr_drake.diagrams.build_closed_loop`."""
     if ports.scene_graph is None:
         raise ValueError("the plant has no geometry of its own; draw a planar run "
                          "with play_run and a PlanarRobotView")
