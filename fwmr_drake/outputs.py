@@ -15,9 +15,10 @@ from fwmr_drake.viz.hump_plots import hump_figures
 from fwmr_drake.viz.plots import result_figures
 
 
-def metrics_record(result) -> dict:
+def metrics_record(result, hump_analysis=None) -> dict:
     """The content of ``metrics.json`` for a :class:`fwmr_drake.diagrams.Result`; a run
-    over a hump adds the hump and :class:`fwmr_drake.analysis.hump.HumpMetrics`."""
+    over a hump adds the hump and :class:`fwmr_drake.analysis.hump.HumpMetrics`
+    (from ``hump_analysis`` if given, else analysed here)."""
     config = result.config
     record = {
         "case": config.case,
@@ -36,8 +37,17 @@ def metrics_record(result) -> dict:
     }
     if config.hump is not None:
         record["hump"] = asdict(config.hump)
-        record.update(analyse_hump_run(result).metrics.to_json())
+        record.update((hump_analysis or analyse_hump_run(result)).metrics.to_json())
     return record
+
+
+def run_figures(result, hump_analysis=None) -> dict:
+    """The figures of a run by file stem: the standard ones, and for a run over a hump
+    those of its analysis (``hump_analysis`` if given, else analysed here)."""
+    figures = result_figures(result)
+    if result.config.hump is not None:
+        figures.update(hump_figures(result, hump_analysis or analyse_hump_run(result)))
+    return figures
 
 
 def write_json(record: dict, path: Path) -> None:
@@ -48,15 +58,13 @@ def write_json(record: dict, path: Path) -> None:
 def write_run(result, directory: Path) -> dict:
     """Write metrics.json, timeseries.csv and the PNG plots of a run; return the record."""
     directory.mkdir(parents=True, exist_ok=True)
-    record = metrics_record(result)
+    hump_analysis = analyse_hump_run(result) if result.config.hump is not None else None
+    record = metrics_record(result, hump_analysis)
     write_json(record, directory / "metrics.json")
     columns = result.timeseries()
     np.savetxt(directory / "timeseries.csv", np.column_stack(list(columns.values())),
                delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
-    figures = result_figures(result)
-    if result.config.hump is not None:
-        figures.update(hump_figures(result, analyse_hump_run(result)))
-    for stem, figure in figures.items():
+    for stem, figure in run_figures(result, hump_analysis).items():
         figure.savefig(directory / f"{stem}.png", dpi=110)
     return record
 

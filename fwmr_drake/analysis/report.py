@@ -26,7 +26,7 @@ from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, Simula
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import PLANTS, simulate
 from fwmr_drake.outputs import format_seconds as _s
-from fwmr_drake.outputs import metrics_record
+from fwmr_drake.outputs import metrics_record, run_figures
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -127,10 +127,7 @@ def _study_figures(name: str, result) -> dict:
 
 def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
     """Save every figure; return the file names by key."""
-    from fwmr_drake.viz.hump_plots import hump_figures
-    from fwmr_drake.viz.plots import result_figures
     from fwmr_drake.viz.studies import plant_comparison_figure
-    from fwmr_drake.analysis.hump import analyse_hump_run
 
     figures = {}
 
@@ -141,10 +138,7 @@ def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
     for (case, plant, alpha), result in runs.items():
         kind = "ft" if alpha < 1.0 else "as"
         if plant == CASES[case].plant:
-            for stem, figure in result_figures(result).items():
-                save(f"{case}_{kind}_{stem}", figure)
-        if result.config.hump is not None:
-            for stem, figure in hump_figures(result, analyse_hump_run(result)).items():
+            for stem, figure in run_figures(result).items():
                 save(f"{case}_{kind}_{stem}", figure)
     for case, definition in CASES.items():
         if definition.paper is None:
