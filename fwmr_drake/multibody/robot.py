@@ -31,7 +31,7 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
-from fwmr_drake.model import NUM_WHEELS, RobotParameters, wheel_positions
+from fwmr_drake.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_positions
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.multibody.terrain import Hump, add_hump, require_hump_below_axle
 from fwmr_drake.validation import require_positive
@@ -168,9 +168,9 @@ class MultibodyRobot:
         pose = RigidTransform(RollPitchYaw(0.0, 0.0, eta[2]),
                               [eta[0], eta[1], self.params.wheel_radius])
         plant.SetFreeBodyPose(plant_context, chassis, pose)
-        c, s = np.cos(eta[2]), np.sin(eta[2])
+        x_dot, y_dot, theta_dot = to_inertial(eta[2], nu)
         plant.SetFreeBodySpatialVelocity(plant_context, chassis, SpatialVelocity(
-            w=[0.0, 0.0, nu[2]], v=[c * nu[0] - s * nu[1], s * nu[0] + c * nu[1], 0.0]))
+            w=[0.0, 0.0, theta_dot], v=[x_dot, y_dot, 0.0]))
         spin, roller = rolling_joint_rates(self.params, nu)
         for joint, rate in zip(self._spins, spin):
             joint.set_angle(plant_context, 0.0)
