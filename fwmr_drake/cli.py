@@ -15,6 +15,7 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat
 
+from fwmr_drake.analysis import studies
 from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.control_law import ControlGains
@@ -126,29 +127,36 @@ def _add_study_commands(commands) -> None:
     names = study.add_subparsers(dest="study", parser_class=_Parser, required=True,
                                  metavar="{gains,alpha,robustness,sampling}")
     gains = names.add_parser("gains", help="gain surface (fig:3dmesh, tradeoff)")
-    gains.add_argument("--lambdas", type=float, nargs=3, default=(0.5, 5.0, 15),
+    lambdas = studies.DEFAULT_LAMBDAS
+    gains.add_argument("--lambdas", type=float, nargs=3,
+                       default=(lambdas[0], lambdas[-1], len(lambdas)),
                        metavar=("LOW", "HIGH", "N"),
                        help="N values of lambda_1 and of lambda_2 in [LOW, HIGH] "
-                            "(default 0.5 5 15)")
+                            f"(default {lambdas[0]:g} {lambdas[-1]:g} {len(lambdas)})")
     gains.add_argument("--alpha", type=float, default=FINITE_TIME_ALPHA,
                        help="finite-time exponent in (0.5, 1] (default %(default)s)")
     alpha = names.add_parser("alpha", help="alpha sweep (fig:alphaTV, alphaT, robust2)")
-    alpha.add_argument("--alphas", type=float, nargs="*",
-                       help="values of alpha in (0.5, 1] (default: 10 in [0.55, 1])")
+    alpha.add_argument("--alphas", type=float, nargs="*", default=studies.DEFAULT_ALPHAS,
+                       help="values of alpha in (0.5, 1] (default: "
+                            f"{len(studies.DEFAULT_ALPHAS)} in [{studies.DEFAULT_ALPHAS[0]:g}, "
+                            f"{studies.DEFAULT_ALPHAS[-1]:g}])")
     robustness = names.add_parser("robustness",
                                   help="disturbance Monte Carlo and parametric mismatch")
-    robustness.add_argument("--alphas", type=float, nargs="*", default=[0.75, 1.0],
-                            help="values of alpha (default 0.75 1)")
-    robustness.add_argument("--samples", type=int, default=200,
+    robustness.add_argument("--alphas", type=float, nargs="*",
+                            default=studies.DisturbanceStudy.alphas,
+                            help=f"values of alpha (default {_listed(studies.DisturbanceStudy.alphas)})")
+    robustness.add_argument("--samples", type=int, default=studies.DisturbanceStudy.samples,
                             help="disturbances per alpha (default %(default)s)")
-    robustness.add_argument("--seed", type=int, default=0,
+    robustness.add_argument("--seed", type=int, default=studies.DisturbanceStudy.seed,
                             help="seed of the disturbance draw (default %(default)s)")
     sampling = names.add_parser("sampling", help="control period against alpha")
     sampling.add_argument("--periods", type=float, nargs="*",
+                          default=studies.SamplingStudy.periods,
                           help="control periods [s], 0 for continuous "
-                               "(default 0 0.002 0.005 0.01 0.015 0.02)")
+                               f"(default {_listed(studies.SamplingStudy.periods)})")
     sampling.add_argument("--alphas", type=float, nargs="*",
-                          help="values of alpha (default 0.6 0.75 0.9 1)")
+                          default=studies.SamplingStudy.alphas,
+                          help=f"values of alpha (default {_listed(studies.SamplingStudy.alphas)})")
     for subparser in (gains, alpha, robustness, sampling):
         _add_execution_options(subparser)
         subparser.set_defaults(handler=_run_study)
@@ -160,8 +168,11 @@ def _execution(args):
                      cache_dir=None if args.no_cache else args.out / "cache")
 
 
+def _listed(values) -> str:
+    return " ".join(f"{value:g}" for value in values)
+
+
 def _studies_from_args(args) -> dict:
-    from fwmr_drake.analysis import studies
     if args.study == "gains":
         low, high, count = args.lambdas
         if count != int(count) or count < 0:
@@ -170,18 +181,14 @@ def _studies_from_args(args) -> dict:
         grid = tuple(float(x) for x in np.linspace(low, high, int(count)))
         return {"gains": studies.GainStudy(grid, grid, alpha=args.alpha)}
     if args.study == "alpha":
-        return {"alpha": studies.AlphaStudy(
-            studies.DEFAULT_ALPHAS if args.alphas is None else tuple(args.alphas))}
+        return {"alpha": studies.AlphaStudy(tuple(args.alphas))}
     if args.study == "robustness":
         alphas = tuple(args.alphas)
         return {"disturbance": studies.DisturbanceStudy(alphas, args.samples, seed=args.seed),
                 "disturbance_common": studies.DisturbanceStudy(
                     alphas, args.samples, seed=args.seed, bound_alpha=1.0),
                 "mismatch": studies.MismatchStudy(alphas=alphas)}
-    defaults = studies.SamplingStudy()
-    return {"sampling": studies.SamplingStudy(
-        defaults.periods if args.periods is None else tuple(args.periods),
-        defaults.alphas if args.alphas is None else tuple(args.alphas))}
+    return {"sampling": studies.SamplingStudy(tuple(args.periods), tuple(args.alphas))}
 
 
 def _run_study(args) -> None:
