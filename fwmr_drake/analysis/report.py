@@ -9,7 +9,6 @@ batch simulator, which matches it (``tests/test_batch.py``).
 
 from __future__ import annotations
 
-import json
 import math
 import time
 from dataclasses import dataclass
@@ -26,7 +25,7 @@ from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, Simula
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import PLANTS, simulate
 from fwmr_drake.outputs import format_seconds as _s
-from fwmr_drake.outputs import metrics_record, run_figures
+from fwmr_drake.outputs import metrics_record, run_figures, write_json
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -88,8 +87,8 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
     figures_dir = out / "report"
     figures_dir.mkdir(parents=True, exist_ok=True)
     figures = _write_figures(runs, studies, figures_dir)
-    (figures_dir / "studies.json").write_text(json.dumps(
-        {name: result.to_json() for name, result in studies.items()}, indent=1) + "\n")
+    write_json({name: result.to_json() for name, result in studies.items()},
+               figures_dir / "studies.json")
     lines = _report_lines(runs, studies, figures, case_seconds, study_seconds,
                           time.perf_counter() - start)
     path = out / "report.md"
@@ -102,7 +101,7 @@ def write_study(name: str, study, out: Path, execution: Execution) -> Path:
     result = run_study(study, execution)
     directory = out / "studies" / name
     directory.mkdir(parents=True, exist_ok=True)
-    (directory / f"{name}.json").write_text(json.dumps(result.to_json(), indent=1) + "\n")
+    write_json(result.to_json(), directory / f"{name}.json")
     for stem, figure in _study_figures(name, result).items():
         figure.savefig(directory / f"{stem}.png", dpi=110)
     return directory
