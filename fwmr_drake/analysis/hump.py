@@ -5,8 +5,9 @@ robot (the hump's slope and the chassis pitching over it, contact, the plant's t
 appears to the controller as a body-frame disturbance tau_bar_d, the difference between
 the measured nu' and the model's prediction. It is estimated here per control period,
 where the commanded torque is held: tau_bar_d = (nu_{k+1} - nu_k) / h - f(nu_mid) - B tau_k,
-with nu_mid the interval's mean velocity. On the planar plant this residual is ~1e-4 (the
-midpoint rule's error), on flat ground with the MultibodyPlant a few 1e-3.
+with nu_mid the interval's mean velocity. On the planar plant this residual is below
+1e-4 (the midpoint rule's error; measured 7.7e-5), on flat ground with the MultibodyPlant
+below 5e-4 after the first second (0.19 in the start transient).
 """
 
 from __future__ import annotations
@@ -64,8 +65,8 @@ class HumpMetrics:
         max_chassis_rise: the chassis origin's largest height above its height at the
             start [m].
         estimated_disturbance_peak: max ||tau_bar_d|| over the same span as the peak
-            errors (the start, where the law's sig'(e) is singular at e = 0 and the
-            wheels slip briefly, would otherwise dominate).
+            errors (the start, where the law's sig'(e) is singular at e = 0, would
+            otherwise dominate).
     """
 
     peak_abs_eta_error_hump: list

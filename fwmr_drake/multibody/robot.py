@@ -8,7 +8,7 @@ of the planar ``MecanumPlant``: the controller and the motor stage connect uncha
 Contact approximation. Drake's four discrete approximations all run this model at a
 1 ms step and hold it to nu = J rho' within 0.02% (``tests/test_multibody.py`` checks
 TAMSI and SAP). TAMSI is the default because it is about twice as fast here (open loop:
-real-time factor 20 against 9 for SAP, "similar" and "lagged";
+real-time factor 23 against 10 to 11 for SAP, "similar" and "lagged"; Case 3 17 against 8;
 ``benchmarks/bench_multibody.py`` measures it), which is what lets Case 3 run at more
 than ten times real time. Its drawback, friction regularized below a stiction tolerance of
 1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in Drake (removal
