@@ -187,3 +187,47 @@ def test_plant_converts_to_autodiff_and_linearizes_to_the_model_jacobians():
     values = dict(zip(list(x) + list(tau), list(STATE) + list(torque)))
     np.testing.assert_allclose([r.Evaluate(values) for r in rate],
                                dynamics.state_rate(STATE, torque), atol=1e-12)
+
+
+def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbance():
+    """Plant under a held constant command and a wheel-torque disturbance: the logged
+    d_hat is the filter's recursion over the logged velocities, sample by sample, and
+    it converges to the disturbance as a body acceleration, B tau_d."""
+    from pydrake.systems.primitives import LogVectorOutput, MatrixGain, ZeroOrderHold
+
+    from fwmr_drake.observer import DisturbanceFilter
+    from fwmr_drake.systems.observer import DisturbanceObserver
+
+    period, dynamics = 0.01, MecanumDynamics(RobotParameters())
+    tau_bar, tau_d = np.array([0.2, -0.1, 0.3]), np.array([0.05, -0.02, 0.03, 0.01])
+    builder = DiagramBuilder()
+    plant = builder.AddSystem(MecanumPlant())
+    hold = builder.AddSystem(ZeroOrderHold(period, 3))
+    allocation = builder.AddSystem(MatrixGain(dynamics.torque_allocation))
+    observer = builder.AddSystem(DisturbanceObserver(period=period))
+    builder.Connect(builder.AddSystem(ConstantVectorSource(tau_bar)).get_output_port(),
+                    hold.get_input_port())
+    builder.Connect(hold.get_output_port(), allocation.get_input_port())
+    builder.Connect(allocation.get_output_port(), plant.GetInputPort("wheel_torque"))
+    builder.Connect(builder.AddSystem(ConstantVectorSource(tau_d)).get_output_port(),
+                    plant.GetInputPort("disturbance_torque"))
+    builder.Connect(plant.GetOutputPort("state"), observer.GetInputPort("state"))
+    builder.Connect(hold.get_output_port(), observer.GetInputPort("tau_bar"))
+    state_log = LogVectorOutput(plant.GetOutputPort("state"), builder, period)
+    d_hat_log = LogVectorOutput(observer.GetOutputPort("d_hat"), builder, period)
+    diagram = builder.Build()
+    simulator = Simulator(diagram)
+    simulator.get_mutable_integrator().set_target_accuracy(1e-10)
+    simulator.AdvanceTo(1.0)
+    context = simulator.get_context()
+    nu = state_log.FindLog(context).data().T[:, 3:]
+    logged = d_hat_log.FindLog(context).data().T
+    assert len(logged) == 101
+
+    core = DisturbanceFilter(dynamics, period)
+    expected = [np.zeros(3)]
+    for k in range(1, len(nu)):
+        expected.append(core.update(expected[-1], nu[k - 1], nu[k], tau_bar))
+    np.testing.assert_allclose(logged, expected, rtol=1e-9, atol=1e-12)
+    np.testing.assert_allclose(logged[-1], dynamics.torque_map @ tau_d, rtol=1e-4)
+    assert observer.HasDirectFeedthrough(0, 0) and observer.HasDirectFeedthrough(1, 0)
