@@ -108,8 +108,12 @@ def _add_execution_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--scheduler", metavar="ADDRESS",
                         help="run on the Dask scheduler at ADDRESS (tcp://host:8786); "
                              "needs the 'cluster' extra")
-    parser.add_argument("--no-cache", action="store_true",
-                        help="recompute every run instead of reusing results/cache")
+    cache = parser.add_mutually_exclusive_group()
+    cache.add_argument("--cache", type=Path, metavar="DIR",
+                       help="the results cache, a private folder (default "
+                            "$XDG_CACHE_HOME/fwmr-drake or ~/.cache/fwmr-drake)")
+    cache.add_argument("--no-cache", action="store_true",
+                       help="recompute every run instead of reusing the cache")
     parser.add_argument("--out", type=Path, default=RESULTS, metavar="DIR",
                         help="output folder (default %(default)s)")
 
@@ -164,8 +168,9 @@ def _add_study_commands(commands) -> None:
 
 def _execution(args):
     from fwmr_drake.analysis.execution import Execution
+    from fwmr_drake.analysis.cache import default_cache_dir
     return Execution(workers=args.workers, scheduler=args.scheduler,
-                     cache_dir=None if args.no_cache else args.out / "cache")
+                     cache_dir=None if args.no_cache else args.cache or default_cache_dir())
 
 
 def _listed(values) -> str:

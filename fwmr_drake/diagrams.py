@@ -256,6 +256,44 @@ class Result:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
                                         self.wheel_torque, self.config.gains)
 
+    SERIES = ("eta", "nu", "eta_d", "e", "z2", "tau_bar", "wheel_torque_command",
+              "wheel_torque", "logged_tau_bar")
+
+    def to_data(self) -> dict:
+        """Everything but the config (and the metrics, which follow from the rest) as
+        plain data: numpy arrays, a float and a dict of arrays."""
+        return {"t": self.t, **{name: getattr(self, name) for name in self.SERIES},
+                "wall_time": self.wall_time, "extra": dict(self.extra)}
+
+    @classmethod
+    def from_data(cls, config: SimulationConfig, data: dict) -> "Result":
+        """The inverse of :meth:`to_data`, checking its schema: the keys, and every
+        series a finite float array of shape (N, n) with the N of ``t``.
+
+        Raises:
+            ValueError: naming the first entry that does not fit.
+        """
+        if not isinstance(data, dict) or set(data) != {"t", *cls.SERIES, "wall_time",
+                                                       "extra"}:
+            raise ValueError(f"a Result has the keys t, {', '.join(cls.SERIES)}, "
+                             f"wall_time and extra, got {sorted(data)!r}")
+        t = data["t"]
+        if not (isinstance(t, np.ndarray) and t.dtype == float and t.ndim == 1
+                and np.all(np.isfinite(t))):
+            raise ValueError("t must be a finite float array of shape (N,)")
+        extra = data["extra"]
+        if not isinstance(extra, dict):
+            raise ValueError("extra must be a dict of arrays")
+        for name, value in [*((n, data[n]) for n in cls.SERIES), *extra.items()]:
+            if not (isinstance(value, np.ndarray) and value.dtype == float
+                    and value.ndim == 2 and len(value) == len(t)):
+                raise ValueError(f"{name} must be a float array of shape ({len(t)}, n)")
+        wall_time = data["wall_time"]
+        if not isinstance(wall_time, float) or not wall_time > 0.0:
+            raise ValueError(f"wall_time must be a float > 0, got {wall_time!r}")
+        return cls(config=config, t=t, **{name: data[name] for name in cls.SERIES},
+                   wall_time=wall_time, extra=extra)
+
     @property
     def real_time_factor(self) -> float:
         return self.config.duration / self.wall_time

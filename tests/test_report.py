@@ -73,11 +73,11 @@ def _assert_tables_are_rectangular(text):
 
 def test_study_command_writes_its_results(tmp_path):
     assert main(["study", "alpha", "--alphas", "0.75", "1", "--workers", "1",
-                 "--out", str(tmp_path)]) == 0
+                 "--out", str(tmp_path), "--cache", str(tmp_path / "private")]) == 0
     written = json.loads((tmp_path / "studies" / "alpha" / "alpha.json").read_text())
     assert written["settling_eta"] == pytest.approx([4.04, 13.0])
     assert (tmp_path / "studies" / "alpha" / "alpha_tv.png").is_file()
-    assert list((tmp_path / "cache").rglob("*.pkl"))   # cached under --out
+    assert list((tmp_path / "private").rglob("*.npz"))   # cached under --cache
 
 
 @pytest.mark.parametrize("arguments, message", [

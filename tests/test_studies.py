@@ -1,13 +1,14 @@
-"""The studies on small grids, and the execution layer: pool, Dask, cache, errors."""
+"""The studies on small grids, and the execution layer: pool, Dask, errors (the cache
+has tests/test_cache.py)."""
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fwmr_drake.analysis.execution import Execution, task_key
+from fwmr_drake.analysis.cache import cache_key, key_digest
+from fwmr_drake.analysis.execution import Execution
 from fwmr_drake.analysis.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
                                          MismatchStudy, SamplingStudy, chunk_configs,
                                          run_study)
@@ -122,8 +123,8 @@ def test_chunks_are_deterministic_and_share_a_batch_key():
     assert chunks == chunk_configs(configs, size=16)
     assert sum(len(chunk.configs) for chunk in chunks) == len(configs)
     assert max(len(chunk.configs) for chunk in chunks) == 16
-    assert task_key(chunks[0]) == task_key(chunk_configs(configs, size=16)[0])
-    assert len({task_key(chunk) for chunk in chunks}) == len(chunks)
+    assert cache_key(chunks[0]) == cache_key(chunk_configs(configs, size=16)[0])
+    assert len({key_digest(cache_key(chunk)) for chunk in chunks}) == len(chunks)
 
 
 SMALL = GainStudy(lambdas_eta=(1.0, 3.0), lambdas_z=(2.0,))
@@ -152,27 +153,3 @@ def test_dask_cluster_gives_the_local_results():
         remote = run_study(SMALL, Execution(scheduler=cluster.scheduler_address,
                                             cache_dir=None, progress=False))
     _same(remote, run_study(SMALL, LOCAL))
-
-
-@dataclass(frozen=True)
-class _Counted:
-    """A task that records each time it really runs."""
-
-    log: str
-    value: float
-
-    def run(self):
-        with open(self.log, "a") as handle:
-            handle.write(f"{self.value}\n")
-        return self.value * 2
-
-
-def test_cache_reuses_finished_tasks_and_no_cache_bypasses_it(tmp_path: Path):
-    log = str(tmp_path / "runs.log")
-    tasks = [_Counted(log, 1.0), _Counted(log, 2.0)]
-    cached = Execution(workers=1, cache_dir=tmp_path / "cache", progress=False)
-    assert cached.map(tasks) == [2.0, 4.0]
-    assert cached.map(tasks + [_Counted(log, 3.0)]) == [2.0, 4.0, 6.0]
-    assert Path(log).read_text().split() == ["1.0", "2.0", "3.0"]
-    Execution(workers=1, cache_dir=None, progress=False).map(tasks)
-    assert Path(log).read_text().split() == ["1.0", "2.0", "3.0", "1.0", "2.0"]

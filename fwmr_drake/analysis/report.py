@@ -23,7 +23,7 @@ from fwmr_drake.analysis.studies import (THRESHOLDS, AlphaStudy, DisturbanceStud
 from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, SimulationConfig,
                               case_config)
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
-from fwmr_drake.diagrams import PLANTS, simulate
+from fwmr_drake.diagrams import PLANTS, Result, simulate
 from fwmr_drake.outputs import format_seconds as _s
 from fwmr_drake.outputs import metrics_record, run_figures, write_json
 
@@ -50,6 +50,12 @@ class CaseRun:
 
     def run(self):
         return simulate(self.config)
+
+    def encode_result(self, result):
+        return result.to_data()
+
+    def decode_result(self, data):
+        return Result.from_data(self.config, data)
 
 
 def report_studies() -> dict:

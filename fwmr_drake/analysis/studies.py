@@ -18,13 +18,15 @@ dataclass of arrays with ``to_json()``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, fields, replace
 from typing import Sequence
 
 import numpy as np
 
+from fwmr_drake.analysis.cache import require_plain_numbers
 from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.metrics import NEIGHBOURHOOD_SIZE, settling_time, steady_tail
+from fwmr_drake.analysis.metrics import (NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time,
+                                         steady_tail)
 from fwmr_drake.batch import batch_key, simulate_many
 from fwmr_drake.cases import SimulationConfig, case_config
 from fwmr_drake.control_law import ControlGains, disturbance_bound
@@ -65,6 +67,13 @@ def run_summary(result) -> dict:
     }
 
 
+def summary_keys() -> set[str]:
+    """The keys of every :func:`run_summary`."""
+    return {*(f.name for f in fields(TrackingMetrics)), "settling_eta_bands",
+            "settling_z2_bands", "final_norm_e", "final_norm_z2", "tail_max_norm_e",
+            "tail_max_norm_z2", "tail_rms_norm_e", "wall_time"}
+
+
 @dataclass(frozen=True)
 class SimulationChunk:
     """A task: simulate these runs (batched where it pays) and summarise each."""
@@ -73,6 +82,21 @@ class SimulationChunk:
 
     def run(self) -> list[dict]:
         return [run_summary(result) for result in simulate_many(self.configs)]
+
+    def encode_result(self, summaries: list[dict]) -> list[dict]:
+        return summaries
+
+    def decode_result(self, data) -> list[dict]:
+        """``data`` if it is one :func:`run_summary` per config, else ``ValueError``."""
+        keys = summary_keys()
+        if not isinstance(data, list) or len(data) != len(self.configs):
+            raise ValueError(f"expected a list of {len(self.configs)} run summaries")
+        for summary in data:
+            if not isinstance(summary, dict) or set(summary) != keys:
+                raise ValueError("a run summary has the wrong keys")
+            for key, value in summary.items():
+                require_plain_numbers(key, value)
+        return data
 
 
 def chunk_configs(configs: Sequence[SimulationConfig],

@@ -1,0 +1,254 @@
+"""The results cache: data not code, private, keyed on everything, robust to bad entries."""
+
+import io
+import json
+import os
+import pickle
+import shutil
+import stat
+import subprocess
+import sys
+from dataclasses import dataclass
+from importlib import metadata
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from fwmr_drake.analysis import cache
+from fwmr_drake.analysis.cache import ResultCache, cache_key, default_cache_dir
+from fwmr_drake.analysis.execution import Execution
+from fwmr_drake.analysis.report import CaseRun
+from fwmr_drake.analysis.studies import SamplingStudy, run_study
+from fwmr_drake.cases import case_config
+from fwmr_drake.multibody import robot
+
+ROOT = Path(__file__).parent.parent
+
+
+@dataclass(frozen=True)
+class _Counted:
+    """A task that records each time it really runs; its result is a float."""
+
+    log: str
+    value: float
+
+    def run(self):
+        with open(self.log, "a") as handle:
+            handle.write(f"{self.value}\n")
+        return self.value * 2
+
+    def encode_result(self, result):
+        return {"doubled": result}
+
+    def decode_result(self, data):
+        if not isinstance(data, dict) or not isinstance(data.get("doubled"), float):
+            raise ValueError("not a doubled value")
+        return data["doubled"]
+
+
+def _runs(log) -> list[str]:
+    return Path(log).read_text().split() if Path(log).exists() else []
+
+
+def _cached(directory) -> Execution:
+    return Execution(workers=1, cache_dir=directory, progress=False)
+
+
+class _Planted:
+    """Unpickling this creates the file ``marker``: the code a planted pickle runs."""
+
+    def __init__(self, marker):
+        self.marker = marker
+
+    def __reduce__(self):
+        return (open, (self.marker, "w"))
+
+
+def test_cache_reuses_finished_tasks_and_no_cache_bypasses_it(tmp_path: Path):
+    log = str(tmp_path / "runs.log")
+    tasks = [_Counted(log, 1.0), _Counted(log, 2.0)]
+    cached = _cached(tmp_path / "cache")
+    assert cached.map(tasks) == [2.0, 4.0]
+    assert cached.map(tasks + [_Counted(log, 3.0)]) == [2.0, 4.0, 6.0]
+    assert _runs(log) == ["1.0", "2.0", "3.0"]
+    Execution(workers=1, cache_dir=None, progress=False).map(tasks)
+    assert _runs(log) == ["1.0", "2.0", "3.0", "1.0", "2.0"]
+    assert not list((tmp_path / "cache").rglob("*.tmp"))
+
+
+def test_default_cache_is_private_in_the_users_cache_folder(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    assert default_cache_dir() == tmp_path / "xdg" / "fwmr-drake"
+    execution = Execution(workers=1, progress=False)
+    assert execution.cache_dir == tmp_path / "xdg" / "fwmr-drake"
+    assert stat.S_IMODE(execution.cache_dir.stat().st_mode) == 0o700
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")   # not absolute: ignored
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert default_cache_dir() == tmp_path / "home" / ".cache" / "fwmr-drake"
+
+
+def test_a_planted_pickle_is_never_executed(tmp_path: Path, capsys):
+    """A pickle that would create ``marker`` when loaded, planted as the task's entry (raw,
+    and inside an .npz as an object array), and at the old ``.pkl`` name."""
+    log, marker = str(tmp_path / "runs.log"), tmp_path / "pwned"
+    task = _Counted(log, 1.0)
+    execution = _cached(tmp_path / "cache")
+    entry = execution._cache.path(task)
+    entry.parent.mkdir(parents=True)
+    payload = pickle.dumps(_Planted(str(marker)))
+    pickle.loads(payload)                   # the payload does run code when unpickled ...
+    assert marker.exists()
+    marker.unlink()
+    entry.with_suffix(".pkl").write_bytes(payload)
+    for planted in (payload, _npz_with_object_array(_Planted(str(marker)))):
+        entry.write_bytes(planted)
+        assert execution.map([task]) == [2.0]
+        assert not marker.exists()          # ... but the cache never unpickles it
+        warning = capsys.readouterr().err.strip().splitlines()
+        assert len(warning) == 1 and str(entry) in warning[0] and "recomputing" in warning[0]
+        entry.unlink()
+    assert _runs(log) == ["1.0", "1.0"]
+
+
+def _npz_with_object_array(value) -> bytes:
+    buffer = io.BytesIO()
+    np.savez(buffer, entry=np.array([value], dtype=object))
+    return buffer.getvalue()
+
+
+def test_an_entry_copied_over_another_key_is_rejected(tmp_path: Path, capsys):
+    log = str(tmp_path / "runs.log")
+    one, two = _Counted(log, 1.0), _Counted(log, 2.0)
+    execution = _cached(tmp_path / "cache")
+    assert execution.map([one, two]) == [2.0, 4.0]
+    shutil.copyfile(execution._cache.path(one), execution._cache.path(two))
+    assert execution.map([one, two]) == [2.0, 4.0]    # not 2.0, 2.0
+    assert _runs(log) == ["1.0", "2.0", "2.0"]
+    warning = capsys.readouterr().err.strip().splitlines()
+    assert len(warning) == 1 and str(execution._cache.path(two)) in warning[0]
+    assert "stored for another key" in warning[0]
+
+
+def test_corrupt_and_wrong_schema_entries_are_recomputed_and_rewritten(tmp_path, capsys):
+    log = str(tmp_path / "runs.log")
+    task = _Counted(log, 1.0)
+    execution = _cached(tmp_path / "cache")
+    execution.map([task])
+    entry = execution._cache.path(task)
+    key = cache_key(task)
+    wrong_schema = io.BytesIO()
+    np.savez(wrong_schema, entry=np.array(json.dumps({"key": key, "data": "text"})))
+    wrong_key_layout = io.BytesIO()
+    np.savez(wrong_key_layout, entry=np.array(json.dumps([1, 2])))
+    for bad in (b"", b"not a zip file", entry.read_bytes()[:100],
+                wrong_schema.getvalue(), wrong_key_layout.getvalue()):
+        entry.write_bytes(bad)
+        assert execution.map([task]) == [2.0]
+        warning = capsys.readouterr().err.strip().splitlines()
+        assert len(warning) == 1 and str(entry) in warning[0], bad
+        assert execution.map([task]) == [2.0]       # rewritten: served, silently
+        assert capsys.readouterr().err == ""
+    assert _runs(log) == ["1.0"] * 6
+
+
+def test_the_key_holds_the_drake_and_numpy_versions(tmp_path, monkeypatch):
+    log = str(tmp_path / "runs.log")
+    task = _Counted(log, 1.0)
+    key = cache_key(task)
+    assert set(key) == {"format", "task", "parameters", "code", "models", "versions"}
+    assert key["versions"]["numpy"] == np.__version__
+    assert key["versions"]["drake"] == metadata.version("drake")
+    _cached(tmp_path / "cache").map([task])
+    monkeypatch.setattr(cache, "versions", lambda: {**key["versions"], "drake": "9.99.0"})
+    _cached(tmp_path / "cache").map([task])
+    assert _runs(log) == ["1.0", "1.0"]
+
+
+def test_an_edited_model_file_is_not_served_from_the_cache(tmp_path, monkeypatch):
+    """Case 3's multibody run from a copy of models/, cached; lowering the ground's
+    friction in the copy makes the next run recompute, and its result differs."""
+    models = tmp_path / "models"
+    shutil.copytree(robot.MODELS_PACKAGE_XML.parent, models)
+    monkeypatch.setattr(robot, "MODELS_PACKAGE_XML", models / "package.xml")
+    task = CaseRun(case_config("case2", plant="multibody", duration=0.6))
+    first = _cached(tmp_path / "cache").map([task])[0]
+    again = _cached(tmp_path / "cache").map([task])[0]
+    assert again.wall_time == first.wall_time          # served from the cache
+    np.testing.assert_array_equal(again.eta, first.eta)
+    ground = models / "ground.sdf"
+    ground.write_text(ground.read_text().replace("1.5</drake:mu", "0.05</drake:mu"))
+    edited = _cached(tmp_path / "cache").map([task])[0]
+    assert edited.wall_time != first.wall_time         # recomputed ...
+    assert np.abs(edited.eta - first.eta).max() > 1e-3  # ... with the slippery ground
+
+
+def test_a_case_run_round_trips_through_the_cache_exactly(tmp_path):
+    task = CaseRun(case_config("case1", duration=1.0))
+    fresh = _cached(tmp_path / "cache").map([task])[0]
+    loaded = _cached(tmp_path / "cache").map([task])[0]
+    for name in ("t", *fresh.SERIES):
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(fresh, name))
+    assert loaded.metrics == fresh.metrics and loaded.config == fresh.config
+
+
+def test_study_results_are_identical_with_and_without_the_cache(tmp_path, capsys):
+    study = SamplingStudy(periods=(0.0, 0.01), alphas=(0.75, 1.0), duration=3.0)
+    cold = run_study(study, _cached(tmp_path / "cache"))
+    warm = run_study(study, _cached(tmp_path / "cache"))
+    assert json.dumps(warm.to_json()) == json.dumps(cold.to_json())
+    assert capsys.readouterr().err == ""        # every entry passed its schema check
+
+
+def test_a_cache_folder_others_can_write_is_refused(tmp_path: Path):
+    shared = tmp_path / "shared"
+    shared.mkdir()
+    shared.chmod(0o777)
+    with pytest.raises(ValueError, match=r"--cache .* writable by other users"):
+        ResultCache(shared)
+    if os.getuid() == 0:                        # as root we can give a folder away
+        foreign = tmp_path / "foreign"
+        foreign.mkdir(mode=0o700)
+        os.chown(foreign, 65534, 65534)
+        with pytest.raises(ValueError, match="belongs to another user"):
+            ResultCache(foreign)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ValueError, match="not a folder|cannot create"):
+        ResultCache(tmp_path / "file")
+
+
+def test_a_failed_cache_write_warns_and_leaves_no_temporary_file(tmp_path, monkeypatch,
+                                                                  capsys):
+    def disk_full(handle, **arrays):
+        handle.write(b"PK partial")
+        raise OSError(28, "No space left on device")
+
+    monkeypatch.setattr(cache.np, "savez", disk_full)
+    log = str(tmp_path / "runs.log")
+    assert _cached(tmp_path / "cache").map([_Counted(log, 1.0)]) == [2.0]
+    warning = capsys.readouterr().err.strip().splitlines()
+    assert len(warning) == 1 and "No space left on device" in warning[0]
+    assert [p for p in (tmp_path / "cache").rglob("*") if p.is_file()] == []
+
+
+def test_the_cli_keeps_no_cache_in_a_shared_output_folder(tmp_path: Path):
+    """The issue's command: a study with ``--out`` in a shared folder reads and writes
+    no cache there, but in the user's own; a shared ``--cache`` exits 2."""
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o777)
+    shared.chmod(0o777)
+    environment = {**os.environ, "XDG_CACHE_HOME": str(tmp_path / "xdg"),
+                   "PYTHONPATH": str(ROOT)}
+    command = [sys.executable, "run.py", "study", "alpha", "--alphas", "0.75", "--workers",
+               "1", "--out", str(shared)]
+    completed = subprocess.run(command, cwd=ROOT, env=environment, capture_output=True,
+                               text=True, timeout=120)
+    assert completed.returncode == 0, completed.stderr
+    assert not (shared / "cache").exists()
+    assert list((tmp_path / "xdg" / "fwmr-drake").rglob("*.npz"))
+    completed = subprocess.run([*command, "--cache", str(shared)], cwd=ROOT,
+                               env=environment, capture_output=True, text=True,
+                               timeout=120)
+    assert completed.returncode == 2
+    error = completed.stderr.strip().splitlines()
+    assert len(error) == 1 and "--cache" in error[0] and "other users" in error[0]
