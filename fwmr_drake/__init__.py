@@ -14,11 +14,14 @@ from fwmr_drake.systems.controller import FiniteTimeController
 from fwmr_drake.systems.motor import DcMotorParameters, DcMotorStage
 from fwmr_drake.systems.plant import MecanumPlant
 from fwmr_drake.systems.reference import TrajectorySource
-from fwmr_drake.trajectories import PointReference, SCurveReference, StraightLineReference
+from fwmr_drake.trajectories import (CircleReference, FigureEightReference, LissajousReference,
+                                     PointReference, SCurveReference, StraightLineReference,
+                                     WaypointReference)
 
 __all__ = [
-    "CASES", "ControlGains", "DcMotorParameters", "DcMotorStage", "FiniteTimeController",
-    "MecanumDynamics", "MecanumPlant", "PointReference", "Result", "RobotParameters",
-    "SCurveReference", "SimulationConfig", "StraightLineReference", "TrajectorySource",
+    "CASES", "CircleReference", "ControlGains", "DcMotorParameters", "DcMotorStage",
+    "FigureEightReference", "FiniteTimeController", "LissajousReference", "MecanumDynamics",
+    "MecanumPlant", "PointReference", "Result", "RobotParameters", "SCurveReference",
+    "SimulationConfig", "StraightLineReference", "TrajectorySource", "WaypointReference",
     "build_closed_loop", "case_config", "simulate",
 ]

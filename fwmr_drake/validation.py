@@ -11,6 +11,11 @@ import math
 import numpy as np
 
 
+def require_finite(name: str, value: float) -> float:
+    """Return ``value`` as a float if it is finite."""
+    return _as_float(name, value)
+
+
 def require_positive(name: str, value: float) -> float:
     """Return ``value`` as a float if it is finite and > 0."""
     value = _as_float(name, value)
