@@ -4,6 +4,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
 
@@ -17,3 +18,13 @@ def test_readme_example_wires_the_blocks_and_tracks_the_s_curve(capsys):
     reference = namespace["SCurveReference"]().evaluate(15.0)[0]
     assert np.abs(namespace["final_pose"] - reference).max() < 1e-3
     assert "final pose" in capsys.readouterr().out
+
+
+def test_readme_opens_the_notebooks_with_an_extra_that_installs_jupyterlab():
+    tomllib = pytest.importorskip("tomllib")
+    command = re.search(r'pip install -e "\.\[(\w+)\]" && jupyter lab notebooks/',
+                        README.read_text())
+    assert command, "the README lost the command that opens the notebooks"
+    extras = tomllib.loads((README.parent / "pyproject.toml").read_text())[
+        "project"]["optional-dependencies"]
+    assert any(requirement.startswith("jupyterlab") for requirement in extras[command.group(1)])
