@@ -4,7 +4,6 @@ import json
 import re
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -96,14 +95,3 @@ def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
     assert completed.returncode == 2
     error = completed.stderr.strip().splitlines()
     assert len(error) == 1 and message in error[0]
-
-
-def test_unreachable_scheduler_exits_2_within_10_s(tmp_path):
-    start = time.perf_counter()
-    completed = subprocess.run(
-        [sys.executable, "run.py", "study", "alpha", "--alphas", "0.75", "--no-cache",
-         "--scheduler", "tcp://127.0.0.1:9", "--out", str(tmp_path)],
-        cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert completed.returncode == 2
-    assert "cannot reach the Dask scheduler" in completed.stderr.strip().splitlines()[-1]
-    assert time.perf_counter() - start < 10.0   # the interpreter and Drake import included

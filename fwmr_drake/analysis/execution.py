@@ -14,16 +14,23 @@ them.
 from __future__ import annotations
 
 import os
+import socket
+import struct
+import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any, Sequence
+from urllib.parse import urlsplit
 
 from tqdm import tqdm
 
 from fwmr_drake.analysis.cache import ResultCache, default_cache_dir
+from fwmr_drake.validation import require_positive
 
-SCHEDULER_TIMEOUT = 5.0  # [s] to reach a Dask scheduler; the error comes well within 10 s
+SCHEDULER_TIMEOUT = 5.0     # [s] to connect to a Dask scheduler and read its handshake
+HANDSHAKE_LIMIT = 1 << 16   # [bytes] a Dask handshake is under 100
+TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
 
 
 def _run_task(task):
@@ -38,22 +45,28 @@ class Execution:
         workers: local worker processes; ``None`` uses every core and 1 runs the tasks
             in this process.
         scheduler: the address of a Dask distributed scheduler (``tcp://host:8786``);
-            when given, tasks run there instead of locally.
+            when given, tasks run there instead of locally. It is checked
+            (:func:`check_scheduler`) on construction.
         cache_dir: where results are cached (by default the user's cache folder,
             :func:`~fwmr_drake.analysis.cache.default_cache_dir`); ``None`` bypasses
             the cache. It is created, and checked to be private, on construction.
         progress: show a progress bar on stderr.
+        task_timeout: how long to wait for each result from a Dask cluster [s].
     """
 
     workers: int | None = None
     scheduler: str | None = None
     cache_dir: Path | None = field(default_factory=default_cache_dir)
     progress: bool = True
+    task_timeout: float = TASK_TIMEOUT
     _cache: ResultCache | None = field(init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if self.workers is not None and self.workers < 1:
             raise ValueError(f"workers must be >= 1, got {self.workers!r}")
+        require_positive("task_timeout", self.task_timeout)
+        if self.scheduler is not None:
+            check_scheduler(self.scheduler)   # a bad peer fails before any work
         object.__setattr__(self, "_cache",
                            None if self.cache_dir is None else ResultCache(self.cache_dir))
 
@@ -78,7 +91,7 @@ class Execution:
         if not tasks:
             return
         if self.scheduler is not None:
-            yield from _run_on_dask(self.scheduler, tasks, indices)
+            yield from _run_on_dask(self.scheduler, tasks, indices, self.task_timeout)
             return
         workers = min(self.workers or os.cpu_count() or 1, len(tasks))
         if workers == 1:
@@ -95,19 +108,109 @@ class Execution:
 _MISSING = object()
 
 
-def _run_on_dask(address: str, tasks: list, indices: list[int]):
+def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: float):
     try:
         from distributed import Client
     except ImportError:
         raise ValueError("--scheduler needs Dask: pip install 'fwmr-drake[cluster]'") from None
     try:
         client = Client(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
-    except (OSError, TimeoutError, ValueError, TypeError) as error:
-        raise ValueError(f"cannot reach the Dask scheduler at {address!r} within "
-                         f"{SCHEDULER_TIMEOUT:g} s ({error})") from None
+    except Exception as error:   # whatever Dask raises: one line at the CLI
+        raise ValueError(f"--scheduler {address!r}: cannot connect ({_one_line(error)})"
+                         ) from None
     try:
         futures = client.map(_run_task, tasks, pure=False)
         for index, future in zip(indices, futures):   # in order; all run meanwhile
-            yield index, future.result()
+            try:
+                result = future.result(timeout=task_timeout)
+            except TimeoutError:
+                raise ValueError(f"--scheduler {address!r}: no result within "
+                                 f"{task_timeout:g} s (task_timeout)") from None
+            yield index, result
     finally:
-        client.close()
+        try:
+            client.close(timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError):
+            pass   # a scheduler gone by now: the results, or the error, stand
+
+
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Check, within ``timeout`` seconds in all, that a Dask scheduler answers at
+    ``address``: connect to it and read the handshake a scheduler sends first.
+
+    Dask's own ``Client`` waits for that handshake without a timeout (a peer that
+    accepts and stays silent hangs it forever), and sizes its read buffer from the
+    peer's first 8 bytes (a peer that sends anything else makes it try to allocate
+    exabytes). This check reads at most :data:`HANDSHAKE_LIMIT` bytes and decodes the
+    handshake as msgpack, never as a pickle. In-process (``inproc://``) addresses need
+    no network and pass.
+
+    Raises:
+        ValueError: naming ``--scheduler`` and what went wrong, in one line.
+    """
+    if address.startswith("inproc://"):
+        return
+    host, port = _host_port(address)
+    deadline = time.monotonic() + timeout
+
+    def remaining() -> float:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        return left
+
+    try:
+        with socket.create_connection((host, port), timeout=remaining()) as peer:
+            size, = struct.unpack("<Q", _receive(peer, 8, remaining))
+            if not 0 < size <= HANDSHAKE_LIMIT:
+                raise ValueError("it is not a Dask scheduler (its handshake announces "
+                                 f"{size} bytes)")
+            header = _decode_handshake(_receive(peer, size, remaining))
+    except TimeoutError:
+        raise ValueError(f"--scheduler {address!r}: no Dask handshake within "
+                         f"{timeout:g} s") from None
+    except OSError as error:
+        raise ValueError(f"--scheduler {address!r}: cannot connect "
+                         f"({_one_line(error)})") from None
+    except ValueError as error:
+        raise ValueError(f"--scheduler {address!r}: {error}") from None
+    if not isinstance(header, dict) or "pickle-protocol" not in header:
+        raise ValueError(f"--scheduler {address!r}: it is not a Dask scheduler (its "
+                         "handshake has no pickle-protocol)")
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme != "tcp" or not parts.hostname or port is None or parts.path:
+        raise ValueError(f"--scheduler must be tcp://HOST:PORT, got {address!r}")
+    return parts.hostname, port
+
+
+def _receive(peer: socket.socket, size: int, remaining) -> bytes:
+    data = b""
+    while len(data) < size:
+        peer.settimeout(remaining())
+        chunk = peer.recv(size - len(data))
+        if not chunk:
+            raise ValueError("it closed the connection during the handshake")
+        data += chunk
+    return data
+
+
+def _decode_handshake(payload: bytes):
+    """The first message frame of a Dask handshake, decoded as msgpack."""
+    import msgpack
+    from distributed.protocol.utils import unpack_frames
+    try:
+        return msgpack.unpackb(unpack_frames(payload)[0], raw=False)
+    except Exception:   # any malformed frame or msgpack data: not a Dask peer
+        raise ValueError("it is not a Dask scheduler (its handshake does not "
+                         "decode)") from None
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join((str(error) or type(error).__name__).split())
