@@ -69,6 +69,26 @@ def offline_meshcat() -> Meshcat:
         logger.setLevel(level)
 
 
+LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "::1")
+
+
+def live_meshcat(host: str = "localhost") -> Meshcat:
+    """A Meshcat server for a browser to watch, on ``host`` and the first free port from
+    7000. The default, localhost, is reachable from this machine only; Meshcat has no
+    authentication, so any other host (see :func:`exposure_warning`) shows the scene
+    and accepts websocket commands from anyone who can reach it."""
+    return Meshcat(MeshcatParams(host=host))
+
+
+def exposure_warning(host: str) -> str | None:
+    """The warning for a Meshcat on ``host``, or ``None`` for a loopback host."""
+    if host in LOOPBACK_HOSTS or host.startswith("127."):
+        return None
+    listens = "every interface" if host in ("*", "0.0.0.0", "::", "") else host
+    return (f"Meshcat listens on {listens}, unauthenticated: anyone who can reach it "
+            "sees the scene and can send it commands")
+
+
 def write_html(meshcat: Meshcat, path: Path) -> int:
     """Write ``meshcat``'s scene and published recording as a standalone HTML file that
     plays offline; return its size in bytes."""

@@ -16,7 +16,8 @@ import numpy as np
 from pydrake.geometry import Meshcat
 
 from fwmr_drake.analysis import studies
-from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
+                                  simulate_with_meshcat, write_html)
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import PLANTS, simulate
@@ -70,16 +71,22 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
                         help="output folder (default results/<case>)")
     parser.add_argument("--meshcat", action="store_true",
                         help="open a live Meshcat, print its URL and play the run in it")
+    parser.add_argument("--meshcat-host", metavar="HOST",
+                        help="with --meshcat, listen on HOST instead of localhost "
+                             "(Meshcat has no authentication: anyone who can reach HOST "
+                             "sees the scene)")
     parser.add_argument("--realtime", action="store_true",
                         help="with --meshcat, play the run at real-time rate")
     parser.add_argument("--html", type=Path, metavar="PATH",
                         help="where to write the standalone animation "
                              "(default <out>/animation.html)")
-    _add_no_animation(parser)
+    _add_no_animation(parser, default=argparse.SUPPRESS)
 
 
-def _add_no_animation(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--no-animation", action="store_true",
+def _add_no_animation(parser: argparse.ArgumentParser, default=False) -> None:
+    """``--no-animation``; a subcommand's takes ``default`` SUPPRESS, so that the flag
+    given before the subcommand (``run.py --no-animation case1``) stands."""
+    parser.add_argument("--no-animation", action="store_true", default=default,
                         help="do not record the Meshcat animation.html")
 
 
@@ -237,19 +244,35 @@ def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
     return result
 
 
-def _live_meshcat() -> Meshcat:
-    meshcat = Meshcat()
+def _live_meshcat(host: str) -> Meshcat:
+    meshcat = live_meshcat(host)
     print(f"Meshcat: {meshcat.web_url()}", flush=True)
+    warning = exposure_warning(host)
+    if warning is not None:
+        print(f"warning: {warning}", file=sys.stderr, flush=True)
     if sys.stdin.isatty():
         input("Open it in a browser, then press Enter to start the run. ")
     return meshcat
 
 
+def _check_case_flags(args) -> None:
+    """Flags that would be silently ignored are errors."""
+    if not args.meshcat:
+        for flag, given in (("--realtime", args.realtime),
+                            ("--meshcat-host", args.meshcat_host is not None)):
+            if given:
+                raise ValueError(f"{flag} needs --meshcat")
+    if args.no_animation and args.html is not None:
+        raise ValueError("--html and --no-animation conflict: --html writes the "
+                         "animation that --no-animation turns off")
+
+
 def _run_case(args) -> None:
+    _check_case_flags(args)
     config = _config_from_args(args)
     out = args.out or RESULTS / config.case
     html = None if args.no_animation else args.html or out / "animation.html"
-    meshcat = _live_meshcat() if args.meshcat else None
+    meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
     result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
     record = write_run(result, out)
     if args.json:

@@ -1,13 +1,18 @@
 """Meshcat: the planar robot's geometry, the drawn paths, the HTML export in a browser."""
 
 import colorsys
+import ipaddress
+import os
+from pathlib import Path
 
 import numpy as np
 import pytest
 from PIL import Image
 from pydrake.math import RotationMatrix
 
-from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake import cli
+from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
+                                  simulate_with_meshcat, write_html)
 from fwmr_drake.cases import case_config
 from fwmr_drake.cli import main
 from fwmr_drake.diagrams import simulate
@@ -144,3 +149,74 @@ def test_cli_writes_the_animation_by_default_where_asked_or_not_at_all(tmp_path,
     assert (tmp_path / "none" / "metrics.json").exists()
     assert not (tmp_path / "none" / "animation.html").exists()
     assert "animation: " in capsys.readouterr().out
+
+
+def _listening_addresses(port: int) -> list[str]:
+    """The local addresses on which this process listens on TCP ``port``, from
+    /proc/net/tcp{,6} and this process's socket inodes."""
+    inodes = set()
+    for fd in Path("/proc/self/fd").iterdir():
+        try:
+            target = os.readlink(fd)
+        except OSError:
+            continue
+        if target.startswith("socket:["):
+            inodes.add(target[8:-1])
+    addresses = []
+    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
+        for line in Path(table).read_text().splitlines()[1:]:
+            fields = line.split()
+            address, local_port = fields[1].split(":")
+            if fields[3] == "0A" and int(local_port, 16) == port and fields[9] in inodes:
+                raw = bytes.fromhex(address)   # 32-bit words in host (little-endian) order
+                words = b"".join(raw[i:i + 4][::-1] for i in range(0, len(raw), 4))
+                addresses.append(str(ipaddress.ip_address(words)))
+    return addresses
+
+
+@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc")
+def test_live_meshcat_listens_on_loopback_only(tmp_path, monkeypatch, capsys):
+    """``case1 --meshcat`` (the issue's command, shortened) binds no other interface."""
+    started = []
+
+    def recording(host):
+        started.append(live_meshcat(host))
+        return started[-1]
+
+    monkeypatch.setattr(cli, "live_meshcat", recording)
+    assert main(["case1", "--meshcat", "--realtime", "--duration", "0.2", "--no-animation",
+                 "--out", str(tmp_path)]) == 0
+    meshcat, = started
+    addresses = _listening_addresses(meshcat.port())
+    assert addresses and all(ipaddress.ip_address(a).is_loopback for a in addresses)
+    assert f"Meshcat: http://localhost:{meshcat.port()}" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("host, warned", [("localhost", False), ("127.0.0.1", False),
+                                          ("::1", False), ("0.0.0.0", True), ("*", True),
+                                          ("192.168.1.5", True)])
+def test_a_meshcat_host_off_loopback_is_warned_about(host, warned):
+    warning = exposure_warning(host)
+    assert (warning is not None) == warned
+    if warned:
+        assert "unauthenticated" in warning
+
+
+@pytest.mark.parametrize("arguments, message", [
+    (["--realtime"], "--realtime needs --meshcat"),
+    (["--meshcat-host", "0.0.0.0"], "--meshcat-host needs --meshcat"),
+    (["--html", "x.html", "--no-animation"], "--html and --no-animation conflict"),
+])
+def test_flags_that_would_be_ignored_exit_2(arguments, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main(["case1", *arguments, "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and message in error[0]
+    assert not list(tmp_path.iterdir())
+
+
+def test_no_animation_before_the_command_is_kept(tmp_path):
+    assert main(["--no-animation", "case1", "--duration", "0.2", "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "metrics.json").is_file()
+    assert not (tmp_path / "animation.html").exists()
