@@ -3,10 +3,14 @@
 (a) open loop on flat ground, wheel-speed patterns give nu = J rho' within 2%;
 (b) closed loop, Cases 1 and 2 track on the MultibodyPlant as on the planar plant;
 (c) a run turning while translating follows the planar model with its rotating-frame
-    term, and not the model without it.
+    term, and not the model without it;
+(d) the explicit-roller wheel falls short of J rho' by its geometric limit, no more;
+(e) the wheel-slip monitor reads zero on rolling wheels and the slip of spinning ones.
 """
 
 from __future__ import annotations
+
+from functools import partial
 
 import numpy as np
 import pytest
@@ -20,7 +24,9 @@ from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
 from fwmr_drake.multibody import (Hump, add_multibody_robot, add_wheel_speed_servo,
                                   advance_with_roller_reset)
-from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
+from fwmr_drake.multibody.explicit_rollers import (add_explicit_roller_robot,
+                                                   sideways_speed_deficit)
+from fwmr_drake.multibody.slip import add_wheel_slip, slip_speed
 
 PARAMS = RobotParameters()
 SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
@@ -39,20 +45,22 @@ def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump
     state_log = LogVectorOutput(robot.state_output_port(), builder, 0.01)
     speed_log = LogVectorOutput(robot.wheel_speed_output_port(), builder, 0.01)
     position_log = LogVectorOutput(robot.chassis_position_output_port(), builder, 0.01)
+    slip_log = LogVectorOutput(add_wheel_slip(builder, robot), builder, 0.01)
     simulator = Simulator(builder.Build())
     context = simulator.get_mutable_context()
     robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), initial_pose,
                     [0, 0, 0])
     simulator.Initialize()
-    return simulator, robot, state_log, speed_log, position_log
+    return simulator, robot, state_log, speed_log, position_log, slip_log
 
 
 def _run(duration, **kwargs):
-    simulator, robot, state_log, speed_log, _ = _build(**kwargs)
+    """Times, planar states, wheel speeds and slip velocities of a run."""
+    simulator, robot, state_log, speed_log, _, slip_log = _build(**kwargs)
     advance_with_roller_reset(simulator, robot, duration)
     context = simulator.get_context()
     return (state_log.FindLog(context).sample_times(), state_log.FindLog(context).data().T,
-            speed_log.FindLog(context).data().T)
+            speed_log.FindLog(context).data().T, slip_log.FindLog(context).data().T)
 
 
 MOTIONS = {"body_x": [0.3, 0.0, 0.0], "body_y": [0.0, 0.3, 0.0], "rotation": [0.0, 0.0, 1.0]}
@@ -63,7 +71,7 @@ MOTIONS = {"body_x": [0.3, 0.0, 0.0], "body_y": [0.0, 0.3, 0.0], "rotation": [0.
 def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximation):
     """(a) After the servo settles, nu is J rho' within 2%, with no cross-motion."""
     nu_target = np.array(MOTIONS[motion])
-    _, state, speed = _run(3.0, torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS)
+    _, state, speed, slip = _run(3.0, torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS)
                            @ nu_target, contact_approximation=contact_approximation)
     steady = slice(len(state) // 2, None)
     nu = state[steady, 3:].mean(axis=0)
@@ -74,29 +82,55 @@ def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximat
     scale = np.array([1.0, 1.0, PARAMS.lever_arm])
     error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
     assert error < 0.02
+    assert np.max(slip_speed(slip[steady])) < 1e-3          # (e) the wheels roll
 
 
-@pytest.mark.parametrize("motion, tolerance", [("body_x", 0.01), ("body_y", 0.05),
-                                               ("rotation", 0.03)])
-def test_explicit_roller_wheels_follow_the_kinematics_less_closely(motion, tolerance):
-    """The alternative model, 8 physical rollers per wheel: measured 0.1%, 2.4% and 1.1%
-    from J rho' (the roller-carrier model: 0.02%), and no reset needed."""
+ROLLERS = 12
+
+
+@pytest.mark.parametrize("motion", MOTIONS)
+def test_explicit_roller_wheels_fall_short_by_their_geometric_limit(motion):
+    """(d) 12 rollers shaped to the rolling cylinder: sideways, nu falls short of J rho' by
+    1 - sinc(pi / N) (the contact roller's axis tilts as the wheel turns), within 0.2
+    points; forward it does not; in rotation it falls short by less than sideways. No
+    reset is needed."""
     nu_target = np.array(MOTIONS[motion])
-    _, state, speed = _run(3.0, torque_source=None, add_robot=add_explicit_roller_robot,
-                           servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
+    _, state, speed, _ = _run(2.0, torque_source=None, contact_approximation="sap",
+                              add_robot=partial(add_explicit_roller_robot,
+                                                rollers_per_wheel=ROLLERS),
+                              servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
     steady = slice(len(state) // 2, None)
     nu = state[steady, 3:].mean(axis=0)
     kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
-    scale = np.array([1.0, 1.0, PARAMS.lever_arm])
-    assert abs(kinematic[np.argmax(np.abs(nu_target))]) > 0.9 * np.max(np.abs(nu_target))
-    error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
-    assert error < tolerance
+    main = np.argmax(np.abs(nu_target))
+    assert abs(kinematic[main]) > 0.9 * np.max(np.abs(nu_target))
+    shortfall = 1.0 - nu[main] / kinematic[main]
+    limit = sideways_speed_deficit(ROLLERS)
+    expected = {"body_x": (-0.002, 0.002), "body_y": (limit - 0.002, limit + 0.002),
+                "rotation": (0.0, limit)}[motion]
+    assert expected[0] <= shortfall <= expected[1]
+    cross = np.delete(nu - kinematic, main) * np.delete([1.0, 1.0, PARAMS.lever_arm], main)
+    assert np.max(np.abs(cross)) < 0.01 * np.max(np.abs(nu_target))
+
+
+def test_wheel_slip_reads_the_slip_of_wheels_that_spin():
+    """(e) Torques far beyond what mu = 1.5 transmits: the wheels spin, and their contacts
+    slide across the roller (where the friction acts), not along its free direction."""
+    torque = MecanumDynamics(PARAMS).wheel_torques([20.0, 0.0, 0.0])
+    times, state, speed, slip = _run(0.5, torque_source=torque)
+    late = times > 0.2
+    across, free = np.abs(slip[late, 4:]), np.abs(slip[late, :4])
+    assert np.min(across) > 0.1
+    assert np.max(free) < 0.05 * np.min(across)
+    # The wheels' rim runs ahead of the body: r |rho'| > u, by about sqrt(2) |across|.
+    rim = PARAMS.wheel_radius * np.abs(speed[late])
+    assert np.all(rim - state[late, 3:4] > np.sqrt(2.0) * 0.8 * across)
 
 
 def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
     """Without the reset the roller angle grows, the axle tilts and sideways motion fails."""
     nu_target = np.array(MOTIONS["body_y"])
-    simulator, robot, state_log, speed_log, _ = _build(
+    simulator, robot, state_log, speed_log, _, _ = _build(
         torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
     simulator.AdvanceTo(3.0)
     context = simulator.get_context()
@@ -114,7 +148,7 @@ def test_crosses_the_hump_forward_and_sideways(motion, yaw):
     -90 degrees: either way one pair of wheels at a time lifts the chassis by h / 2."""
     hump = Hump(height=0.025, length=0.30, x=1.0)
     nu_target = np.array(MOTIONS[motion])
-    simulator, robot, state_log, _, position_log = _build(
+    simulator, robot, state_log, _, position_log, _ = _build(
         torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target,
         hump=hump, initial_pose=(0.0, 0.0, yaw))
     advance_with_roller_reset(simulator, robot, 8.0)
@@ -160,7 +194,7 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     """
     dynamics = MecanumDynamics(PARAMS)
     torque = dynamics.wheel_torques([0.5, 0.0, 2.0])
-    times, state, _ = _run(1.2, torque_source=torque)
+    times, state, _, _ = _run(1.2, torque_source=torque)
     nu = state[:, 3:]
     with_term = _planar_run(dynamics, torque, times, rotating_frame_term=True)
     without_term = _planar_run(dynamics, torque, times, rotating_frame_term=False)
