@@ -55,6 +55,22 @@ def sqrt(x):
     return math.sqrt(x) if isinstance(x, float) else np.sqrt(x)
 
 
+def exp(x):
+    return math.exp(x) if isinstance(x, float) else np.exp(x)
+
+
+def log(x):
+    return math.log(x) if isinstance(x, float) else np.log(x)
+
+
+def norm3(x0, x1, x2):
+    """The Euclidean norm of (x0, x1, x2), without underflow or overflow of the squares
+    (``hypot``): exact to rounding from 1e-300 to 1e300."""
+    if isinstance(x0, float) and isinstance(x1, float) and isinstance(x2, float):
+        return math.hypot(x0, x1, x2)
+    return np.hypot(np.hypot(x0, x1), x2)
+
+
 def arctan2(y, x):
     return math.atan2(y, x) if isinstance(y, float) and isinstance(x, float) \
         else np.arctan2(y, x)

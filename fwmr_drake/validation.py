@@ -40,6 +40,13 @@ def require_alpha(alpha: float) -> float:
     return value
 
 
+def require_choice(name: str, value, choices) -> str:
+    """Return ``value`` if it is one of ``choices``."""
+    if value not in choices:
+        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+    return value
+
+
 def require_vector(name: str, value, length: int) -> tuple[float, ...]:
     """Return ``value`` as a tuple of ``length`` finite floats."""
     try:

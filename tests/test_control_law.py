@@ -12,24 +12,9 @@ from fwmr_drake.control_law import (ControlGains, control, disturbance_bound, ly
                                     sig_rate, tracking_errors, wrap_angle)
 from fwmr_drake.model import MecanumDynamics, RobotParameters, rotation, rotation_rate
 from fwmr_drake.trajectories import SCurveReference
+from strategies import alphas, spd_gains, vector3
 
 DYNAMICS = MecanumDynamics(RobotParameters(wheel_viscous_friction=0.01))
-
-finite = st.floats(-3.0, 3.0, allow_nan=False)
-vector3 = st.tuples(finite, finite, finite).map(np.array)
-alphas = st.floats(0.55, 1.0)
-positive = st.floats(0.2, 5.0)
-
-
-@st.composite
-def spd_gains(draw):
-    """Random symmetric positive definite 3x3 gains R diag(l) R^T."""
-    angles = draw(st.tuples(*[st.floats(-math.pi, math.pi)] * 3))
-    eigen = draw(st.tuples(positive, positive, positive))
-    basis = rotation(angles[0]) @ rotation(angles[1])[[1, 2, 0]][:, [1, 2, 0]] \
-        @ rotation(angles[2])
-    return basis @ np.diag(eigen) @ basis.T
-
 
 def closed_loop_rate(state, t, trajectory, gains, dynamics):
     """The matched closed loop's vector field at (state, t)."""
@@ -143,6 +128,22 @@ def test_sig_rate_matches_a_finite_difference():
             h = 1e-6
             numeric = (sig(x + h * x_dot, alpha) - sig(x - h * x_dot, alpha)) / (2 * h)
             np.testing.assert_allclose(sig_rate(x, x_dot, alpha), numeric, rtol=1e-6)
+
+
+@pytest.mark.parametrize("alpha", [0.51, 0.75, 0.9])
+def test_sig_rate_is_homogeneous_down_to_1e_300(alpha):
+    """d/dt sig(c x) = c^(alpha-1) d/dt sig(x) along the same x': the unit-vector form
+    keeps this where ||x||^(alpha-3) overflows (below about 1e-137), in single states
+    and in batches alike."""
+    rng = np.random.default_rng(5)
+    x, x_dot = rng.normal(size=(2, 3))
+    unit = sig_rate(x, x_dot, alpha)
+    scales = 10.0 ** np.arange(-300.0, 7.0, 20.0)
+    batch = sig_rate(x * scales[:, None], np.broadcast_to(x_dot, (len(scales), 3)), alpha)
+    for scale, batched in zip(scales, batch):
+        expected = unit * scale ** (alpha - 1.0)
+        np.testing.assert_allclose(sig_rate(x * scale, x_dot, alpha), expected, rtol=1e-12)
+        np.testing.assert_allclose(batched, expected, rtol=1e-12)
 
 
 def test_law_batches_like_single_states():
