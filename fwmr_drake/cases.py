@@ -12,7 +12,8 @@ from fwmr_drake.systems.controller import DEFAULT_PERIOD
 from fwmr_drake.systems.motor import MOTOR_MODES
 from fwmr_drake.trajectories import (PointReference, SCurveReference, StraightLineReference,
                                      Trajectory)
-from fwmr_drake.validation import require_non_negative, require_positive, require_vector
+from fwmr_drake.validation import (require_instance, require_non_negative, require_positive,
+                                   require_vector)
 
 FINITE_TIME_ALPHA = 0.75
 ASYMPTOTIC_ALPHA = 1.0
@@ -69,6 +70,13 @@ class SimulationConfig:
     hump: Hump | None = None
 
     def __post_init__(self) -> None:
+        for name, kind in (("case", str), ("plant", str), ("motor", str),
+                           ("trajectory", Trajectory), ("gains", ControlGains),
+                           ("robot", RobotParameters)):
+            require_instance(name, getattr(self, name), kind)
+        require_instance("controller_robot", self.controller_robot, RobotParameters,
+                         allow_none=True)
+        require_instance("hump", self.hump, Hump, allow_none=True)
         object.__setattr__(self, "initial_error",
                            require_vector("initial_error", self.initial_error, 3))
         object.__setattr__(self, "initial_z2",

@@ -29,7 +29,8 @@ from functools import cached_property
 import numpy as np
 
 from fwmr_drake.components import cos, matvec, pack, rotate, rotate_back, sin, unpack
-from fwmr_drake.validation import require_non_negative, require_positive
+from fwmr_drake.validation import (require_instance, require_non_negative, require_positive,
+                                   set_checked)
 
 NUM_WHEELS = 4   # the columns of J: front-left, rear-left, rear-right, front-right
 
@@ -65,10 +66,9 @@ class RobotParameters:
     wheel_viscous_friction: float = 1.0e-3
 
     def __post_init__(self) -> None:
-        for name in ("mass", "yaw_inertia", "wheel_radius", "half_wheelbase",
-                     "half_track", "wheel_spin_inertia"):
-            require_positive(name, getattr(self, name))
-        require_non_negative("wheel_viscous_friction", self.wheel_viscous_friction)
+        set_checked(self, require_positive, "mass", "yaw_inertia", "wheel_radius",
+                    "half_wheelbase", "half_track", "wheel_spin_inertia")
+        set_checked(self, require_non_negative, "wheel_viscous_friction")
 
     @property
     def lever_arm(self) -> float:
@@ -207,6 +207,9 @@ class MecanumDynamics:
     """
 
     params: RobotParameters = field(default_factory=RobotParameters)
+
+    def __post_init__(self) -> None:
+        require_instance("params", self.params, RobotParameters)
 
     @cached_property
     def wheel_speed_map(self) -> np.ndarray:

@@ -27,7 +27,8 @@ from typing import ClassVar
 import numpy as np
 
 from fwmr_drake.components import arctan2, cos, pack, sin
-from fwmr_drake.validation import require_finite, require_positive, require_vector
+from fwmr_drake.validation import (require_finite, require_positive, require_vector,
+                                   set_checked)
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
@@ -85,7 +86,7 @@ class PlanarPath(Trajectory):
     heading_angle: float = field(default=0.0, kw_only=True)
 
     def __post_init__(self) -> None:
-        if self.heading not in self.headings:
+        if not isinstance(self.heading, str) or self.heading not in self.headings:
             raise ValueError(f"heading must be one of {', '.join(self.headings)} for "
                              f"{type(self).__name__}, got {self.heading!r}")
         object.__setattr__(self, "heading_angle",
@@ -142,9 +143,8 @@ class SCurveReference(PlanarPath):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive("speed", self.speed)
-        require_positive("period", self.period)
-        require_finite("amplitude", self.amplitude)
+        set_checked(self, require_positive, "speed", "period")
+        set_checked(self, require_finite, "amplitude")
 
     def path(self, t):
         w = 2.0 * math.pi / self.period
@@ -189,8 +189,7 @@ class CircleReference(PlanarPath):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive("radius", self.radius)
-        require_positive("speed", self.speed)
+        set_checked(self, require_positive, "radius", "speed")
 
     def path(self, t):
         r, w = self.radius, self.speed / self.radius
@@ -218,8 +217,7 @@ class FigureEightReference(PlanarPath):
 
     def __post_init__(self) -> None:
         super().__post_init__()
-        require_positive("size", self.size)
-        require_positive("period", self.period)
+        set_checked(self, require_positive, "size", "period")
 
     def path(self, t):
         w, a = 2.0 * math.pi / self.period, 0.5 * self.size
@@ -257,8 +255,8 @@ class LissajousReference(PlanarPath):
             raise ValueError("frequencies must be 2 whole numbers >= 1, "
                              f"got {self.frequencies!r}")
         object.__setattr__(self, "frequencies", tuple(int(f) for f in frequencies))
-        require_finite("phase", self.phase)
-        require_positive("period", self.period)
+        set_checked(self, require_finite, "phase")
+        set_checked(self, require_positive, "period")
         self._require_tangent_defined(self._stationary_candidates())
 
     def _stationary_candidates(self) -> np.ndarray:

@@ -85,7 +85,32 @@ def require_spd(name: str, value) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(x) for x in row) for row in array)
 
 
+def require_instance(name: str, value, kind: type, allow_none: bool = False):
+    """Return ``value`` if it is a ``kind`` (or ``None`` when ``allow_none``)."""
+    if (value is None and allow_none) or isinstance(value, kind):
+        return value
+    raise ValueError(f"{name} must be a {kind.__name__}"
+                     f"{' or None' if allow_none else ''}, got {value!r}")
+
+
+def set_checked(instance, check, *names: str) -> None:
+    """Replace each named field of the frozen dataclass ``instance`` by
+    ``check(name, value)``, which coerces it (to a float, say) or raises ValueError
+    naming the field."""
+    for name in names:
+        object.__setattr__(instance, name, check(name, getattr(instance, name)))
+
+
+def require_flag(name: str, value) -> bool:
+    """Return ``value`` as a bool if it is one (numpy's included)."""
+    if not isinstance(value, (bool, np.bool_)):
+        raise ValueError(f"{name} must be True or False, got {value!r}")
+    return bool(value)
+
+
 def _as_float(name: str, value) -> float:
+    if isinstance(value, (str, bytes, bool, np.bool_)):   # float() would take "4", True
+        raise ValueError(f"{name} must be a finite number, got {value!r}")
     try:
         value = float(value)
     except (TypeError, ValueError):

@@ -21,7 +21,7 @@ import numpy as np
 from pydrake.geometry import Cylinder
 from pydrake.math import RigidTransform, RotationMatrix
 
-from fwmr_drake.validation import require_positive
+from fwmr_drake.validation import require_finite, require_positive
 
 HUMP_COLOR = np.array([0.55, 0.35, 0.2, 1.0])
 
@@ -44,11 +44,11 @@ class Hump:
     width: float = 2.0
 
     def __post_init__(self) -> None:
-        require_positive("hump_height", self.height)
-        require_positive("hump_length", self.length)
-        require_positive("hump_width", self.width)
-        if not math.isfinite(self.x):
-            raise ValueError(f"hump_x must be a finite number, got {self.x!r}")
+        for field_name, label in (("height", "hump_height"), ("length", "hump_length"),
+                                  ("width", "hump_width")):
+            object.__setattr__(self, field_name,
+                               require_positive(label, getattr(self, field_name)))
+        object.__setattr__(self, "x", require_finite("hump_x", self.x))
         if not self.length > 2.0 * self.height:
             raise ValueError(f"hump_length must be > 2 * hump_height = {2 * self.height:g} m "
                              f"(a circular segment flatter than a half cylinder), "

@@ -32,7 +32,8 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import (NUM_WHEELS, MecanumDynamics, RobotParameters, to_body,
                               to_inertial)
-from fwmr_drake.validation import require_non_negative, require_positive
+from fwmr_drake.validation import (require_flag, require_non_negative, require_positive,
+                                   set_checked)
 
 
 @dataclass(frozen=True)
@@ -63,10 +64,10 @@ class GazeboParameters:
     max_yaw_rate: float = 0.5
 
     def __post_init__(self) -> None:
-        for name in ("velocity_gain_xy", "velocity_gain_yaw", "physics_step",
-                     "max_velocity_xy", "max_yaw_rate"):
-            require_positive(name, getattr(self, name))
-        require_non_negative("odometry_period", self.odometry_period)
+        set_checked(self, require_positive, "velocity_gain_xy", "velocity_gain_yaw",
+                    "physics_step", "max_velocity_xy", "max_yaw_rate")
+        set_checked(self, require_non_negative, "odometry_period")
+        set_checked(self, require_flag, "integrate_command", "clip_commands")
 
 
 def euler_velocity_command(nu, wheel_torque, dynamics: MecanumDynamics, period: float):

@@ -8,7 +8,7 @@ import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import NUM_WHEELS
-from fwmr_drake.validation import require_finite_signal, require_positive
+from fwmr_drake.validation import require_finite_signal, require_positive, set_checked
 
 MOTOR_MODES = ("ideal", "limited")
 
@@ -38,9 +38,8 @@ class DcMotorParameters:
     gearbox_efficiency: float = 0.7
 
     def __post_init__(self) -> None:
-        for name in ("supply_voltage", "armature_resistance", "torque_constant",
-                     "gear_ratio", "gearbox_efficiency"):
-            require_positive(name, getattr(self, name))
+        set_checked(self, require_positive, "supply_voltage", "armature_resistance",
+                    "torque_constant", "gear_ratio", "gearbox_efficiency")
         if self.gearbox_efficiency > 1.0:
             raise ValueError("gearbox_efficiency must lie in (0, 1], "
                              f"got {self.gearbox_efficiency!r}")
