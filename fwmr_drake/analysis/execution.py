@@ -28,7 +28,7 @@ from tqdm import tqdm
 from fwmr_drake.analysis.cache import ResultCache, default_cache_dir
 from fwmr_drake.validation import require_positive
 
-SCHEDULER_TIMEOUT = 5.0     # [s] to connect to a Dask scheduler and read its handshake
+SCHEDULER_TIMEOUT = 3.0     # [s] to connect to a Dask scheduler and read its handshake
 HANDSHAKE_LIMIT = 1 << 16   # [bytes] a Dask handshake is under 100
 TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
 
