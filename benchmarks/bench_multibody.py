@@ -6,7 +6,9 @@ and real-time factor of each closed-loop run on the MultibodyPlant (Case 3 with 
 controllers, Cases 1 and 2), then the real-time factor of each discrete contact
 approximation driving the robot open loop (a wheel-speed servo, 5 s, flat ground) and
 how far its body velocity is from J rho', and the same for the explicit-roller wheel
-model. Exits 1 if Case 3 runs below 10 times real time.
+model, and what the per-step roller reset costs against a plain ``AdvanceTo`` (forward
+motion, which needs no reset; the reset guard's limit lifted). Exits 1 if Case 3 runs
+below 10 times real time.
 """
 
 from __future__ import annotations
@@ -20,11 +22,12 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from fwmr_drake.cases import case_config
+from fwmr_drake.cases import CASES, case_config
+from fwmr_drake.config import CONTACT_APPROXIMATIONS, MultibodyRobotPlant
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
-from fwmr_drake.multibody import (CONTACT_APPROXIMATIONS, add_multibody_robot,
-                                  add_wheel_speed_servo, advance_with_roller_reset)
+from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
+                                  advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
 
 TARGET_REAL_TIME_FACTOR = 10.0   # Case 3
@@ -32,8 +35,10 @@ OPEN_LOOP_DURATION = 5.0
 SERVO_GAIN = 0.05
 
 
-def open_loop(add_robot, contact_approximation: str, nu_target) -> tuple[float, float]:
-    """Real-time factor and relative |nu - J rho'| of a wheel-speed servo run."""
+def open_loop(add_robot, contact_approximation: str, nu_target,
+              reset: bool = True) -> tuple[float, float]:
+    """Real-time factor and relative |nu - J rho'| of a wheel-speed servo run, with the
+    per-step roller reset or (``reset`` False) a plain ``AdvanceTo``."""
     params = RobotParameters()
     builder = DiagramBuilder()
     robot = add_robot(builder, params, contact_approximation=contact_approximation)
@@ -46,7 +51,11 @@ def open_loop(add_robot, contact_approximation: str, nu_target) -> tuple[float, 
     robot.set_state(robot.plant.GetMyMutableContextFromRoot(context), [0, 0, 0], [0, 0, 0])
     simulator.Initialize()
     start = time.perf_counter()
-    advance_with_roller_reset(simulator, robot, OPEN_LOOP_DURATION)
+    if reset:
+        advance_with_roller_reset(simulator, robot, OPEN_LOOP_DURATION)
+    else:
+        simulator.get_system().GetSubsystemByName("roller_reset_guard").limit = np.inf
+        simulator.AdvanceTo(OPEN_LOOP_DURATION)
     wall = time.perf_counter() - start
     state = state_log.FindLog(context).data().T
     speed = speed_log.FindLog(context).data().T
@@ -66,7 +75,10 @@ def main() -> int:
     print("closed loop on the MultibodyPlant (TAMSI, 1 ms step, controller at 100 Hz):")
     runs = [("case3", 0.75), ("case3", 1.0), ("case1", 0.75), ("case2", 0.75)]
     for case, alpha in runs:
-        config = case_config(case, alpha=alpha, plant="multibody")
+        plant = CASES[case].plant
+        if not isinstance(plant, MultibodyRobotPlant):
+            plant = MultibodyRobotPlant()
+        config = case_config(case, alpha=alpha, plant=plant)
         wall = min(simulate(config).wall_time for _ in range(args.repeat))
         factor = config.duration / wall
         verdict = ""
@@ -87,6 +99,13 @@ def main() -> int:
                                 for _ in range(args.repeat))
             print(f"  {label:26s} {motion:9s} real-time factor {factor:5.1f}, "
                   f"|nu - J rho'| / |J rho'| = {100 * error:.2f}%")
+    for approximation in CONTACT_APPROXIMATIONS:
+        with_reset, plain = (max(open_loop(add_multibody_robot, approximation, (0.3, 0, 0),
+                                           reset)[0] for _ in range(args.repeat))
+                             for reset in (True, False))
+        print(f"  roller reset, {approximation:8s} body x: real-time factor {with_reset:5.1f} "
+              f"against {plain:5.1f} without it: it costs "
+              f"{100 * (1 - with_reset / plain):.0f}% of the wall time")
     return 1 if missed else 0
 
 

@@ -15,9 +15,9 @@ import tempfile
 import time
 from pathlib import Path
 
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.report import report_studies
-from fwmr_drake.analysis.studies import run_study
+from fwmr_drake.execution import Execution
+from fwmr_drake.report import report_studies
+from fwmr_drake.studies import run_study
 from fwmr_drake.batch import simulate_batch
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate

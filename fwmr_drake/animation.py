@@ -13,8 +13,9 @@ from pathlib import Path
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from fwmr_drake.cases import SimulationConfig
-from fwmr_drake.diagrams import Result, build_closed_loop, initial_state, run_closed_loop
+from fwmr_drake.config import SimulationConfig
+from fwmr_drake.diagrams import build_closed_loop, run_closed_loop
+from fwmr_drake.results import Result, initial_state
 from fwmr_drake.viz.meshcat import (FRAME_RATE, PlanarRobotView, add_multibody_visualizer,
                                     frame_camera, play_run)
 

@@ -3,12 +3,12 @@
 It integrates many runs at once, as arrays of shape ``(B, 6)``, and calls the same
 functions as the Drake systems: :func:`fwmr_drake.control_law.control` (the
 ``FiniteTimeController``), :meth:`MecanumDynamics.state_rate` (the ``MecanumPlant``),
-:meth:`Trajectory.evaluate` (the ``TrajectorySource``) and
+:meth:`Trajectory.evaluate` (the ``ReferenceSource``) and
 :meth:`DcMotorParameters.delivered_torque` (the ``DcMotorStage``). Its integration:
 
 * zero-order-hold control (``period > 0``): the law is sampled at t_k = k * period and
   held; the plant takes one fixed step of Drake's ``RungeKutta3Integrator`` per period,
-  exactly as :func:`fwmr_drake.diagrams.simulate` does;
+  exactly as the Drake diagram (:func:`fwmr_drake.diagrams.simulate`) does;
 * continuous control (``period = 0``): the law is evaluated at every stage of fixed
   1 ms RK3 steps, and the run is logged every ``DEFAULT_PERIOD``. The Drake diagram
   integrates period 0 with error-controlled RK3 instead (its step floored at 0.1 ms),
@@ -21,9 +21,10 @@ part in fixed steps. ``tests/test_batch.py`` checks the batch against the Drake 
 A batch shares everything that the code paths take as scalars (reference, duration,
 period, alpha, motor mode, robot and controller model); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance.
-:func:`simulate_many` groups an arbitrary list of configurations into such batches and
-runs other plants in the Drake diagram. A batch of one run uses unbatched ``(6,)``
-vectors, which take the functions' scalar path, as the Drake systems do.
+:func:`fwmr_drake.studies.simulate_many` groups an arbitrary list of configurations into
+such batches and runs other plants in the Drake diagram. A batch of one run uses
+unbatched ``(6,)`` vectors, which take the functions' scalar path, as the Drake systems
+do. This module imports no Drake.
 """
 
 from __future__ import annotations
@@ -33,12 +34,10 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from fwmr_drake.cases import SimulationConfig
+from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
 from fwmr_drake.control_law import control
-from fwmr_drake.diagrams import Result, initial_state, simulate
-from fwmr_drake.model import MecanumDynamics
-from fwmr_drake.systems.controller import DEFAULT_PERIOD
-from fwmr_drake.systems.motor import DcMotorParameters
+from fwmr_drake.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake.results import Result, initial_state
 
 
 # Continuous control is approximated by fixed 1 ms RK3 steps with the law evaluated at
@@ -48,8 +47,8 @@ CONTINUOUS_CONTROL_STEP = 1e-3
 
 
 # Below this many runs, one run after another is faster than a batch: a single run takes
-# the functions' scalar path (numpy float64 scalars, ~35 us a period: 0.09 s for Case 1),
-# a batch their array path (~230 us a period nearly independent of the batch size).
+# the functions' scalar path (Python floats), a batch their array path, whose cost per
+# period hardly depends on the batch size (benchmarks/bench_studies.py measures both).
 MIN_BATCH = 8
 
 
@@ -91,9 +90,9 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if not configs:
         raise ValueError("simulate_batch needs at least one configuration")
     first = configs[0]
-    if first.plant != "planar":
+    if not isinstance(first.plant, PlanarPlant):
         raise ValueError(f"the batch simulator integrates the planar plant only, "
-                         f"got plant {first.plant!r}")
+                         f"got plant {first.plant.name!r}")
     if any(batch_key(config) != batch_key(first) for config in configs):
         raise ValueError("a batch must share reference, duration, period, alpha, motor, "
                          "plant and robot models; use simulate_many for mixed lists")
@@ -168,36 +167,8 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
                    eta_d=eta_d, e=fields["e"][i], z2=fields["z2"][i],
                    tau_bar=fields["tau_bar"][i],
                    wheel_torque_command=fields["wheel_torque"][i],
-                   wheel_torque=applied_torque[i], logged_tau_bar=fields["tau_bar"][i],
-                   wall_time=wall_time)
+                   wheel_torque=applied_torque[i], wall_time=wall_time)
             for i, config in enumerate(configs)]
-
-
-def simulate_many(configs: Sequence[SimulationConfig],
-                  min_batch: int = MIN_BATCH) -> list[Result]:
-    """Simulate any list of configurations with the faster driver for each; the results
-    come back in the order of ``configs``.
-
-    Planar configurations that share :func:`batch_key` run together in
-    :func:`simulate_batch`, or one by one there if fewer than ``min_batch`` share it;
-    other plants run in the Drake diagram (:func:`fwmr_drake.diagrams.simulate`).
-    """
-    configs = list(configs)
-    groups: dict[tuple, list[int]] = {}
-    for index, config in enumerate(configs):
-        groups.setdefault(batch_key(config), []).append(index)
-    results: list[Result | None] = [None] * len(configs)
-    for indices in groups.values():
-        members = [configs[i] for i in indices]
-        if members[0].plant != "planar":
-            group_results = [simulate(config) for config in members]
-        elif len(members) >= min_batch:
-            group_results = simulate_batch(members)
-        else:
-            group_results = [simulate_batch([config])[0] for config in members]
-        for index, result in zip(indices, group_results):
-            results[index] = result
-    return results
 
 
 def _stack_gains(configs: Sequence[SimulationConfig]):

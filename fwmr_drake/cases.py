@@ -1,19 +1,14 @@
-"""The paper's cases as data, and the configuration of one closed-loop run."""
+"""The paper's cases as data (pure Python, no Drake)."""
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, replace
 
+from fwmr_drake.config import Hump, MultibodyRobotPlant, PlanarPlant, PlantSpec, SimulationConfig
 from fwmr_drake.control_law import ControlGains
-from fwmr_drake.model import RobotParameters
-from fwmr_drake.multibody.terrain import Hump, require_hump_below_axle
-from fwmr_drake.systems.controller import DEFAULT_PERIOD
-from fwmr_drake.systems.motor import MOTOR_MODES
 from fwmr_drake.trajectories import (PointReference, SCurveReference, StraightLineReference,
                                      Trajectory)
-from fwmr_drake.validation import (require_instance, require_non_negative, require_positive,
-                                   require_vector)
 
 FINITE_TIME_ALPHA = 0.75
 ASYMPTOTIC_ALPHA = 1.0
@@ -33,77 +28,6 @@ class PaperFigures:
 
 
 @dataclass(frozen=True)
-class SimulationConfig:
-    """Everything that defines one closed-loop run. It pickles, so workers can rebuild it.
-
-    The initial state is eta(0) = eta_d(0) + e(0) and nu(0) = z2(0) + Psi(0).
-
-    Attributes:
-        case: the case's name, for reports.
-        trajectory: the reference eta_d(t).
-        initial_error: e(0) = eta(0) - eta_d(0).
-        initial_z2: z2(0) = nu(0) - Psi(0).
-        duration: simulated time [s], > 0.
-        gains: alpha, K_eta and K_z.
-        period: the controller's sampling period [s]; 0 for continuous control.
-        motor: the DC-motor stage mode, ``ideal`` or ``limited``.
-        plant: which plant model closes the loop (see ``diagrams.PLANTS``).
-        robot: the true robot's parameters (the plant's).
-        controller_robot: the controller's model of the robot; ``None`` means the
-            plant's (a matched model).
-        disturbance_torque: a constant wheel-torque disturbance tau_d [N m] (4).
-        hump: a hump on the ground (multibody plant only), or ``None`` for flat ground.
-    """
-
-    case: str
-    trajectory: Trajectory
-    initial_error: tuple[float, float, float]
-    initial_z2: tuple[float, float, float]
-    duration: float
-    gains: ControlGains = field(default_factory=ControlGains)
-    period: float = DEFAULT_PERIOD
-    motor: str = "ideal"
-    plant: str = "planar"
-    robot: RobotParameters = field(default_factory=RobotParameters)
-    controller_robot: RobotParameters | None = None
-    disturbance_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    hump: Hump | None = None
-
-    def __post_init__(self) -> None:
-        for name, kind in (("case", str), ("plant", str), ("motor", str),
-                           ("trajectory", Trajectory), ("gains", ControlGains),
-                           ("robot", RobotParameters)):
-            require_instance(name, getattr(self, name), kind)
-        require_instance("controller_robot", self.controller_robot, RobotParameters,
-                         allow_none=True)
-        require_instance("hump", self.hump, Hump, allow_none=True)
-        object.__setattr__(self, "initial_error",
-                           require_vector("initial_error", self.initial_error, 3))
-        object.__setattr__(self, "initial_z2",
-                           require_vector("initial_z2", self.initial_z2, 3))
-        object.__setattr__(self, "disturbance_torque",
-                           require_vector("disturbance_torque", self.disturbance_torque, 4))
-        object.__setattr__(self, "duration", require_positive("duration", self.duration))
-        object.__setattr__(self, "period", require_non_negative("period", self.period))
-        if self.hump is not None:
-            if self.plant != "multibody":
-                raise ValueError(f"hump needs plant 'multibody', got plant {self.plant!r}")
-            require_hump_below_axle(self.hump, self.robot.wheel_radius)
-        if self.motor not in MOTOR_MODES:
-            raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
-                             f"got {self.motor!r}")
-
-    @property
-    def model_robot(self) -> RobotParameters:
-        """The robot parameters the controller believes in."""
-        return self.controller_robot or self.robot
-
-    def with_changes(self, **changes) -> "SimulationConfig":
-        """A copy with some fields replaced (validated again)."""
-        return replace(self, **changes)
-
-
-@dataclass(frozen=True)
 class CaseDefinition:
     """A named scenario of the paper: reference, initial errors, duration, figures."""
 
@@ -113,8 +37,7 @@ class CaseDefinition:
     initial_z2: tuple[float, float, float]
     duration: float
     paper: PaperFigures | None = None
-    plant: str = "planar"
-    hump: Hump | None = None
+    plant: PlantSpec = PlanarPlant()
 
 
 CASES: dict[str, CaseDefinition] = {
@@ -146,8 +69,7 @@ CASES: dict[str, CaseDefinition] = {
         initial_error=(0.0, 0.0, 0.0),
         initial_z2=(-0.3, 0.0, 0.0),   # nu(0) = z2(0) + Psi(0) = 0: starts at rest
         duration=15.0,
-        plant="multibody",
-        hump=Hump(height=0.025, length=0.30, x=1.5)),
+        plant=MultibodyRobotPlant(hump=Hump(height=0.025, length=0.30, x=1.5))),
 }
 
 
@@ -162,5 +84,5 @@ def case_config(case: str, **overrides) -> SimulationConfig:
         gains = replace(gains, alpha=overrides.pop("alpha"))
     fields = {"trajectory": definition.trajectory, "initial_error": definition.initial_error,
               "initial_z2": definition.initial_z2, "duration": definition.duration,
-              "plant": definition.plant, "hump": definition.hump}
+              "plant": definition.plant}
     return SimulationConfig(case=case, gains=gains, **{**fields, **overrides})

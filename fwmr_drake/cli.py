@@ -15,15 +15,15 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from fwmr_drake.analysis import studies
+from fwmr_drake import studies
 from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                   simulate_with_meshcat, write_html)
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
+from fwmr_drake.config import (DEFAULT_PERIOD, MOTOR_MODES, PLANTS, MultibodyRobotPlant,
+                               plant_spec)
 from fwmr_drake.control_law import ControlGains
-from fwmr_drake.diagrams import PLANTS, simulate
+from fwmr_drake.diagrams import simulate
 from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
-from fwmr_drake.systems.controller import DEFAULT_PERIOD
-from fwmr_drake.systems.motor import MOTOR_MODES
 
 RESULTS = Path("results")
 
@@ -56,15 +56,16 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--motor", choices=MOTOR_MODES, default="ideal",
                         help="DC-motor stage: ideal (torque = command) or limited "
                              "(12 V saturation and back-EMF) (default %(default)s)")
-    parser.add_argument("--plant", default=definition.plant,
+    parser.add_argument("--plant", default=definition.plant.name,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
-    if definition.hump is not None:
-        parser.add_argument("--hump-height", type=float, default=definition.hump.height,
-                            help="height of the hump [m], in (0, wheel radius) "
-                                 "(default %(default)s)")
-        parser.add_argument("--hump-x", type=float, default=definition.hump.x,
-                            help="position of the hump's top along x [m] "
-                                 "(default %(default)s)")
+    hump = getattr(definition.plant, "hump", None)
+    if hump is not None:
+        parser.add_argument("--hump-height", type=float, default=hump.height,
+                            help="height of the hump [m], in (0, wheel radius); "
+                                 "multibody plant (default %(default)s)")
+        parser.add_argument("--hump-x", type=float, default=hump.x,
+                            help="position of the hump's top along x [m]; multibody "
+                                 "plant (default %(default)s)")
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write metrics.json to PATH")
     parser.add_argument("--out", type=Path, metavar="DIR",
@@ -174,8 +175,8 @@ def _add_study_commands(commands) -> None:
 
 
 def _execution(args):
-    from fwmr_drake.analysis.execution import Execution
-    from fwmr_drake.analysis.cache import default_cache_dir
+    from fwmr_drake.cache import default_cache_dir
+    from fwmr_drake.execution import Execution
     return Execution(workers=args.workers, scheduler=args.scheduler,
                      cache_dir=None if args.no_cache else args.cache or default_cache_dir())
 
@@ -204,7 +205,7 @@ def _studies_from_args(args) -> dict:
 
 
 def _run_study(args) -> None:
-    from fwmr_drake.analysis.report import write_study
+    from fwmr_drake.report import write_study
     selected = _studies_from_args(args)
     execution = _execution(args)
     for name, study in selected.items():
@@ -212,18 +213,29 @@ def _run_study(args) -> None:
 
 
 def _run_paper(args) -> None:
-    from fwmr_drake.analysis.report import write_report
+    from fwmr_drake.report import write_report
     print(f"report: {write_report(args.out, _execution(args))}")
 
 
+def _plant_from_args(args):
+    """The spec of ``--plant``, with the case's hump (moved by ``--hump-*``) on the
+    multibody plant; a case over a hump runs on no other plant."""
+    spec = plant_spec(args.plant)
+    hump = getattr(CASES[args.command].plant, "hump", None)
+    if hump is None:
+        return spec
+    if not isinstance(spec, MultibodyRobotPlant):
+        raise ValueError(f"{args.command} crosses a hump, which needs plant 'multibody', "
+                         f"got plant {args.plant!r}")
+    return replace(spec, hump=replace(hump, height=args.hump_height, x=args.hump_x))
+
+
 def _config_from_args(args):
-    overrides = {"period": args.period, "motor": args.motor, "plant": args.plant}
+    overrides = {"period": args.period, "motor": args.motor,
+                 "plant": _plant_from_args(args)}
     for field in ("initial_error", "initial_z2", "duration"):
         if getattr(args, field) is not None:
             overrides[field] = getattr(args, field)
-    hump = CASES[args.command].hump
-    if hump is not None:
-        overrides["hump"] = replace(hump, height=args.hump_height, x=args.hump_x)
     gains = ControlGains(alpha=args.alpha, k_eta=args.k_eta or ControlGains().k_eta,
                          k_z=args.k_z or ControlGains().k_z)
     return case_config(args.command, gains=gains, **overrides)

@@ -11,8 +11,8 @@ scalar speed for a single state and vectorized for a batch of states:
 * for Drake's AutoDiffXd and symbolic scalars (object arrays, as the scalar-converted
   plant passes them) the components are those scalars, which numpy's functions accept.
 
-For one state this is about ten times faster than numpy on 3-vectors, which is what
-lets a 25 s run finish in a fraction of a second.
+For one state this is much faster than numpy on 3-vectors, which is what lets a 25 s
+run finish in a fraction of a second (``benchmarks/bench_cases.py`` times it).
 """
 
 from __future__ import annotations

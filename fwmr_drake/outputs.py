@@ -9,15 +9,15 @@ from pathlib import Path
 
 import numpy as np
 
-from fwmr_drake.analysis.hump import analyse_hump_run
+from fwmr_drake.hump_metrics import analyse_hump_run
 from fwmr_drake.cases import CASES
 from fwmr_drake.viz.hump_plots import hump_figures
 from fwmr_drake.viz.plots import result_figures
 
 
 def metrics_record(result, hump_analysis=None) -> dict:
-    """The content of ``metrics.json`` for a :class:`fwmr_drake.diagrams.Result`; a run
-    over a hump adds the hump and :class:`fwmr_drake.analysis.hump.HumpMetrics`
+    """The content of ``metrics.json`` for a :class:`fwmr_drake.results.Result`; a run
+    over a hump adds the hump and :class:`fwmr_drake.hump_metrics.HumpMetrics`
     (from ``hump_analysis`` if given, else analysed here)."""
     config = result.config
     record = {
@@ -27,7 +27,7 @@ def metrics_record(result, hump_analysis=None) -> dict:
         "k_z": [list(row) for row in config.gains.k_z],
         "period": config.period,
         "motor": config.motor,
-        "plant": config.plant,
+        "plant": config.plant.name,
         "duration": config.duration,
         "initial_error": list(config.initial_error),
         "initial_z2": list(config.initial_z2),
@@ -35,17 +35,22 @@ def metrics_record(result, hump_analysis=None) -> dict:
         "wall_time": result.wall_time,
         "real_time_factor": result.real_time_factor,
     }
-    if config.hump is not None:
-        record["hump"] = asdict(config.hump)
+    hump = getattr(config.plant, "hump", None)
+    if hump is not None:
+        record["hump"] = asdict(hump)
         record.update((hump_analysis or analyse_hump_run(result)).metrics.to_json())
     return record
+
+
+def _over_a_hump(result) -> bool:
+    return getattr(result.config.plant, "hump", None) is not None
 
 
 def run_figures(result, hump_analysis=None) -> dict:
     """The figures of a run by file stem: the standard ones, and for a run over a hump
     those of its analysis (``hump_analysis`` if given, else analysed here)."""
     figures = result_figures(result)
-    if result.config.hump is not None:
+    if _over_a_hump(result):
         figures.update(hump_figures(result, hump_analysis or analyse_hump_run(result)))
     return figures
 
@@ -58,7 +63,7 @@ def write_json(record: dict, path: Path) -> None:
 def write_run(result, directory: Path) -> dict:
     """Write metrics.json, timeseries.csv and the PNG plots of a run; return the record."""
     directory.mkdir(parents=True, exist_ok=True)
-    hump_analysis = analyse_hump_run(result) if result.config.hump is not None else None
+    hump_analysis = analyse_hump_run(result) if _over_a_hump(result) else None
     record = metrics_record(result, hump_analysis)
     write_json(record, directory / "metrics.json")
     columns = result.timeseries()

@@ -7,12 +7,11 @@ import numpy as np
 import pytest
 
 from fwmr_drake.cases import case_config
+from fwmr_drake.config import GazeboPlant, Hump, MultibodyRobotPlant
 from fwmr_drake.control_law import ControlGains
-from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.multibody.terrain import Hump
+from fwmr_drake.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.observer import ObserverOptions
 from fwmr_drake.systems.gazebo import GazeboParameters
-from fwmr_drake.systems.motor import DcMotorParameters
 from fwmr_drake.trajectories import (CircleReference, FigureEightReference,
                                      LissajousReference, SCurveReference)
 
@@ -31,6 +30,7 @@ FLOAT_FIELDS = {
     FigureEightReference: {"size": "size", "period": "period"},
     LissajousReference: {"phase": "phase", "period": "period"},
     ObserverOptions: {"gate_speed": "observer_gate"},
+    MultibodyRobotPlant: {"time_step": "time_step"},
     ControlGains: {"alpha": "alpha"},
 }
 CASES = [(kind, field, label) for kind, fields in FLOAT_FIELDS.items()
@@ -65,15 +65,21 @@ def test_robot_parameters_mass_string_is_refused():
 @pytest.mark.parametrize("field, bad", [
     ("case", 1), ("plant", None), ("motor", 3), ("trajectory", "scurve"),
     ("gains", "fast"), ("robot", {"mass": 4.0}), ("controller_robot", 4.0),
-    ("hump", 0.02), ("initial_error", "abc"), ("duration", "10"), ("period", True),
+    ("initial_error", "abc"), ("duration", "10"), ("period", True),
 ])
 def test_simulation_config_refuses_wrong_types_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(case_config("case1"), **{field: bad})
 
 
+def test_the_multibody_spec_refuses_a_hump_of_the_wrong_type():
+    with pytest.raises(ValueError, match="hump must be a Hump or None"):
+        MultibodyRobotPlant(hump=0.02)
+
+
 @pytest.mark.parametrize("kind, field", [(GazeboParameters, "integrate_command"),
-                                         (GazeboParameters, "clip_commands")])
+                                         (GazeboParameters, "clip_commands"),
+                                         (GazeboPlant, "clipped"), (GazeboPlant, "rebased")])
 def test_flags_must_be_booleans(kind, field):
     assert getattr(kind(**{field: np.bool_(True)}), field) is True
     with pytest.raises(ValueError, match=field):

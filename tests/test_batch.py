@@ -5,11 +5,13 @@ import math
 import numpy as np
 import pytest
 
-from fwmr_drake.analysis.metrics import settling_time, total_variation
-from fwmr_drake.batch import batch_key, rk3_step, simulate_batch, simulate_many
+from fwmr_drake.metrics import settling_time, total_variation
+from fwmr_drake.batch import batch_key, rk3_step, simulate_batch
 from fwmr_drake.cases import case_config
+from fwmr_drake.config import MultibodyRobotPlant
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import simulate
+from fwmr_drake.studies import simulate_many
 
 E_TOLERANCE = 1e-6
 
@@ -81,13 +83,13 @@ def test_simulate_many_groups_into_batches_and_keeps_the_order():
                case_config("case1", alpha=0.75, initial_error=(1.0, 0.0, 0.0)).with_changes(
                    duration=1.0)]
     assert batch_key(configs[0]) == batch_key(configs[2]) != batch_key(configs[1])
-    results = simulate_many(configs + [configs[0].with_changes(plant="multibody")],
+    results = simulate_many(configs + [configs[0].with_changes(plant=MultibodyRobotPlant())],
                             min_batch=2)
     assert [r.config for r in results[:3]] == configs
     np.testing.assert_array_equal(results[1].e, simulate_batch([configs[1]])[0].e)
     np.testing.assert_array_equal(results[2].e, simulate_batch(configs[::2])[1].e)
     # another plant runs in the Drake diagram
-    assert results[3].config.plant == "multibody" and results[3].t[-1] == 1.0
+    assert results[3].config.plant.name == "multibody" and results[3].t[-1] == 1.0
 
 
 def test_batch_rejects_what_it_cannot_integrate():
@@ -97,7 +99,7 @@ def test_batch_rejects_what_it_cannot_integrate():
     with pytest.raises(ValueError, match="share"):
         simulate_batch([config, config.with_changes(period=0.02)])
     with pytest.raises(ValueError, match="planar plant only"):
-        simulate_batch([config.with_changes(plant="multibody")])
+        simulate_batch([config.with_changes(plant=MultibodyRobotPlant())])
 
 
 def test_a_period_that_does_not_divide_the_duration_samples_like_drake():

@@ -15,12 +15,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake.analysis import cache
-from fwmr_drake.analysis.cache import ResultCache, cache_key, default_cache_dir
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.report import CaseRun
-from fwmr_drake.analysis.studies import SamplingStudy, run_study
+from fwmr_drake import cache
+from fwmr_drake.cache import ResultCache, cache_key, default_cache_dir
+from fwmr_drake.execution import Execution
+from fwmr_drake.report import CaseRun
+from fwmr_drake.studies import SamplingStudy, run_study
 from fwmr_drake.cases import case_config
+from fwmr_drake.config import MultibodyRobotPlant
 from fwmr_drake.multibody import robot
 
 ROOT = Path(__file__).parent.parent
@@ -171,7 +172,7 @@ def test_an_edited_model_file_is_not_served_from_the_cache(tmp_path, monkeypatch
     models = tmp_path / "models"
     shutil.copytree(robot.MODELS_PACKAGE_XML.parent, models)
     monkeypatch.setattr(robot, "MODELS_PACKAGE_XML", models / "package.xml")
-    task = CaseRun(case_config("case2", plant="multibody", duration=0.6))
+    task = CaseRun(case_config("case2", plant=MultibodyRobotPlant(), duration=0.6))
     first = _cached(tmp_path / "cache").map([task])[0]
     again = _cached(tmp_path / "cache").map([task])[0]
     assert again.wall_time == first.wall_time          # served from the cache

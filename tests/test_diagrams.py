@@ -2,12 +2,12 @@
 
 import numpy as np
 import pytest
+from pydrake.systems.primitives import ZeroOrderHold
 
 from fwmr_drake.cases import CASES, case_config
 from fwmr_drake.control_law import lyapunov, lyapunov_rate_bound
 from fwmr_drake.diagrams import build_closed_loop, simulate
-from fwmr_drake.model import MecanumDynamics
-from fwmr_drake.systems.motor import DcMotorParameters
+from fwmr_drake.model import DcMotorParameters, MecanumDynamics
 
 
 @pytest.fixture(scope="module")
@@ -21,12 +21,15 @@ def test_the_run_starts_at_the_configured_errors(case1_runs):
     np.testing.assert_allclose(result.z2[0], CASES["case1"].initial_z2, atol=1e-12)
 
 
-def test_logged_commands_are_the_law_held_over_each_period(case1_runs):
-    """The controller output logged at t_k is the command computed at t_(k-1): the law
-    evaluated at the logged state, which proves the zero-order-hold timing."""
+def test_logged_torques_are_the_law_held_over_each_period(case1_runs):
+    """The (ideal) motor torque logged at t_k is the command the ZeroOrderHold took at
+    t_(k-1): the law evaluated at the state logged then, which proves the hold's timing;
+    at t_0 the hold already carries the law at the initial state."""
     result = case1_runs[0.75]
-    np.testing.assert_allclose(result.logged_tau_bar[1:], result.tau_bar[:-1], atol=1e-12)
-    np.testing.assert_allclose(result.logged_tau_bar[0], result.tau_bar[0], atol=1e-12)
+    np.testing.assert_allclose(result.wheel_torque[1:], result.wheel_torque_command[:-1],
+                               atol=1e-12)
+    np.testing.assert_allclose(result.wheel_torque[0], result.wheel_torque_command[0],
+                               atol=1e-12)
 
 
 def test_case1_finite_time_settles_near_4_s_within_the_bound(case1_runs):
@@ -119,13 +122,21 @@ def test_the_diagram_has_no_algebraic_loop_and_names_its_blocks():
     assert "controller" in loop.diagram.GetGraphvizString()
 
 
+def test_the_wiring_holds_the_sampled_law_in_a_drake_zero_order_hold():
+    loop = build_closed_loop(case_config("case1", period=0.02))
+    assert isinstance(loop.hold, ZeroOrderHold) and loop.hold.period() == 0.02
+    assert loop.diagram.HasSubsystemNamed("hold")
+    continuous = build_closed_loop(case_config("case1", period=0.0))
+    assert continuous.hold is None and not continuous.diagram.HasSubsystemNamed("hold")
+
+
 @pytest.mark.parametrize("overrides, match", [
     ({"duration": 0.0}, "duration must be finite and > 0"),
     ({"period": -1.0}, "period must be finite and >= 0"),
     ({"initial_error": (1.0, float("nan"), 0.0)}, "initial_error must be 3 finite numbers"),
     ({"initial_z2": (1.0, 2.0)}, "initial_z2 must be 3 finite numbers"),
     ({"alpha": 0.4}, r"alpha must lie in \(0.5, 1\]"),
-    ({"plant": "lego"}, "plant must be one of"),
+    ({"plant": "planar"}, "plant must be a plant spec, one of PlanarPlant"),
 ])
 def test_bad_configurations_are_rejected_with_the_range(overrides, match):
     with pytest.raises(ValueError, match=match):

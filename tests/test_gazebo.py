@@ -7,7 +7,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake.cases import case_config
-from fwmr_drake.diagrams import PLANTS, simulate
+from fwmr_drake.config import PLANTS, GazeboPlant
+from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.systems.gazebo import (GazeboParameters, VelocityCommandConverter,
                                        force_based_move_step)
@@ -88,7 +89,7 @@ def test_rebased_converter_steps_from_the_measured_velocity():
 
 
 def test_controller_sees_odometry_at_25_hz():
-    result = simulate(case_config("case1", plant="gazebo").with_changes(duration=0.2))
+    result = simulate(case_config("case1", plant=GazeboPlant()).with_changes(duration=0.2))
     # Logged at t = 0 ... 0.04 (a log precedes the update at its instant), then refreshed.
     assert np.all(result.eta[:5] == result.eta[0])
     assert np.any(result.eta[5] != result.eta[0])
@@ -97,26 +98,26 @@ def test_controller_sees_odometry_at_25_hz():
 
 
 def test_gazebo_pipeline_tracks_but_the_lag_stops_finite_time_settling():
-    asymptotic = simulate(case_config("case1", alpha=1.0, plant="gazebo"))
+    asymptotic = simulate(case_config("case1", alpha=1.0, plant=GazeboPlant()))
     assert asymptotic.metrics.settling_time_eta is not None
     assert asymptotic.metrics.settling_time_eta < 25.0
-    finite = simulate(case_config("case1", alpha=0.75, plant="gazebo"))
+    finite = simulate(case_config("case1", alpha=0.75, plant=GazeboPlant()))
     assert finite.metrics.settling_time_eta is None          # never within 1e-6
     assert np.linalg.norm(finite.e[-1]) < 0.05               # but within 5 cm
     assert finite.metrics.steady_band_eta > 1e-4
 
 
 def test_rebasing_on_the_measured_velocity_realises_too_little_acceleration():
-    result = simulate(case_config("case1", alpha=1.0, plant="gazebo-rebased")
+    result = simulate(case_config("case1", alpha=1.0, plant=GazeboPlant(rebased=True))
                       .with_changes(duration=5.0))
     assert np.linalg.norm(result.e[-1]) > 1.0
 
 
 def test_gazebo_plant_rejects_what_it_cannot_model():
     with pytest.raises(ValueError, match="disturbance"):
-        simulate(case_config("case1", plant="gazebo",
+        simulate(case_config("case1", plant=GazeboPlant(),
                              disturbance_torque=(0.1, 0.0, 0.0, 0.0)))
     with pytest.raises(ValueError, match="period > 0"):
-        simulate(case_config("case1", plant="gazebo", period=0.0))
+        simulate(case_config("case1", plant=GazeboPlant(), period=0.0))
     with pytest.raises(ValueError, match="odometry_period"):
         GazeboParameters(odometry_period=-1.0)

@@ -22,7 +22,8 @@ from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
-from fwmr_drake.multibody import (Hump, add_multibody_robot, add_wheel_speed_servo,
+from fwmr_drake.config import Hump, MultibodyRobotPlant
+from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
                                   advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import (add_explicit_roller_robot,
                                                    sideways_speed_deficit)
@@ -127,11 +128,23 @@ def test_wheel_slip_reads_the_slip_of_wheels_that_spin():
     assert np.all(rim - state[late, 3:4] > np.sqrt(2.0) * 0.8 * across)
 
 
-def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
-    """Without the reset the roller angle grows, the axle tilts and sideways motion fails."""
+def _sideways_without_reset():
     nu_target = np.array(MOTIONS["body_y"])
-    simulator, robot, state_log, speed_log, _, _ = _build(
-        torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
+    return _build(torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
+
+
+def test_a_plain_advance_to_fails_loudly_on_the_roller_reset_guard():
+    simulator = _sideways_without_reset()[0]
+    with pytest.raises(RuntimeError, match="RollerResetGuard: a roller angle wound up"):
+        simulator.AdvanceTo(3.0)
+    assert simulator.get_context().get_time() < 0.2   # it stops early, not at the end
+
+
+def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
+    """Without the reset (the guard's limit lifted) the roller angle grows, the axle tilts
+    and sideways motion goes more than 10% wrong: what the guard prevents."""
+    simulator, robot, state_log, speed_log, _, _ = _sideways_without_reset()
+    simulator.get_system().GetSubsystemByName("roller_reset_guard").limit = np.inf
     simulator.AdvanceTo(3.0)
     context = simulator.get_context()
     state = state_log.FindLog(context).data().T
@@ -208,7 +221,7 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
 def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(case):
     """(b) The same controller and motor stage, the plant swapped."""
     planar = simulate(case_config(case))
-    multibody = simulate(case_config(case, plant="multibody"))
+    multibody = simulate(case_config(case, plant=MultibodyRobotPlant()))
     np.testing.assert_allclose(multibody.t, planar.t)
     final = multibody.e[-1]
     assert np.hypot(final[0], final[1]) <= 0.01

@@ -5,11 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fwmr_drake.analysis.hump import analyse_hump_run, estimated_disturbance, hump_window
+from fwmr_drake.hump_metrics import analyse_hump_run, estimated_disturbance, hump_window
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.multibody import Hump
+from fwmr_drake.config import Hump, MultibodyRobotPlant, PlanarPlant
 
 
 @pytest.fixture(scope="module")
@@ -30,13 +30,14 @@ def test_disturbance_estimate_vanishes_on_the_nominal_plant():
 
 
 def test_the_controller_samples_the_state_the_logs_show(finite_time_run):
-    """The held command logged at t_k is the law at the state logged at t_(k-1): the
+    """The held torque logged at t_k is the law at the state logged at t_(k-1): the
     controller and the loggers see the same plant state. (With the MultibodyPlant's
     sampled output ports its update ran before the controller's at each sample, so the
     controller acted on the state one plant step ahead; at 0.3 m/s that left a steady
     0.3 mm error along the path.)"""
     result = finite_time_run
-    np.testing.assert_allclose(result.logged_tau_bar[1:], result.tau_bar[:-1], atol=1e-9)
+    np.testing.assert_allclose(result.wheel_torque[1:], result.wheel_torque_command[:-1],
+                               atol=1e-9)
     assert abs(result.e[-1, 0]) < 1e-5
 
 
@@ -58,7 +59,7 @@ def test_case3_crosses_the_hump_and_recovers(finite_time_run):
     assert max(metrics.peak_abs_eta_error_hump[1:]) < 1e-4   # and the path stays straight
     assert np.hypot(*result.e[-1, :2]) < 0.01
     # The disturbance exceeds the corollary's bound on the hump, and is small elsewhere.
-    start, end = hump_window(result.config.hump, result.config.robot)
+    start, end = hump_window(result.config.plant.hump, result.config.robot)
     x_mid = 0.5 * (chassis[1:, 0] + chassis[:-1, 0])
     flat = (x_mid > end + 0.1) & (case3.t_mid > 1.0)
     size = np.linalg.norm(case3.disturbance, axis=1)
@@ -79,9 +80,10 @@ def test_case3_finite_time_holds_the_path_better_than_asymptotic(finite_time_run
 ])
 def test_case3_rejects_a_hump_as_high_as_the_wheel_radius(hump, message):
     with pytest.raises(ValueError, match=message):
-        case_config("case3", hump=hump)
+        case_config("case3", plant=MultibodyRobotPlant(hump=hump))
 
 
-def test_case3_needs_the_multibody_plant():
-    with pytest.raises(ValueError, match="hump needs plant 'multibody'"):
-        case_config("case3", plant="planar")
+def test_the_hump_is_an_option_of_the_multibody_plant_alone():
+    assert case_config("case3").plant.hump is not None
+    with pytest.raises(TypeError, match="hump"):
+        PlanarPlant(hump=Hump())

@@ -8,7 +8,7 @@ from hypothesis import strategies as st
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from fwmr_drake.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
-from fwmr_drake.multibody import Hump
+from fwmr_drake.config import Hump
 from fwmr_drake.multibody.kinematics import (planar_state, quaternion_to_rotation,
                                              roller_axes, rolling_joint_rates, spin_axes)
 

@@ -8,11 +8,12 @@ from pathlib import Path
 
 import pytest
 
-from fwmr_drake.analysis import report
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
+from fwmr_drake import report
+from fwmr_drake.execution import Execution
+from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
                                          MismatchStudy, SamplingStudy)
 from fwmr_drake.cases import case_config
+from fwmr_drake.config import PLANTS
 from fwmr_drake.cli import main
 
 ROOT = Path(__file__).parent.parent
@@ -20,15 +21,15 @@ ROOT = Path(__file__).parent.parent
 
 def test_case_configs_cover_every_case_controller_and_plant():
     configs = report.case_configs()
-    keys = {(c.case, c.plant, c.gains.alpha) for c in configs}
+    keys = {(c.case, c.plant.name, c.gains.alpha) for c in configs}
     assert ("case1", "planar", 0.75) in keys and ("case2", "gazebo", 1.0) in keys
     assert ("case1", "multibody", 1.0) in keys
-    assert {c.plant for c in configs if c.case == "case3"} == {"multibody"}
+    assert {c.plant.name for c in configs if c.case == "case3"} == {"multibody"}
     assert len(keys) == len(configs)
 
 
 def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
-    short = [case_config(case, alpha=alpha, plant=plant).with_changes(duration=6.0)
+    short = [case_config(case, alpha=alpha, plant=PLANTS[plant]).with_changes(duration=6.0)
              for case in ("case1", "case2") for plant in ("planar", "gazebo")
              for alpha in (0.75, 1.0)]
     monkeypatch.setattr(report, "case_configs", lambda: short)

@@ -7,9 +7,9 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from fwmr_drake.analysis.cache import cache_key, key_digest
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
+from fwmr_drake.cache import cache_key, key_digest
+from fwmr_drake.execution import Execution
+from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
                                          MismatchStudy, SamplingStudy, chunk_configs,
                                          run_study)
 from fwmr_drake.cases import case_config

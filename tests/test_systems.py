@@ -6,10 +6,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from fwmr_drake import DcMotorStage, FiniteTimeController, MecanumPlant, TrajectorySource
+from fwmr_drake import DcMotorStage, FiniteTimeController, MecanumPlant, ReferenceSource
 from fwmr_drake.control_law import ControlGains, control
-from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.systems.motor import DcMotorParameters
+from fwmr_drake.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.trajectories import SCurveReference
 
 STATE = np.array([0.3, -0.2, 0.5, 0.4, -0.1, 0.2])
@@ -72,7 +71,7 @@ def test_motor_mode_is_validated():
 
 def test_trajectory_source_outputs_the_reference_and_its_derivatives():
     trajectory = SCurveReference()
-    source = TrajectorySource(trajectory)
+    source = ReferenceSource(trajectory)
     context = source.CreateDefaultContext()
     context.SetTime(3.7)
     for port, expected in zip(("eta_d", "eta_d_dot", "eta_d_ddot"),
@@ -80,11 +79,11 @@ def test_trajectory_source_outputs_the_reference_and_its_derivatives():
         np.testing.assert_allclose(source.GetOutputPort(port).Eval(context), expected)
 
 
-def _controller_loop(period):
-    """Controller fed by a constant state and the S-curve, simulated alone."""
+def _controller_loop():
+    """Controller fed by a constant state and the S-curve."""
     builder = DiagramBuilder()
-    controller = builder.AddSystem(FiniteTimeController(ControlGains(), period=period))
-    source = builder.AddSystem(TrajectorySource(SCurveReference()))
+    controller = builder.AddSystem(FiniteTimeController(ControlGains()))
+    source = builder.AddSystem(ReferenceSource(SCurveReference()))
     state = builder.AddSystem(ConstantVectorSource(STATE))
     builder.Connect(state.get_output_port(), controller.GetInputPort("state"))
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
@@ -97,44 +96,26 @@ def _law_at(t):
                    MecanumDynamics(RobotParameters()))
 
 
-def test_sampled_controller_holds_the_law_between_samples():
-    diagram, controller = _controller_loop(period=0.1)
-    simulator = Simulator(diagram)
-    simulator.Initialize()
-    context = controller.GetMyContextFromRoot(simulator.get_context())
-    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(context),
-                               _law_at(0.0).tau_bar)
-    simulator.AdvanceTo(0.25)  # last sample at t = 0.2
-    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(context),
-                               _law_at(0.2).tau_bar)
-    np.testing.assert_allclose(controller.GetOutputPort("wheel_torque_command").Eval(context),
-                               _law_at(0.2).wheel_torque)
-    assert not controller.HasDirectFeedthrough(0, 0)
-
-
-def test_continuous_controller_evaluates_the_law_at_the_current_time():
-    diagram, controller = _controller_loop(period=0.0)
+def test_controller_evaluates_the_law_at_the_current_time():
+    diagram, controller = _controller_loop()
     context = diagram.CreateDefaultContext()
     context.SetTime(1.234)
     sub = controller.GetMyContextFromRoot(context)
     np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(sub),
                                _law_at(1.234).tau_bar)
-    assert controller.HasDirectFeedthrough(0, 0)
+    np.testing.assert_allclose(controller.GetOutputPort("wheel_torque_command").Eval(sub),
+                               _law_at(1.234).wheel_torque)
+    assert controller.HasDirectFeedthrough(0, 0) and controller.HasDirectFeedthrough(0, 1)
 
 
 def test_controller_refuses_to_output_non_finite_commands():
-    controller = FiniteTimeController(period=0.0)
+    controller = FiniteTimeController()
     context = controller.CreateDefaultContext()
     controller.GetInputPort("state").FixValue(context, [np.nan, 0, 0, 0, 0, 0])
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         controller.GetInputPort(name).FixValue(context, np.zeros(3))
     with pytest.raises(RuntimeError, match="non-finite command"):
         controller.GetOutputPort("tau_bar").Eval(context)
-
-
-def test_negative_period_is_rejected():
-    with pytest.raises(ValueError, match="period must be finite and >= 0"):
-        FiniteTimeController(period=-0.01)
 
 
 def test_plant_and_motors_refuse_non_finite_inputs():

@@ -1,9 +1,9 @@
 """The robot as a MultibodyPlant with contact: terrain, roller-carrier wheels, adapter."""
 
 from fwmr_drake.multibody.robot import (
-    CONTACT_APPROXIMATIONS, MultibodyRobot, MultibodyToPlanarAdapter,
+    MultibodyRobot, MultibodyToPlanarAdapter, RollerResetGuard, add_multibody_plant,
     add_multibody_robot, add_wheel_speed_servo, advance_with_roller_reset)
-from fwmr_drake.multibody.terrain import Hump
 
-__all__ = ["CONTACT_APPROXIMATIONS", "Hump", "MultibodyRobot", "MultibodyToPlanarAdapter",
-           "add_multibody_robot", "add_wheel_speed_servo", "advance_with_roller_reset"]
+__all__ = ["MultibodyRobot", "MultibodyToPlanarAdapter", "RollerResetGuard",
+           "add_multibody_plant", "add_multibody_robot", "add_wheel_speed_servo",
+           "advance_with_roller_reset"]

@@ -56,7 +56,7 @@ from fwmr_drake.multibody.kinematics import roller_axes, spin_axes
 from fwmr_drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
                                         add_plant_and_terrain, check_rigid_body_matches,
                                         finish_robot, make_parser)
-from fwmr_drake.multibody.terrain import Hump
+from fwmr_drake.config import Hump
 from fwmr_drake.validation import require_positive
 
 ROLLER_MASS = 0.010   # kg, each

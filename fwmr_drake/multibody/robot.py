@@ -6,16 +6,19 @@ MultibodyPlant and adds a :class:`MultibodyToPlanarAdapter`, whose ports look li
 of the planar ``MecanumPlant``: the controller and the motor stage connect unchanged.
 
 Contact approximation. Drake's four discrete approximations all run this model at a
-1 ms step and hold it to nu = J rho' within 0.02% (``tests/test_multibody.py`` checks
-TAMSI and SAP). TAMSI is the default because it is about twice as fast here (open loop:
-real-time factor 23 against 10 to 11 for SAP, "similar" and "lagged"; Case 3 17 against 8;
-``benchmarks/bench_multibody.py`` measures it), which is what lets Case 3 run at more
-than ten times real time. Its drawback, friction regularized below a stiction tolerance of
-1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in Drake (removal
-announced for 2026-09-01; the project pins drake 1.51), so SAP stays selectable and
-tested. SAP runs with ``sap_near_rigid_threshold = 0``: its near-rigid regularization is
-estimated from the diagonal of the Delassus operator, which the light roller degree of
-freedom makes large, and at the default threshold it shows as slip (4% of the speed).
+1 ms step and hold it to nu = J rho' (``tests/test_multibody.py`` checks TAMSI and SAP).
+TAMSI is the default because it runs fastest here (``benchmarks/bench_multibody.py``
+measures each approximation). Its drawback, friction regularized below a stiction
+tolerance of 1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in
+Drake (removal announced for 2026-09-01; the project pins drake 1.51), so SAP stays
+selectable (:class:`fwmr_drake.config.MultibodyRobotPlant`) and tested. SAP runs with
+``sap_near_rigid_threshold = 0``: its near-rigid regularization is estimated from the
+diagonal of the Delassus operator, which the light roller degree of freedom makes
+large, and at the default threshold it shows as slip.
+
+The roller-carrier wheel needs its passive roller angles reset every plant step
+(:func:`advance_with_roller_reset`); a :class:`RollerResetGuard` in the diagram makes a
+plain ``AdvanceTo`` fail instead of silently giving wrong sideways motion.
 """
 
 from __future__ import annotations
@@ -31,16 +34,19 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
+from fwmr_drake.config import (CONTACT_APPROXIMATIONS, Hump, SimulationConfig,
+                               require_hump_below_axle)
 from fwmr_drake.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_positions
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
-from fwmr_drake.multibody.terrain import Hump, add_hump, require_hump_below_axle
+from fwmr_drake.multibody.terrain import add_hump
+from fwmr_drake.systems.plant import PlantPorts
 from fwmr_drake.validation import require_positive
 
 MODELS_PACKAGE_XML = Path(__file__).resolve().parents[2] / "models" / "package.xml"
 ROBOT_URL = "package://fwmr_drake/mecanum_robot.sdf"
 GROUND_URL = "package://fwmr_drake/ground.sdf"
-CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
 WHEEL_PREFIXES = ("fl", "rl", "rr", "fr")   # paper order: 1 FL, 2 RL, 3 RR, 4 FR
+ROLLER_ANGLE_LIMIT = 0.2   # [rad] roller wind-up that shows the per-step reset is missing
 
 
 def make_parser(plant) -> Parser:
@@ -106,6 +112,55 @@ class MultibodyToPlanarAdapter(LeafSystem):
         output.SetFromVector(self.multibody_state_input.Eval(context)[self._position])
 
 
+class RollerResetGuard(LeafSystem):
+    """Stops the simulation when the passive roller angles are not being reset.
+
+    .. pydrake_system::
+
+        name: RollerResetGuard
+        input_ports:
+        - multibody_state
+
+    The roller-carrier wheel is a mecanum wheel only while its roller angles stay near
+    zero, which :func:`advance_with_roller_reset` ensures by resetting them every plant
+    step: after a step each angle is then the one step's rotation, h times the roller
+    rate. A plain ``Simulator.AdvanceTo`` lets them wind up, and the sideways motion
+    goes silently wrong. This system's per-step publish event raises ``RuntimeError``
+    once any roller angle exceeds that one step's rotation by more than ``limit``.
+    (It raises rather than returning ``EventStatus.Failed``, which crashes pydrake
+    1.51.)
+
+    Args:
+        num_multibody_states: the size of the MultibodyPlant's state [q; v].
+        roller_positions: the indices of the roller angles in [q; v].
+        roller_velocities: the indices of the roller rates in [q; v].
+        time_step: the plant's discrete step h [s], > 0.
+        limit: the wind-up [rad] allowed beyond one step's rotation, > 0.
+    """
+
+    def __init__(self, num_multibody_states: int, roller_positions, roller_velocities,
+                 time_step: float, limit: float = ROLLER_ANGLE_LIMIT):
+        super().__init__()
+        self.roller_positions = np.asarray(roller_positions, dtype=int)
+        self.roller_velocities = np.asarray(roller_velocities, dtype=int)
+        self.time_step = require_positive("time_step", time_step)
+        self.limit = require_positive("limit", limit)
+        self.multibody_state_input = self.DeclareVectorInputPort(
+            "multibody_state", num_multibody_states)
+        self.DeclarePerStepPublishEvent(self._check_roller_angles)
+
+    def _check_roller_angles(self, context):
+        x = self.multibody_state_input.Eval(context)
+        wind_up = (np.abs(x[self.roller_positions])
+                   - self.time_step * np.abs(x[self.roller_velocities]))
+        if wind_up.size and np.max(wind_up) > self.limit:
+            raise RuntimeError(
+                f"RollerResetGuard: a roller angle wound up by {np.max(wind_up):.3f} rad "
+                f"(limit {self.limit:g} rad) at t = {context.get_time():g} s; simulate the "
+                "multibody robot with advance_with_roller_reset, which resets the rollers "
+                "every step, not with a plain AdvanceTo")
+
+
 @dataclass
 class MultibodyRobot:
     """Handles to the multibody robot inside a DiagramBuilder.
@@ -135,7 +190,10 @@ class MultibodyRobot:
                          for w in WHEEL_PREFIXES] if self.roller_carrier else []
         self._spins = [self.plant.GetJointByName(f"{w}_spin", self.model_instance)
                        for w in WHEEL_PREFIXES]
-        self._roller_q = np.array([j.position_start() for j in self._rollers], dtype=int)
+        self.roller_positions = np.array([j.position_start() for j in self._rollers],
+                                         dtype=int)
+        self.roller_velocities = self.plant.num_positions() + np.array(
+            [j.velocity_start() for j in self._rollers], dtype=int)
 
     def wheel_torque_input_port(self):
         """The wheel spin actuators' torque input (4, N m, paper wheel order)."""
@@ -188,7 +246,7 @@ class MultibodyRobot:
         changes no contact geometry and no velocity.
         """
         q = self.plant.GetPositions(plant_context)
-        q[self._roller_q] = 0.0
+        q[self.roller_positions] = 0.0
         self.plant.SetPositions(plant_context, q)
 
 
@@ -253,12 +311,19 @@ def add_plant_and_terrain(builder, params: RobotParameters, hump: Hump | None,
 
 def finish_robot(builder, plant, scene_graph, robot, params: RobotParameters,
                  time_step: float, roller_carrier: bool = True) -> MultibodyRobot:
-    """Add the adapter to a finalized plant and return the :class:`MultibodyRobot`."""
+    """Add the adapter (and, for roller-carrier wheels, the :class:`RollerResetGuard`) to
+    a finalized plant and return the :class:`MultibodyRobot`."""
     adapter = builder.AddSystem(MultibodyToPlanarAdapter(plant, robot))
     adapter.set_name("multibody_to_planar")
     builder.Connect(plant.get_state_output_port(), adapter.GetInputPort("multibody_state"))
-    return MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step,
-                          roller_carrier)
+    handles = MultibodyRobot(plant, scene_graph, robot, adapter, params, time_step,
+                             roller_carrier)
+    if roller_carrier:
+        guard = builder.AddNamedSystem("roller_reset_guard", RollerResetGuard(
+            plant.num_multibody_states(), handles.roller_positions,
+            handles.roller_velocities, time_step))
+        builder.Connect(plant.get_state_output_port(), guard.get_input_port())
+    return handles
 
 
 def add_wheel_speed_servo(builder, robot: MultibodyRobot, wheel_speeds, gain: float) -> None:
@@ -288,8 +353,9 @@ def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) 
     after a step as read-only (``const`` in C++), and changing state from it would
     bypass the Simulator's bookkeeping. Here each ``AdvanceTo`` stops on a plant step
     boundary, before the discrete update scheduled there, so the update always starts
-    from a reset roller angle. The cost is one Python round trip per step (measured:
-    none beyond the noise). A robot without roller-carrier joints just advances.
+    from a reset roller angle. The cost is one Python round trip per step
+    (``benchmarks/bench_multibody.py`` measures it). A robot without roller-carrier
+    joints just advances.
     """
     if not robot.roller_carrier:
         simulator.AdvanceTo(t_final)
@@ -351,3 +417,24 @@ def _require_matches(checks: dict) -> None:
         if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
             raise ValueError(f"{name} must match the multibody model's "
                              f"{np.round(model_value, 6).tolist()}, got {value!r}")
+
+
+def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
+    """Add the MultibodyPlant robot (contact, roller-carrier wheels) of the config's
+    :class:`fwmr_drake.config.MultibodyRobotPlant` spec, on its terrain; it has no
+    disturbance input."""
+    spec = config.plant
+    robot = add_multibody_robot(builder, config.robot, hump=spec.hump,
+                                time_step=spec.time_step,
+                                contact_approximation=spec.contact_approximation)
+
+    def set_initial_state(root_context, eta, nu):
+        robot.set_state(robot.plant.GetMyMutableContextFromRoot(root_context), eta, nu)
+
+    def advance(simulator, t_final):
+        advance_with_roller_reset(simulator, robot, t_final)
+
+    return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
+                      robot.wheel_torque_input_port(), None, set_initial_state, advance,
+                      robot.scene_graph,
+                      {"chassis_position": robot.chassis_position_output_port()})

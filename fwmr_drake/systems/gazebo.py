@@ -19,7 +19,7 @@ Re-basing on the measured velocity makes the P loop push with 15 h a ~ 0.15 a N 
 the model needs m a ~ 4.6 a N, so only ~3% of the commanded acceleration is realised;
 the loop then drifts by metres. The integrating converter is the working reading.
 
-The plugin publishes odometry at 25 Hz; :func:`fwmr_drake.diagrams.add_gazebo_plant`
+The plugin publishes odometry at 25 Hz; :func:`add_gazebo_plant`
 holds the body's state at that rate to form what the controller measures.
 """
 
@@ -29,9 +29,12 @@ from dataclasses import dataclass
 
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.primitives import ZeroOrderHold
 
+from fwmr_drake.config import GazeboPlant, SimulationConfig
 from fwmr_drake.model import (NUM_WHEELS, MecanumDynamics, RobotParameters, to_body,
                               to_inertial)
+from fwmr_drake.systems.plant import PlantPorts
 from fwmr_drake.validation import (require_flag, require_non_negative, require_positive,
                                    set_checked)
 
@@ -68,6 +71,11 @@ class GazeboParameters:
                     "physics_step", "max_velocity_xy", "max_yaw_rate")
         set_checked(self, require_non_negative, "odometry_period")
         set_checked(self, require_flag, "integrate_command", "clip_commands")
+
+    @classmethod
+    def of(cls, spec: GazeboPlant) -> "GazeboParameters":
+        """The pipeline of a :class:`fwmr_drake.config.GazeboPlant` spec."""
+        return cls(integrate_command=not spec.rebased, clip_commands=spec.clipped)
 
 
 def euler_velocity_command(nu, wheel_torque, dynamics: MecanumDynamics, period: float):
@@ -131,12 +139,11 @@ class VelocityCommandConverter(LeafSystem):
         self.period = require_positive("period", period)
         self.torque_input = self.DeclareVectorInputPort("wheel_torque", NUM_WHEELS)
         self.state_input = self.DeclareVectorInputPort("state", 6)
-        sampled = self.DeclareDiscreteState(3)
+        self._base_index = self.DeclareDiscreteState(3)
         self.DeclareInitializationDiscreteUpdateEvent(self._sample)
         self.DeclarePeriodicDiscreteUpdateEvent(
             self.period, self.period if integrate else 0.0,
             self._integrate if integrate else self._sample)
-        self._sampled = lambda context: context.get_discrete_state(sampled).value()
         self.DeclareVectorOutputPort(
             "velocity_command", 3, self._calc_command,
             prerequisites_of_calc={self.xd_ticket(), self.torque_input.ticket()})
@@ -150,7 +157,8 @@ class VelocityCommandConverter(LeafSystem):
 
     def _calc_command(self, context, output: BasicVector):
         output.SetFromVector(euler_velocity_command(
-            self._sampled(context), self.torque_input.Eval(context), self.dynamics,
+            context.get_discrete_state(self._base_index).value(),
+            self.torque_input.Eval(context), self.dynamics,
             self.period))
 
 
@@ -213,3 +221,39 @@ class ForceBasedMoveBody(LeafSystem):
 
     def _calc_wheel_speed(self, context, output: BasicVector):
         output.SetFromVector(self.kinematics.wheel_speeds(self._body_state(context)[3:]))
+
+
+def add_gazebo_plant(builder, config: SimulationConfig) -> PlantPorts:
+    """Add the paper's Gazebo pipeline (DESIGN.md section 4, this module's systems):
+    the wheel torques become a velocity command by an Euler step of the controller's
+    model, and a plugin-driven rigid body follows it; the controller measures the body
+    through odometry held at the pipeline's rate. It has no disturbance input.
+
+    Args:
+        builder: the DiagramBuilder to add to.
+        config: the run, whose plant is a :class:`fwmr_drake.config.GazeboPlant`; its
+            period (> 0) is the Euler step's.
+    """
+    pipeline = GazeboParameters.of(config.plant)
+    body = builder.AddNamedSystem("body", ForceBasedMoveBody(config.robot, pipeline))
+    converter = builder.AddNamedSystem("velocity_command", VelocityCommandConverter(
+        config.model_robot, config.period, pipeline.integrate_command))
+    builder.Connect(converter.GetOutputPort("velocity_command"),
+                    body.GetInputPort("velocity_command"))
+    measured = body.GetOutputPort("state")
+    odometry = None
+    if pipeline.odometry_period > 0.0:
+        odometry = builder.AddNamedSystem("odometry",
+                                          ZeroOrderHold(pipeline.odometry_period, 6))
+        builder.Connect(measured, odometry.get_input_port())
+        measured = odometry.get_output_port()
+    builder.Connect(measured, converter.GetInputPort("state"))
+
+    def set_initial_state(root_context, eta, nu):
+        body.set_state(body.GetMyMutableContextFromRoot(root_context), eta, nu)
+        if odometry is not None:
+            odometry.SetVectorState(odometry.GetMyMutableContextFromRoot(root_context),
+                                    np.concatenate([eta, nu]))
+
+    return PlantPorts(measured, body.GetOutputPort("wheel_speed"),
+                      converter.GetInputPort("wheel_torque"), None, set_initial_state)

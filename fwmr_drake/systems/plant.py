@@ -1,11 +1,16 @@
-"""MecanumPlant: the planar rigid-body model of the robot as a continuous LeafSystem."""
+"""MecanumPlant: the planar rigid-body model of the robot as a continuous LeafSystem, and
+the ports every plant offers the closed loop (:class:`PlantPorts`)."""
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
+from typing import Callable
+
 import numpy as np
-from pydrake.systems.framework import BasicVector_, LeafSystem_
+from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
+from fwmr_drake.config import SimulationConfig
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.validation import require_finite_signal
 
@@ -82,3 +87,44 @@ def MecanumPlant_(T):
 
 
 MecanumPlant = MecanumPlant_[None]
+
+
+@dataclass
+class PlantPorts:
+    """What the closed loop needs of a plant, whatever its spec.
+
+    Attributes:
+        state: output port of ``(x, y, theta, u, v, omega)``.
+        wheel_speed: output port of the four wheel speeds.
+        wheel_torque: input port of the four applied wheel torques.
+        disturbance_torque: input port of a wheel-torque disturbance, or ``None``.
+        set_initial_state: ``f(root_context, eta, nu)`` that sets the plant's state.
+        advance: ``f(simulator, t_final)`` for a plant that must act between steps (the
+            multibody robot resets its roller angles); ``None`` means ``AdvanceTo``.
+        scene_graph: the SceneGraph that holds the plant's own geometry (to draw it),
+            or ``None`` for a plant without geometry.
+        extra_outputs: further output ports of the plant to log, by name; they appear
+            in :attr:`Result.extra` (the multibody robot's ``chassis_position``).
+    """
+
+    state: object
+    wheel_speed: object
+    wheel_torque: object
+    disturbance_torque: object | None
+    set_initial_state: Callable
+    advance: Callable | None = None
+    scene_graph: object | None = None
+    extra_outputs: dict = field(default_factory=dict)
+
+
+def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
+    """Add a :class:`MecanumPlant` with the config's robot parameters (spec
+    :class:`fwmr_drake.config.PlanarPlant`)."""
+    plant = builder.AddNamedSystem("plant", MecanumPlant(config.robot))
+
+    def set_initial_state(root_context, eta, nu):
+        plant.set_state(plant.GetMyMutableContextFromRoot(root_context), eta, nu)
+
+    return PlantPorts(plant.GetOutputPort("state"), plant.GetOutputPort("wheel_speed"),
+                      plant.GetInputPort("wheel_torque"),
+                      plant.GetInputPort("disturbance_torque"), set_initial_state)

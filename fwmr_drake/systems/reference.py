@@ -1,20 +1,24 @@
-"""TrajectorySource: a reference trajectory eta_d(t) as a Drake source system."""
+"""ReferenceSource: a reference trajectory eta_d(t) as a Drake source system.
+
+Named so as not to shadow ``pydrake.systems.primitives.TrajectorySource``, which plays
+back a ``Trajectory`` of Drake's own.
+"""
 
 from __future__ import annotations
 
 import numpy as np
 from pydrake.common.value import Value
-from pydrake.systems.framework import LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.trajectories import Trajectory
 
 
-class TrajectorySource(LeafSystem):
+class ReferenceSource(LeafSystem):
     """Outputs a reference pose and its first two derivatives at the context time.
 
     .. pydrake_system::
 
-        name: TrajectorySource
+        name: ReferenceSource
         output_ports:
         - eta_d
         - eta_d_dot
@@ -30,15 +34,26 @@ class TrajectorySource(LeafSystem):
     def __init__(self, trajectory: Trajectory):
         super().__init__()
         self.trajectory = trajectory
-        cache = self.DeclareCacheEntry(
+        self._reference = self.DeclareCacheEntry(
             "reference", ValueProducer(allocate=Value[object]().Clone,
                                        calc=self._calc_reference),
             {self.time_ticket()})
-        for index, name in enumerate(("eta_d", "eta_d_dot", "eta_d_ddot")):
-            self.DeclareVectorOutputPort(
-                name, 3,
-                lambda context, out, index=index: out.SetFromVector(cache.Eval(context)[index]),
-                prerequisites_of_calc={self.time_ticket()})
+        prerequisites = {self.time_ticket()}
+        self.DeclareVectorOutputPort("eta_d", 3, self._calc_eta_d,
+                                     prerequisites_of_calc=prerequisites)
+        self.DeclareVectorOutputPort("eta_d_dot", 3, self._calc_eta_d_dot,
+                                     prerequisites_of_calc=prerequisites)
+        self.DeclareVectorOutputPort("eta_d_ddot", 3, self._calc_eta_d_ddot,
+                                     prerequisites_of_calc=prerequisites)
 
     def _calc_reference(self, context, value):
         value.set_value(np.array(self.trajectory.evaluate(context.get_time())))
+
+    def _calc_eta_d(self, context, output: BasicVector):
+        output.SetFromVector(self._reference.Eval(context)[0])
+
+    def _calc_eta_d_dot(self, context, output: BasicVector):
+        output.SetFromVector(self._reference.Eval(context)[1])
+
+    def _calc_eta_d_ddot(self, context, output: BasicVector):
+        output.SetFromVector(self._reference.Eval(context)[2])

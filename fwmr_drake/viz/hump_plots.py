@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from fwmr_drake.analysis.hump import hump_window
+from fwmr_drake.hump_metrics import hump_window
 
 
 def _shade_hump(axes, t, chassis_x, window) -> None:
@@ -72,15 +72,16 @@ def hump_figures(result, case3) -> dict[str, Figure]:
     """The Case 3 figures of a run, by file stem.
 
     Args:
-        result: the :class:`fwmr_drake.diagrams.Result` of a run over a hump.
-        case3: its :class:`fwmr_drake.analysis.hump.Case3Analysis`.
+        result: the :class:`fwmr_drake.results.Result` of a run over a hump.
+        case3: its :class:`fwmr_drake.hump_metrics.Case3Analysis`.
     """
     config = result.config
     name = f"{config.case}, alpha = {config.gains.alpha:g}"
-    window = hump_window(config.hump, config.robot)
+    hump = config.plant.hump
+    window = hump_window(hump, config.robot)
     chassis = result.extra["chassis_position"]
     return {
-        "xz_path": xz_path_figure(chassis, config.hump, f"XZ path over the hump ({name})"),
+        "xz_path": xz_path_figure(chassis, hump, f"XZ path over the hump ({name})"),
         "hump_effort": hump_effort_figure(result.t, result.wheel_torque, chassis[:, 0],
                                           window, f"Wheel torques at the hump ({name})"),
         "disturbance": disturbance_figure(

@@ -46,7 +46,8 @@ from fwmr_drake.trajectories import Trajectory
 from fwmr_drake.validation import require_positive
 
 if TYPE_CHECKING:
-    from fwmr_drake.diagrams import PlantPorts, Result
+    from fwmr_drake.results import Result
+    from fwmr_drake.systems.plant import PlantPorts
 
 FRAME_RATE = 25.0          # [frames/s] of the visualizers and of recordings
 TRAIL_PERIOD = 0.2         # [s] between trail points

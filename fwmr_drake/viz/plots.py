@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD
+from fwmr_drake.metrics import SETTLING_THRESHOLD
 
 POSE_LABELS = ("x [m]", "y [m]", "theta [rad]")
 VELOCITY_LABELS = ("u [m/s]", "v [m/s]", "omega [rad/s]")
@@ -70,7 +70,7 @@ def path_figure(eta, eta_d, title: str) -> Figure:
 
 
 def result_figures(result) -> dict[str, Figure]:
-    """The standard figures of a :class:`fwmr_drake.diagrams.Result`, by file stem."""
+    """The standard figures of a :class:`fwmr_drake.results.Result`, by file stem."""
     name = f"{result.config.case}, alpha = {result.config.gains.alpha:g}"
     return {
         "pose_errors": error_figure(result.t, result.e, POSE_LABELS,

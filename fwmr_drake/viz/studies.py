@@ -6,7 +6,7 @@ import numpy as np
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD
+from fwmr_drake.metrics import SETTLING_THRESHOLD
 
 
 def gain_surface_figure(surface) -> Figure:

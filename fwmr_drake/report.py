@@ -1,7 +1,7 @@
 """``python run.py paper``: every case on every plant, every study, and
 ``results/report.md`` with its PNGs, the paper's numbers beside ours.
 
-Every run goes through an :class:`~fwmr_drake.analysis.execution.Execution`, so the
+Every run goes through an :class:`~fwmr_drake.execution.Execution`, so the
 report runs in parallel, on a Dask cluster if asked, and reuses cached runs. The case
 runs use the Drake diagram (:func:`fwmr_drake.diagrams.simulate`); the studies use the
 batch simulator, which matches it (``tests/test_batch.py``).
@@ -16,16 +16,17 @@ from pathlib import Path
 
 import numpy as np
 
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.metrics import SETTLING_THRESHOLD
-from fwmr_drake.analysis.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy,
-                                         GainStudy, MismatchStudy, SamplingStudy, run_study)
-from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, SimulationConfig,
-                              case_config)
+from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
+from fwmr_drake.config import PLANTS, SimulationConfig
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
-from fwmr_drake.diagrams import PLANTS, Result, simulate
+from fwmr_drake.diagrams import simulate
+from fwmr_drake.execution import Execution
+from fwmr_drake.metrics import SETTLING_THRESHOLD
+from fwmr_drake.results import Result
 from fwmr_drake.outputs import format_seconds as _s
 from fwmr_drake.outputs import metrics_record, run_figures, write_json
+from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy, GainStudy,
+                                MismatchStudy, SamplingStudy, run_study)
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -70,8 +71,8 @@ def case_configs() -> list:
     :data:`REPORT_PLANTS` and the other cases on their own plant."""
     configs = []
     for case, definition in CASES.items():
-        plants = ([p for p in REPORT_PLANTS if p in PLANTS] if definition.paper is not None
-                  else [definition.plant])
+        plants = ([PLANTS[p] for p in REPORT_PLANTS if p in PLANTS]
+                  if definition.paper is not None else [definition.plant])
         configs += [case_config(case, alpha=alpha, plant=plant)
                     for plant in plants for alpha in ALPHAS]
     return configs
@@ -82,7 +83,7 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
     execution = execution or Execution()
     start = time.perf_counter()
     configs = case_configs()
-    runs = dict(zip(((c.case, c.plant, c.gains.alpha) for c in configs),
+    runs = dict(zip(((c.case, c.plant.name, c.gains.alpha) for c in configs),
                     execution.map([CaseRun(c) for c in configs], "cases")))
     case_seconds = time.perf_counter() - start
     studies, study_seconds = {}, {}
@@ -142,7 +143,7 @@ def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
 
     for (case, plant, alpha), result in runs.items():
         kind = "ft" if alpha < 1.0 else "as"
-        if plant == CASES[case].plant:
+        if plant == CASES[case].plant.name:
             for stem, figure in run_figures(result).items():
                 save(f"{case}_{kind}_{stem}", figure)
     for case, definition in CASES.items():
@@ -447,7 +448,7 @@ def _case3_lines(runs, figures) -> list[str]:
                   "numbers. Ours:", ""]
         rows = []
         for alpha in ALPHAS:
-            result = runs.get((case, CASES[case].plant, alpha))
+            result = runs.get((case, CASES[case].plant.name, alpha))
             if result is None:
                 continue
             record = metrics_record(result)

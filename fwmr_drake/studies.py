@@ -2,7 +2,7 @@
 
 Each study is a frozen dataclass of its parameters (validated on construction). Its
 ``configs()`` lists the closed-loop runs, :func:`run_study` simulates them through an
-:class:`~fwmr_drake.analysis.execution.Execution` (in chunks, batched where the runs
+:class:`~fwmr_drake.execution.Execution` (in chunks, batched where the runs
 share a batch key) and its ``assemble()`` turns the per-run summaries into a result
 dataclass of arrays with ``to_json()``.
 
@@ -23,15 +23,16 @@ from typing import Sequence
 
 import numpy as np
 
-from fwmr_drake.analysis.cache import require_plain_numbers
-from fwmr_drake.analysis.execution import Execution
-from fwmr_drake.analysis.metrics import (NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time,
-                                         steady_tail)
-from fwmr_drake.batch import batch_key, simulate_many
-from fwmr_drake.cases import SimulationConfig, case_config
+from fwmr_drake.batch import MIN_BATCH, batch_key, simulate_batch
+from fwmr_drake.cache import require_plain_numbers
+from fwmr_drake.cases import case_config
+from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
 from fwmr_drake.control_law import ControlGains, disturbance_bound
+from fwmr_drake.diagrams import simulate
+from fwmr_drake.execution import Execution
+from fwmr_drake.metrics import NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time, steady_tail
 from fwmr_drake.model import MecanumDynamics
-from fwmr_drake.systems.controller import DEFAULT_PERIOD
+from fwmr_drake.results import Result
 from fwmr_drake.validation import require_alpha, require_non_negative, require_positive
 
 THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
@@ -41,6 +42,34 @@ DEFAULT_ALPHAS = tuple(float(x) for x in np.linspace(0.55, 1.0, 10))
 
 
 # --------------------------------------------------------------------------- runs
+
+
+def simulate_many(configs: Sequence[SimulationConfig],
+                  min_batch: int = MIN_BATCH) -> list[Result]:
+    """Simulate any list of configurations with the faster driver for each; the results
+    come back in the order of ``configs``.
+
+    Planar configurations that share :func:`~fwmr_drake.batch.batch_key` run together in
+    :func:`~fwmr_drake.batch.simulate_batch`, or one by one there if fewer than
+    ``min_batch`` share it; other plants run in the Drake diagram
+    (:func:`fwmr_drake.diagrams.simulate`).
+    """
+    configs = list(configs)
+    groups: dict[tuple, list[int]] = {}
+    for index, config in enumerate(configs):
+        groups.setdefault(batch_key(config), []).append(index)
+    results: list[Result | None] = [None] * len(configs)
+    for indices in groups.values():
+        members = [configs[i] for i in indices]
+        if not isinstance(members[0].plant, PlanarPlant):
+            group_results = [simulate(config) for config in members]
+        elif len(members) >= min_batch:
+            group_results = simulate_batch(members)
+        else:
+            group_results = [simulate_batch([config])[0] for config in members]
+        for index, result in zip(indices, group_results):
+            results[index] = result
+    return results
 
 
 def run_summary(result) -> dict:

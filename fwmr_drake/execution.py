@@ -2,11 +2,11 @@
 result cache.
 
 A task is any picklable object with a ``run()`` method whose result pickles (the studies
-use frozen dataclasses of :class:`fwmr_drake.cases.SimulationConfig`). Python systems
+use frozen dataclasses of :class:`fwmr_drake.config.SimulationConfig`). Python systems
 and diagrams do not pickle, so every worker builds its own from the task's parameters.
 Pickles only travel between this process and its own workers; nothing read from disk
 is ever unpickled. Cached tasks also provide ``encode_result`` and ``decode_result``
-(see :class:`fwmr_drake.analysis.cache.ResultCache`), so a rerun reuses finished tasks
+(see :class:`fwmr_drake.cache.ResultCache`), so a rerun reuses finished tasks
 and an edit of the model, the law, the model files or an upgrade of Drake invalidates
 them.
 """
@@ -25,7 +25,7 @@ from urllib.parse import urlsplit
 
 from tqdm import tqdm
 
-from fwmr_drake.analysis.cache import ResultCache, default_cache_dir
+from fwmr_drake.cache import ResultCache, default_cache_dir
 from fwmr_drake.validation import require_positive
 
 SCHEDULER_TIMEOUT = 3.0     # [s] to connect to a Dask scheduler and read its handshake
@@ -48,7 +48,7 @@ class Execution:
             when given, tasks run there instead of locally. It is checked
             (:func:`check_scheduler`) on construction.
         cache_dir: where results are cached (by default the user's cache folder,
-            :func:`~fwmr_drake.analysis.cache.default_cache_dir`); ``None`` bypasses
+            :func:`~fwmr_drake.cache.default_cache_dir`); ``None`` bypasses
             the cache. It is created, and checked to be private, on construction.
         progress: show a progress bar on stderr.
         task_timeout: how long to wait for each result from a Dask cluster [s].

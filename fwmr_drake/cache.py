@@ -41,7 +41,7 @@ FORMAT = 1                    # the entry layout; bump it when the layout change
 ARRAY = "__array__"           # the JSON object {"__array__": member} stands for an array
 # Modules that only present results; editing them keeps the cache valid.
 PRESENTATION_ONLY = ("cli.py", "files.py", "outputs.py", "animation.py", "viz",
-                     "analysis/report.py", "analysis/cache.py")
+                     "report.py", "cache.py")
 
 
 def default_cache_dir() -> Path:

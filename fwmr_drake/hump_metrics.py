@@ -5,22 +5,19 @@ robot (the hump's slope and the chassis pitching over it, contact, the plant's t
 appears to the controller as a body-frame disturbance tau_bar_d, the difference between
 the measured nu' and the model's prediction. It is estimated here per control period,
 where the commanded torque is held: tau_bar_d = (nu_{k+1} - nu_k) / h - f(nu_mid) - B tau_k,
-with nu_mid the interval's mean velocity. On the planar plant this residual is below
-1e-4 (the midpoint rule's error; measured 7.7e-5), on flat ground with the MultibodyPlant
-below 5e-4 after the first second (0.19 in the start transient).
+with nu_mid the interval's mean velocity. On the planar plant the residual is the
+midpoint rule's error alone, and on flat ground with the MultibodyPlant it stays small
+after the start transient (``tests/test_multibody_case3.py`` bounds both).
 """
 
 from __future__ import annotations
 
 from dataclasses import asdict, dataclass
-from typing import TYPE_CHECKING
 
 import numpy as np
 
+from fwmr_drake.config import Hump
 from fwmr_drake.model import MecanumDynamics, RobotParameters
-
-if TYPE_CHECKING:   # only for annotations: this module does not import Drake
-    from fwmr_drake.multibody.terrain import Hump
 
 
 def estimated_disturbance(t, nu, interval_torque, dynamics: MecanumDynamics):
@@ -116,16 +113,15 @@ class Case3Analysis:
 
 
 def analyse_hump_run(result) -> Case3Analysis:
-    """Analyse a :class:`fwmr_drake.diagrams.Result` of a run over a hump.
+    """Analyse a :class:`fwmr_drake.results.Result` of a run over a hump.
 
     The nominal model is the controller's. The wheel torque logged at t_k+1 is the one
-    held on [t_k, t_k+1] (loggers publish before the controller's update at the same
-    time; on the planar plant this alignment leaves a residual of 7e-5, the other one
-    0.16).
+    held on [t_k, t_k+1]: loggers publish before the hold's update at the same time.
+    (On the planar plant this alignment leaves only the midpoint rule's residual.)
     """
     config = result.config
     t_mid, disturbance = estimated_disturbance(
         result.t, result.nu, result.wheel_torque[1:], MecanumDynamics(config.model_robot))
     metrics = hump_metrics(result.t, result.e, result.extra["chassis_position"],
-                           disturbance, config.hump, config.robot)
+                           disturbance, config.plant.hump, config.robot)
     return Case3Analysis(t_mid, disturbance, metrics)

@@ -1,0 +1,263 @@
+"""What one closed-loop run is, as data (pure Python, no Drake): the plant specs, the
+hump of Case 3, the shared defaults, and :class:`SimulationConfig`.
+
+A plant is a spec: a frozen dataclass of its own options. :data:`PLANTS` names the
+specs the command line offers. Each spec's Drake half, the function that adds it to a
+``DiagramBuilder``, sits beside its systems (``add_planar_plant`` in
+:mod:`fwmr_drake.systems.plant`, ``add_gazebo_plant`` in :mod:`fwmr_drake.systems.gazebo`,
+``add_multibody_plant`` in :mod:`fwmr_drake.multibody.robot`), and
+:data:`fwmr_drake.diagrams.PLANT_ADDERS` maps each spec type onto it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+
+import numpy as np
+
+from fwmr_drake.control_law import ControlGains
+from fwmr_drake.model import RobotParameters
+from fwmr_drake.trajectories import Trajectory
+from fwmr_drake.validation import (require_choice, require_finite, require_flag,
+                                   require_instance, require_non_negative, require_positive,
+                                   require_vector, set_checked)
+
+DEFAULT_PERIOD = 0.01   # [s] the paper's sampling time of the controller
+MOTOR_MODES = ("ideal", "limited")   # see fwmr_drake.systems.motor.DcMotorStage
+CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
+
+
+# --------------------------------------------------------------------------- the hump
+
+
+@dataclass(frozen=True)
+class Hump:
+    """A smooth hump across the path.
+
+    Attributes:
+        height: height of the top above the ground [m], > 0. It must also stay below
+            the wheel radius; :class:`MultibodyRobotPlant` checks it against the robot's.
+        length: chord, the hump's extent along x on the ground [m], > 2 * height.
+        x: position of the top along the world x axis [m].
+        width: extent along the world y axis [m], > 0.
+    """
+
+    height: float = 0.025
+    length: float = 0.30
+    x: float = 1.5
+    width: float = 2.0
+
+    def __post_init__(self) -> None:
+        for field_name, label in (("height", "hump_height"), ("length", "hump_length"),
+                                  ("width", "hump_width")):
+            object.__setattr__(self, field_name,
+                               require_positive(label, getattr(self, field_name)))
+        object.__setattr__(self, "x", require_finite("hump_x", self.x))
+        if not self.length > 2.0 * self.height:
+            raise ValueError(f"hump_length must be > 2 * hump_height = {2 * self.height:g} m "
+                             f"(a circular segment flatter than a half cylinder), "
+                             f"got {self.length!r}")
+
+    @property
+    def radius(self) -> float:
+        """Radius R of the cylinder [m]."""
+        return (0.25 * self.length**2 + self.height**2) / (2.0 * self.height)
+
+    @property
+    def axis_height(self) -> float:
+        """Height of the cylinder's axis, height - R (below the ground) [m]."""
+        return self.height - self.radius
+
+    def profile(self, x):
+        """Ground height z(x) [m] along the hump's centre line, shape of ``x``."""
+        dx = np.asarray(x, dtype=float) - self.x
+        inside = np.abs(dx) < 0.5 * self.length
+        return np.where(inside, np.sqrt(np.maximum(self.radius**2 - dx**2, 0.0))
+                        + self.axis_height, 0.0)
+
+
+def require_hump_below_axle(hump: Hump, wheel_radius: float) -> None:
+    """A hump at least as high as the wheel radius would meet the wheel above its axle."""
+    if not hump.height < wheel_radius:
+        raise ValueError(f"hump_height must lie in (0, {wheel_radius:g}) m, below the "
+                         f"wheel radius, got {hump.height!r}")
+
+
+# --------------------------------------------------------------------------- plants
+
+
+class PlantSpec:
+    """The base of the plant specs: a frozen dataclass of the plant's options.
+
+    A spec is data. It names itself (:attr:`name`, the label in ``metrics.json`` and the
+    reports) and checks the options that depend on the rest of the run
+    (:meth:`check`); its Drake half, the ``add_..._plant(builder, config)`` beside its
+    systems, builds it.
+    """
+
+    has_disturbance_input = True   # whether the plant takes a wheel-torque tau_d
+
+    @property
+    def name(self) -> str:
+        raise NotImplementedError
+
+    def check(self, config: "SimulationConfig") -> None:
+        """Raise ValueError if the plant cannot run ``config``."""
+        if not self.has_disturbance_input and any(config.disturbance_torque):
+            raise ValueError(f"plant {self.name!r} has no wheel-torque disturbance input")
+
+
+@dataclass(frozen=True)
+class PlanarPlant(PlantSpec):
+    """The planar rigid-body model, :class:`fwmr_drake.systems.plant.MecanumPlant`."""
+
+    @property
+    def name(self) -> str:
+        return "planar"
+
+
+@dataclass(frozen=True)
+class MultibodyRobotPlant(PlantSpec):
+    """The MultibodyPlant robot with roller-carrier wheels, contact and gravity
+    (:mod:`fwmr_drake.multibody.robot`).
+
+    Attributes:
+        hump: a hump on the ground, or ``None`` for flat ground.
+        contact_approximation: Drake's discrete contact approximation, one of
+            :data:`CONTACT_APPROXIMATIONS`.
+        time_step: the MultibodyPlant's discrete step [s], > 0.
+    """
+
+    hump: Hump | None = None
+    contact_approximation: str = "tamsi"
+    time_step: float = 1e-3
+
+    has_disturbance_input = False
+
+    def __post_init__(self) -> None:
+        require_instance("hump", self.hump, Hump, allow_none=True)
+        require_choice("contact_approximation", self.contact_approximation,
+                       CONTACT_APPROXIMATIONS)
+        set_checked(self, require_positive, "time_step")
+
+    @property
+    def name(self) -> str:
+        return "multibody"
+
+    def check(self, config: "SimulationConfig") -> None:
+        super().check(config)
+        if self.hump is not None:
+            require_hump_below_axle(self.hump, config.robot.wheel_radius)
+
+
+@dataclass(frozen=True)
+class GazeboPlant(PlantSpec):
+    """The paper's Gazebo pipeline (DESIGN.md section 4, :mod:`fwmr_drake.systems.gazebo`):
+    torques to a velocity command by an Euler step, a plugin-driven body, 25 Hz odometry.
+
+    Attributes:
+        clipped: clip the velocity command from above, as the plugin does.
+        rebased: base the Euler step on the measured velocity at each control instant
+            instead of on the controller's own integrated velocity.
+    """
+
+    clipped: bool = False
+    rebased: bool = False
+
+    has_disturbance_input = False
+
+    def __post_init__(self) -> None:
+        set_checked(self, require_flag, "clipped", "rebased")
+
+    @property
+    def name(self) -> str:
+        return "-".join(["gazebo"] + ["clipped"] * self.clipped + ["rebased"] * self.rebased)
+
+    def check(self, config: "SimulationConfig") -> None:
+        super().check(config)
+        if not config.period > 0.0:
+            raise ValueError(f"plant {self.name!r} needs a sampled controller (period > 0)")
+
+
+PLANTS: dict[str, PlantSpec] = {spec.name: spec for spec in (
+    PlanarPlant(), MultibodyRobotPlant(), GazeboPlant(), GazeboPlant(clipped=True),
+    GazeboPlant(rebased=True))}
+
+
+def plant_spec(name: str) -> PlantSpec:
+    """The spec of :data:`PLANTS` called ``name``, with its default options."""
+    if name not in PLANTS:
+        raise ValueError(f"plant must be one of {', '.join(PLANTS)}, got {name!r}")
+    return PLANTS[name]
+
+
+# --------------------------------------------------------------------------- a run
+
+
+@dataclass(frozen=True)
+class SimulationConfig:
+    """Everything that defines one closed-loop run. It pickles, so workers can rebuild it.
+
+    The initial state is eta(0) = eta_d(0) + e(0) and nu(0) = z2(0) + Psi(0).
+
+    Attributes:
+        case: the case's name, for reports.
+        trajectory: the reference eta_d(t).
+        initial_error: e(0) = eta(0) - eta_d(0).
+        initial_z2: z2(0) = nu(0) - Psi(0).
+        duration: simulated time [s], > 0.
+        gains: alpha, K_eta and K_z.
+        period: the controller's sampling period [s]; 0 for continuous control.
+        motor: the DC-motor stage mode, ``ideal`` or ``limited``.
+        plant: the plant spec that closes the loop (:class:`PlanarPlant`,
+            :class:`MultibodyRobotPlant` or :class:`GazeboPlant`), with its options.
+        robot: the true robot's parameters (the plant's).
+        controller_robot: the controller's model of the robot; ``None`` means the
+            plant's (a matched model).
+        disturbance_torque: a constant wheel-torque disturbance tau_d [N m] (4).
+    """
+
+    case: str
+    trajectory: Trajectory
+    initial_error: tuple[float, float, float]
+    initial_z2: tuple[float, float, float]
+    duration: float
+    gains: ControlGains = field(default_factory=ControlGains)
+    period: float = DEFAULT_PERIOD
+    motor: str = "ideal"
+    plant: PlantSpec = PlanarPlant()
+    robot: RobotParameters = field(default_factory=RobotParameters)
+    controller_robot: RobotParameters | None = None
+    disturbance_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+
+    def __post_init__(self) -> None:
+        for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
+                           ("gains", ControlGains), ("robot", RobotParameters)):
+            require_instance(name, getattr(self, name), kind)
+        require_instance("controller_robot", self.controller_robot, RobotParameters,
+                         allow_none=True)
+        object.__setattr__(self, "initial_error",
+                           require_vector("initial_error", self.initial_error, 3))
+        object.__setattr__(self, "initial_z2",
+                           require_vector("initial_z2", self.initial_z2, 3))
+        object.__setattr__(self, "disturbance_torque",
+                           require_vector("disturbance_torque", self.disturbance_torque, 4))
+        object.__setattr__(self, "duration", require_positive("duration", self.duration))
+        object.__setattr__(self, "period", require_non_negative("period", self.period))
+        if not isinstance(self.plant, PlantSpec):
+            raise ValueError(f"plant must be a plant spec, one of "
+                             f"{', '.join(type(spec).__name__ for spec in PLANTS.values())}, "
+                             f"got {self.plant!r}")
+        self.plant.check(self)
+        if self.motor not in MOTOR_MODES:
+            raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
+                             f"got {self.motor!r}")
+
+    @property
+    def model_robot(self) -> RobotParameters:
+        """The robot parameters the controller believes in."""
+        return self.controller_robot or self.robot
+
+    def with_changes(self, **changes) -> "SimulationConfig":
+        """A copy with some fields replaced (validated again)."""
+        return replace(self, **changes)

@@ -1,0 +1,107 @@
+"""The typed result of one closed-loop run, which both drivers return (pure numpy).
+
+:func:`fwmr_drake.diagrams.simulate` (the Drake diagram) and
+:func:`fwmr_drake.batch.simulate_batch` (the numpy batch) both return a :class:`Result`.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from fwmr_drake.config import SimulationConfig
+from fwmr_drake.control_law import tracking_errors
+from fwmr_drake.metrics import TrackingMetrics, tracking_metrics
+
+
+def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
+    """eta(0) = eta_d(0) + e(0) and nu(0) = z2(0) + Psi(0)."""
+    eta_d, eta_d_dot, _ = config.trajectory.evaluate(0.0)
+    eta = eta_d + np.array(config.initial_error)
+    _, _, psi = tracking_errors(eta, np.zeros(3), eta_d, eta_d_dot, config.gains)
+    return eta, np.array(config.initial_z2) + psi
+
+
+@dataclass
+class Result:
+    """The time series and metrics of one run, sampled at the control period.
+
+    ``e``, ``z2``, ``tau_bar`` and ``wheel_torque_command`` are the law evaluated at the
+    logged states (what the controller computes at each sample); ``wheel_torque`` is
+    what the motors applied, logged at the same times (so under a zero-order hold it is
+    the command held since the previous sample). ``extra`` holds the plant's further
+    logged outputs (:attr:`fwmr_drake.systems.plant.PlantPorts.extra_outputs`) at the
+    same times, as (N, n) arrays.
+    """
+
+    config: SimulationConfig
+    t: np.ndarray
+    eta: np.ndarray
+    nu: np.ndarray
+    eta_d: np.ndarray
+    e: np.ndarray
+    z2: np.ndarray
+    tau_bar: np.ndarray
+    wheel_torque_command: np.ndarray
+    wheel_torque: np.ndarray
+    wall_time: float
+    extra: dict = field(default_factory=dict)
+    metrics: TrackingMetrics = field(init=False)
+
+    def __post_init__(self) -> None:
+        self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
+                                        self.wheel_torque, self.config.gains)
+
+    SERIES = ("eta", "nu", "eta_d", "e", "z2", "tau_bar", "wheel_torque_command",
+              "wheel_torque")
+
+    def to_data(self) -> dict:
+        """Everything but the config (and the metrics, which follow from the rest) as
+        plain data: numpy arrays, a float and a dict of arrays."""
+        return {"t": self.t, **{name: getattr(self, name) for name in self.SERIES},
+                "wall_time": self.wall_time, "extra": dict(self.extra)}
+
+    @classmethod
+    def from_data(cls, config: SimulationConfig, data: dict) -> "Result":
+        """The inverse of :meth:`to_data`, checking its schema: the keys, and every
+        series a finite float array of shape (N, n) with the N of ``t``.
+
+        Raises:
+            ValueError: naming the first entry that does not fit.
+        """
+        if not isinstance(data, dict) or set(data) != {"t", *cls.SERIES, "wall_time",
+                                                       "extra"}:
+            raise ValueError(f"a Result has the keys t, {', '.join(cls.SERIES)}, "
+                             f"wall_time and extra, got {sorted(data)!r}")
+        t = data["t"]
+        if not (isinstance(t, np.ndarray) and t.dtype == float and t.ndim == 1
+                and np.all(np.isfinite(t))):
+            raise ValueError("t must be a finite float array of shape (N,)")
+        extra = data["extra"]
+        if not isinstance(extra, dict):
+            raise ValueError("extra must be a dict of arrays")
+        for name, value in [*((n, data[n]) for n in cls.SERIES), *extra.items()]:
+            if not (isinstance(value, np.ndarray) and value.dtype == float
+                    and value.ndim == 2 and len(value) == len(t)):
+                raise ValueError(f"{name} must be a float array of shape ({len(t)}, n)")
+        wall_time = data["wall_time"]
+        if not isinstance(wall_time, float) or not wall_time > 0.0:
+            raise ValueError(f"wall_time must be a float > 0, got {wall_time!r}")
+        return cls(config=config, t=t, **{name: data[name] for name in cls.SERIES},
+                   wall_time=wall_time, extra=extra)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.config.duration / self.wall_time
+
+    def timeseries(self) -> dict[str, np.ndarray]:
+        """The columns of ``timeseries.csv``: name -> (N,) array."""
+        columns = {"t": self.t}
+        groups = {"eta": self.eta, "eta_d": self.eta_d, "e": self.e, "nu": self.nu,
+                  "z2": self.z2, "tau_bar": self.tau_bar, "tau": self.wheel_torque,
+                  **self.extra}
+        for name, values in groups.items():
+            for i in range(values.shape[1]):
+                columns[f"{name}_{i + 1}"] = values[:, i]
+        return columns

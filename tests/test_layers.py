@@ -1,0 +1,162 @@
+"""The package's layers: imports point down only, and the core runs without Drake.
+
+core         pure numpy, no pydrake: the math, the configuration, the metrics, Result
+systems      the Drake LeafSystems and the MultibodyPlant robot (systems/, multibody/)
+wiring       the closed-loop diagram (diagrams)
+batch        the numpy batch simulator
+application  execution, cache, files, studies, outputs, report, viz/, animation, cli
+"""
+
+import ast
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+
+from fwmr_drake.batch import simulate_batch
+from fwmr_drake.cases import case_config
+
+PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
+LAYERS = {
+    "core": {"components", "validation", "model", "control_law", "law_reference",
+             "trajectories", "observer",
+             "config", "cases", "metrics", "hump_metrics", "results"},
+    "systems": {"systems", "multibody"},
+    "wiring": {"diagrams"},
+    "batch": {"batch"},
+    "application": {"execution", "cache", "files", "studies", "outputs", "report", "viz",
+                    "animation", "cli"},
+}
+# What each layer may import from the package: its own layer and those below it. The
+# two drivers (the Drake diagram and the batch) do not import each other.
+MAY_IMPORT = {
+    "core": {"core"},
+    "systems": {"core", "systems"},
+    "wiring": {"core", "systems", "wiring"},
+    "batch": {"core", "batch"},
+    "application": set(LAYERS),
+}
+CORE_EXTERNAL = {"numpy"}   # the core's only import beyond the standard library
+
+
+def _layer_of(unit: str) -> str:
+    for layer, units in LAYERS.items():
+        if unit in units:
+            return layer
+    raise AssertionError(f"fwmr_drake.{unit} is in no layer: add it to LAYERS")
+
+
+def _imports(path: Path):
+    """Every module ``path`` imports, anywhere in it (also inside functions and
+    TYPE_CHECKING blocks)."""
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.Import):
+            yield from (alias.name for alias in node.names)
+        elif isinstance(node, ast.ImportFrom):
+            assert node.level == 0, f"{path}: relative import"
+            if node.module == "fwmr_drake":
+                yield from (f"fwmr_drake.{alias.name}" for alias in node.names)
+            else:
+                yield node.module
+
+
+def _edges():
+    """(importing file, its layer, imported module) for every module of the package
+    but the lazy facade ``fwmr_drake/__init__.py``."""
+    for path in sorted(PACKAGE.rglob("*.py")):
+        relative = path.relative_to(PACKAGE)
+        if relative == Path("__init__.py"):
+            continue
+        layer = _layer_of(relative.parts[0].removesuffix(".py"))
+        for module in _imports(path):
+            yield relative, layer, module
+
+
+def _violations(edges):
+    found = []
+    for relative, layer, module in edges:
+        parts = module.split(".")
+        if parts[0] == "fwmr_drake":
+            target = _layer_of(parts[1]) if len(parts) > 1 else "application"
+            if target not in MAY_IMPORT[layer]:
+                found.append(f"{relative} ({layer}) imports {module} ({target})")
+        elif layer == "core" and parts[0] not in sys.stdlib_module_names | CORE_EXTERNAL:
+            found.append(f"{relative} (core) imports {module}")
+    return found
+
+
+def test_imports_point_down_only_and_the_core_imports_no_drake():
+    edges = list(_edges())
+    assert len(edges) > 100
+    assert _violations(edges) == []
+
+
+def test_the_check_catches_an_upward_a_sideways_and_a_drake_edge():
+    bad = [(Path("model.py"), "core", "fwmr_drake.diagrams"),
+           (Path("batch.py"), "batch", "fwmr_drake.diagrams"),
+           (Path("systems/plant.py"), "systems", "fwmr_drake.diagrams"),
+           (Path("config.py"), "core", "pydrake.systems.framework")]
+    assert len(_violations(bad)) == len(bad)
+
+
+def test_the_facade_imports_nothing_eagerly():
+    tree = ast.parse((PACKAGE / "__init__.py").read_text())
+    imported = {alias.name for node in tree.body if isinstance(node, ast.Import)
+                for alias in node.names}
+    imported |= {node.module for node in tree.body if isinstance(node, ast.ImportFrom)}
+    assert imported <= {"importlib", "__future__"}
+
+
+BLOCK_DRAKE = """
+import sys
+class BlockDrake:
+    def find_spec(self, name, path=None, target=None):
+        if name.split(".")[0] == "pydrake":
+            raise ImportError("pydrake is blocked for this test")
+sys.meta_path.insert(0, BlockDrake())
+"""
+
+WITHOUT_DRAKE = BLOCK_DRAKE + """
+import json
+import fwmr_drake
+from fwmr_drake import (batch, cases, components, config, control_law, hump_metrics,
+                        metrics, model, results, trajectories, validation)
+from fwmr_drake.batch import simulate_batch
+result, = simulate_batch([fwmr_drake.case_config("case1").with_changes(duration=2.0)])
+try:
+    fwmr_drake.MecanumPlant
+    drake_name = "resolved"
+except ImportError:
+    drake_name = "ImportError"
+print(json.dumps({"e": result.e[-1].tolist(), "bound_T": result.metrics.bound_T,
+                  "pydrake": sorted(m for m in sys.modules if m.startswith("pydrake")),
+                  "drake_name": drake_name}))
+"""
+
+
+def _run(code: str) -> dict:
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         check=True, cwd=PACKAGE.parent)
+    return json.loads(out.stdout.splitlines()[-1])
+
+
+def test_the_core_and_the_batch_simulator_run_with_pydrake_unimportable():
+    report = _run(WITHOUT_DRAKE)
+    (expected,) = simulate_batch([case_config("case1").with_changes(duration=2.0)])
+    assert report["pydrake"] == [] and report["drake_name"] == "ImportError"
+    assert report["bound_T"] == expected.metrics.bound_T
+    np.testing.assert_array_equal(report["e"], expected.e[-1])
+
+
+def test_import_fwmr_drake_loads_no_drake_until_a_drake_name_is_used():
+    report = _run("""
+import json, sys
+import fwmr_drake
+before = any(m.startswith("pydrake") for m in sys.modules)
+fwmr_drake.MecanumPlant
+print(json.dumps({"before": before,
+                  "after": any(m.startswith("pydrake") for m in sys.modules)}))
+""")
+    assert report == {"before": False, "after": True}
