@@ -8,6 +8,7 @@ everything and writes ``results/report.md``; ``study NAME`` runs one study.
 from __future__ import annotations
 
 import argparse
+import re
 import sys
 from dataclasses import replace
 from pathlib import Path
@@ -28,8 +29,19 @@ from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summ
 RESULTS = Path("results")
 
 
+# A negative number in any spelling float() takes (-1, -.5, -1e6, -inf, -nan) is a value,
+# not an option; argparse's own pattern knows only -1 and -.5.
+NEGATIVE_NUMBER = re.compile(
+    r"^-(\d+\.?\d*(e[-+]?\d+)?|\.\d+(e[-+]?\d+)?|inf(inity)?|nan)$", re.IGNORECASE)
+
+
 class _Parser(argparse.ArgumentParser):
-    """An ArgumentParser whose errors are one line on stderr and exit code 2."""
+    """An ArgumentParser that takes no abbreviated options, reads negative numbers as
+    values, and whose errors are one line on stderr and exit code 2."""
+
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, allow_abbrev=False, **kwargs)
+        self._negative_number_matcher = NEGATIVE_NUMBER
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
@@ -324,8 +336,30 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.handler(args)
     except ValueError as error:
-        parser.exit(2, f"{parser.prog}: error: {error}\n")
+        parser.exit(2, f"{parser.prog}: error: {_name_option(str(error), parser)}\n")
     return 0
+
+
+def _option_strings(parser: argparse.ArgumentParser) -> set[str]:
+    """Every option string of ``parser`` and of its subcommands."""
+    options = set()
+    for action in parser._actions:
+        options.update(action.option_strings)
+        if isinstance(action, argparse._SubParsersAction):
+            for subparser in action.choices.values():
+                options |= _option_strings(subparser)
+    return options
+
+
+def _name_option(message: str, parser: argparse.ArgumentParser) -> str:
+    """A message that starts with a parameter's name (``k_eta must be ...``) names its
+    option instead (``--k-eta must be ...``), where the CLI has one."""
+    match = re.match(r"([a-z][a-z0-9_]*)\b", message)
+    if match:
+        option = "--" + match.group(1).replace("_", "-")
+        if option in _option_strings(parser):
+            return option + message[match.end():]
+    return message
 
 
 if __name__ == "__main__":

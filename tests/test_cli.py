@@ -40,16 +40,19 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
 
 
 @pytest.mark.parametrize("args, fragment", [
-    (["case1", "--alpha", "0.3"], "alpha must lie in (0.5, 1]"),
-    (["case1", "--alpha", "1.5"], "alpha must lie in (0.5, 1]"),
-    (["case1", "--k-eta", "1", "-1", "1"], "k_eta must be positive definite"),
-    (["case1", "--period", "-0.1"], "period must be finite and >= 0"),
-    (["case1", "--duration", "0"], "duration must be finite and > 0"),
-    (["case1", "--initial-error", "nan", "0", "0"], "initial_error must be 3 finite"),
+    (["case1", "--alpha", "0.3"], "--alpha must lie in (0.5, 1]"),
+    (["case1", "--alpha", "1.5"], "--alpha must lie in (0.5, 1]"),
+    (["case1", "--k-eta", "1", "-1", "1"], "--k-eta must be positive definite"),
+    (["case1", "--period", "-0.1"], "--period must be finite and >= 0"),
+    (["case1", "--duration", "0"], "--duration must be finite and > 0"),
+    (["case1", "--initial-error", "nan", "0", "0"], "--initial-error must be 3 finite"),
     (["case1", "--motor", "turbo"], "invalid choice: 'turbo'"),
-    (["case1", "--plant", "lego"], "plant must be one of"),
+    (["case1", "--plant", "lego"], "--plant must be one of"),
     (["case7"], "invalid choice: 'case7'"),
     (["case1", "--alpha", "abc"], "invalid float value: 'abc'"),
+    (["case1", "--initial-error", "-inf", "0", "0"], "--initial-error must be 3 finite"),
+    (["case1", "--k-z", "-1e6", "1", "1"], "--k-z must be positive definite"),
+    (["case1", "--dur", "3"], "unrecognized arguments: --dur"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path):
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), *args,
@@ -70,3 +73,11 @@ def test_help_documents_every_option():
     for option in ("--alpha", "--k-eta", "--k-z", "--initial-error", "--initial-z2",
                    "--duration", "--period", "--motor", "--json", "--out", "--plant"):
         assert option in completed.stdout
+
+
+def test_negative_numbers_are_values(tmp_path):
+    """-1e6 and -.5 as values of a 3-value option ("expected 3 arguments" before)."""
+    assert main(["case1", "--initial-error", "-1e-1", "-.5", "-0", "--duration", "0.1",
+                 "--no-animation", "--out", str(tmp_path)]) == 0
+    record = json.loads((tmp_path / "metrics.json").read_text())
+    assert record["initial_error"] == [-0.1, -0.5, 0.0]
