@@ -40,6 +40,8 @@ their own axes is inertia that the planar model does not have
 
 from __future__ import annotations
 
+from dataclasses import dataclass
+
 import numpy as np
 from pydrake.geometry import CollisionFilterDeclaration, Ellipsoid, GeometrySet, SceneGraph
 from pydrake.math import RigidTransform, RotationMatrix
@@ -52,7 +54,7 @@ from pydrake.multibody.tree import (FixedOffsetFrame, RevoluteJoint, RotationalI
                                     SpatialInertia)
 
 from fwmr_drake.model import MecanumDynamics, RobotParameters, wheel_positions
-from fwmr_drake.multibody.kinematics import roller_axes, spin_axes
+from fwmr_drake.multibody.kinematics import roller_axes, rolling_joint_rates, spin_axes
 from fwmr_drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
                                         add_plant_and_terrain, check_rigid_body_matches,
                                         finish_robot, make_parser)
@@ -157,8 +159,8 @@ def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
         roller_radius: b, the rollers' largest radius [m], in (0, wheel radius / 2].
 
     Returns:
-        the :class:`MultibodyRobot` handles (``roller_carrier`` False), with the ports
-        and joint names of the roller-carrier robot.
+        the :class:`ExplicitRollerRobot` handles (``roller_carrier`` False), with the
+        ports and joint names of the roller-carrier robot.
     """
     params = params or RobotParameters()
     if int(rollers_per_wheel) != rollers_per_wheel or rollers_per_wheel < 3:
@@ -212,8 +214,38 @@ def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
     scene_graph.collision_filter_manager().Apply(
         CollisionFilterDeclaration().ExcludeWithin(GeometrySet(own)))
     check_rigid_body_matches(plant, robot, params)
-    return finish_robot(builder, plant, scene_graph, robot, params, time_step,
-                        roller_carrier=False)
+    handles = finish_robot(builder, plant, scene_graph, robot, params, time_step,
+                           roller_carrier=False)
+    return ExplicitRollerRobot(handles.plant, handles.scene_graph, handles.model_instance,
+                               handles.adapter, params, time_step, roller_carrier=False,
+                               roller_radius=roller_radius)
+
+
+@dataclass
+class ExplicitRollerRobot(MultibodyRobot):
+    """:class:`MultibodyRobot` handles of the explicit-roller robot; ``set_state`` also
+    spins every roller at its rolling rate.
+
+    Attributes:
+        roller_radius: b [m], the rollers' largest radius.
+    """
+
+    roller_radius: float = DEFAULT_ROLLER_RADIUS
+
+    def set_state(self, plant_context, eta, nu) -> None:
+        """As :meth:`MultibodyRobot.set_state`, and each roller spins about its own axis at
+        the rate that keeps its contact point at rest when it reaches the bottom:
+        r phi'_i / b, with phi'_i the roller-carrier model's rate (the carrier's sphere
+        has radius r, the roller b)."""
+        super().set_state(plant_context, eta, nu)
+        _, roller_rates = rolling_joint_rates(self.params, np.asarray(nu, dtype=float))
+        scale = self.params.wheel_radius / self.roller_radius
+        for index in self.plant.GetJointIndices(self.model_instance):
+            joint = self.plant.get_joint(index)
+            for wheel, prefix in enumerate(WHEEL_PREFIXES):
+                if joint.name().startswith(f"{prefix}_roller_"):
+                    joint.set_angle(plant_context, 0.0)
+                    joint.set_angular_rate(plant_context, scale * roller_rates[wheel])
 
 
 def _reference_model():

@@ -217,8 +217,8 @@ class MultibodyRobot:
         The chassis sits at axle height with every joint angle zero; the spin and roller
         rates are those of rolling without slip (``rolling_joint_rates``), so the run
         starts without a contact transient beyond settling into the ground by a fraction
-        of a millimetre. (Without roller-carrier joints, the explicit rollers start at
-        rest.)
+        of a millimetre. (The explicit-roller robot's ``set_state`` spins its rollers
+        too.)
         """
         eta = np.asarray(eta, dtype=float)
         nu = np.asarray(nu, dtype=float)
