@@ -14,6 +14,10 @@ SETTLING_THRESHOLD = 1e-6
 NEIGHBOURHOOD_SIZE = 0.1  # default Delta_eta = Delta_z2 for the Upsilon bound
 STEADY_TAIL_FRACTION = 0.1  # the end of a run that measures the residual band
 SETTLING_DWELL = 1.0  # [s] a settled signal must have stayed in its band by the run's end
+#: Sliding speed [m/s] above which a wheel counts as slipping (``slip_fraction``): 1 cm/s,
+#: 3% of Case 3's cruising speed, and far above the creep of Drake's regularized friction
+#: on wheels that roll.
+SLIP_SPEED_THRESHOLD = 0.01
 
 
 def settling_time(t, signal, threshold: float = SETTLING_THRESHOLD,
@@ -129,3 +133,52 @@ def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
         upsilon=disturbance_bound(neighbourhood, neighbourhood, gains),
         upsilon_neighbourhood=[neighbourhood, neighbourhood],
     )
+
+
+def wheel_slip_speed(slip_velocity) -> np.ndarray:
+    """Each wheel's sliding speed [m/s], shape (..., 4), from its slip velocity along the
+    contact roller's free direction and across it, (free_1..free_4, across_1..across_4)
+    in shape (..., 8) (:class:`fwmr_drake.multibody.slip.WheelSlip`)."""
+    slip_velocity = np.asarray(slip_velocity, dtype=float)
+    half = slip_velocity.shape[-1] // 2
+    return np.hypot(slip_velocity[..., :half], slip_velocity[..., half:])
+
+
+@dataclass(frozen=True)
+class SlipMetrics:
+    """How much the wheels of a multibody run slip.
+
+    Attributes:
+        max_slip_speed: the largest sliding speed of any wheel [m/s].
+        max_slip_speed_across: the largest |slip| across the contact roller [m/s].
+        max_slip_speed_free: the largest |slip| along the roller's free direction [m/s].
+        slip_fraction: the fraction of the samples at which some wheel slides faster
+            than ``slip_speed_threshold``.
+        slip_speed_threshold: that threshold [m/s].
+        last_slip_time: the last sample time [s] above the threshold, or ``None``.
+    """
+
+    max_slip_speed: float
+    max_slip_speed_across: float
+    max_slip_speed_free: float
+    slip_fraction: float
+    slip_speed_threshold: float
+    last_slip_time: float | None
+
+    def to_json(self) -> dict:
+        return asdict(self)
+
+
+def slip_metrics(t, slip_velocity, threshold: float = SLIP_SPEED_THRESHOLD) -> SlipMetrics:
+    """The :class:`SlipMetrics` of sampled slip velocities (N, 8) at times ``t`` (N,)."""
+    slip_velocity = np.asarray(slip_velocity, dtype=float)
+    speed = wheel_slip_speed(slip_velocity)
+    slipping = np.max(speed, axis=1) > threshold
+    half = slip_velocity.shape[1] // 2
+    return SlipMetrics(
+        max_slip_speed=float(np.max(speed)),
+        max_slip_speed_across=float(np.max(np.abs(slip_velocity[:, half:]))),
+        max_slip_speed_free=float(np.max(np.abs(slip_velocity[:, :half]))),
+        slip_fraction=float(np.mean(slipping)),
+        slip_speed_threshold=float(threshold),
+        last_slip_time=float(np.asarray(t)[slipping][-1]) if slipping.any() else None)

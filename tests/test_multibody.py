@@ -18,6 +18,7 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
+from fwmr_drake.analysis.metrics import wheel_slip_speed
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
@@ -27,7 +28,7 @@ from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
                                   advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import (add_explicit_roller_robot,
                                                    sideways_speed_deficit)
-from fwmr_drake.multibody.slip import add_wheel_slip, slip_speed
+from fwmr_drake.multibody.slip import add_wheel_slip
 
 PARAMS = RobotParameters()
 SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
@@ -83,7 +84,7 @@ def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximat
     scale = np.array([1.0, 1.0, PARAMS.lever_arm])
     error = np.linalg.norm((nu - kinematic) * scale) / np.linalg.norm(kinematic * scale)
     assert error < 0.02
-    assert np.max(slip_speed(slip[steady])) < 1e-3          # (e) the wheels roll
+    assert np.max(wheel_slip_speed(slip[steady])) < 1e-3          # (e) the wheels roll
 
 
 ROLLERS = 12

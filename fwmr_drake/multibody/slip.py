@@ -16,7 +16,8 @@ tangent directions it reads:
 Each wheel's slip is the normal-force-weighted mean over its contacts (two explicit
 rollers touch at a handover), and zero when the wheel is off the ground. Drake's
 discrete friction allows a small regularization creep under load; the slip threshold of
-the metrics (:data:`SLIP_SPEED_THRESHOLD`) sits well above it.
+the metrics (:data:`fwmr_drake.analysis.metrics.SLIP_SPEED_THRESHOLD`) sits well above
+it.
 """
 
 from __future__ import annotations
@@ -30,12 +31,6 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import NUM_WHEELS
 from fwmr_drake.multibody.robot import WHEEL_PREFIXES
-
-#: Sliding speed [m/s] above which a wheel counts as slipping (``slip_fraction``): 1 cm/s,
-#: 3% of Case 3's cruising speed, and far above the creep of Drake's regularized
-#: friction on wheels that roll.
-SLIP_SPEED_THRESHOLD = 0.01
-
 
 def wheel_contact_bodies(robot) -> list[tuple[int, object, object]]:
     """(wheel index, contact body, roller joint) for every body of ``robot`` that touches
@@ -154,9 +149,3 @@ def add_wheel_slip(builder, robot) -> object:
     builder.Connect(plant.get_body_spatial_velocities_output_port(),
                     slip.GetInputPort("body_spatial_velocities"))
     return slip.GetOutputPort("slip_velocity")
-
-
-def slip_speed(slip_velocity) -> np.ndarray:
-    """Each wheel's sliding speed [m/s], shape (..., 4), from ``slip_velocity`` (..., 8)."""
-    slip_velocity = np.asarray(slip_velocity, dtype=float)
-    return np.hypot(slip_velocity[..., :NUM_WHEELS], slip_velocity[..., NUM_WHEELS:])
