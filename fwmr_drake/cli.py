@@ -20,7 +20,8 @@ from fwmr_drake import studies
 from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                   simulate_with_meshcat, write_html)
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
-from fwmr_drake.config import (DEFAULT_PERIOD, MOTOR_MODES, PLANTS, MultibodyRobotPlant,
+from fwmr_drake.config import (DEFAULT_PERIOD, DEFAULT_ROLLERS, MAX_ROLLERS, MIN_ROLLERS,
+                               MOTOR_MODES, PLANTS, WHEEL_MODELS, MultibodyRobotPlant,
                                plant_spec)
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.diagrams import simulate
@@ -70,6 +71,12 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
                              "(12 V saturation and back-EMF) (default %(default)s)")
     parser.add_argument("--plant", default=definition.plant.name,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
+    parser.add_argument("--wheels", choices=WHEEL_MODELS,
+                        help="multibody plant's wheels: carrier (roller-carrier joints) or "
+                             "rollers (explicit rollers) (default carrier)")
+    parser.add_argument("--rollers", type=int, metavar="N",
+                        help=f"with --wheels rollers, rollers per wheel, in [{MIN_ROLLERS}, "
+                             f"{MAX_ROLLERS}] (default {DEFAULT_ROLLERS})")
     hump = getattr(definition.plant, "hump", None)
     if hump is not None:
         parser.add_argument("--hump-height", type=float, default=hump.height,
@@ -233,6 +240,13 @@ def _plant_from_args(args):
     """The spec of ``--plant``, with the case's hump (moved by ``--hump-*``) on the
     multibody plant; a case over a hump runs on no other plant."""
     spec = plant_spec(args.plant)
+    if args.rollers is not None and args.wheels != "rollers":
+        raise ValueError("--rollers needs --wheels rollers")
+    if args.wheels is not None:
+        if not isinstance(spec, MultibodyRobotPlant):
+            raise ValueError(f"--wheels needs plant 'multibody', got plant {args.plant!r}")
+        spec = replace(spec, wheels=args.wheels,
+                       rollers=DEFAULT_ROLLERS if args.rollers is None else args.rollers)
     hump = getattr(CASES[args.command].plant, "hump", None)
     if hump is None:
         return spec

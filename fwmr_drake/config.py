@@ -5,7 +5,7 @@ A plant is a spec: a frozen dataclass of its own options. :data:`PLANTS` names t
 specs the command line offers. Each spec's Drake half, the function that adds it to a
 ``DiagramBuilder``, sits beside its systems (``add_planar_plant`` in
 :mod:`fwmr_drake.systems.plant`, ``add_gazebo_plant`` in :mod:`fwmr_drake.systems.gazebo`,
-``add_multibody_plant`` in :mod:`fwmr_drake.multibody.robot`), and
+``add_multibody_plant`` in :mod:`fwmr_drake.multibody.plant`), and
 :data:`fwmr_drake.diagrams.PLANT_ADDERS` maps each spec type onto it.
 """
 
@@ -25,6 +25,12 @@ from fwmr_drake.validation import (require_choice, require_finite, require_flag,
 DEFAULT_PERIOD = 0.01   # [s] the paper's sampling time of the controller
 MOTOR_MODES = ("ideal", "limited")   # see fwmr_drake.systems.motor.DcMotorStage
 CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
+# The multibody robot's wheel models: roller-carrier wheels (a passive joint about the
+# contact roller's axis, reset every step) or N explicit rollers per wheel. More than
+# MAX_ROLLERS rollers of 10 g would carry more spin inertia than the whole wheel has.
+WHEEL_MODELS = ("carrier", "rollers")
+DEFAULT_ROLLERS = 12
+MIN_ROLLERS, MAX_ROLLERS = 3, 30
 
 
 # --------------------------------------------------------------------------- the hump
@@ -118,19 +124,25 @@ class PlanarPlant(PlantSpec):
 
 @dataclass(frozen=True)
 class MultibodyRobotPlant(PlantSpec):
-    """The MultibodyPlant robot with roller-carrier wheels, contact and gravity
-    (:mod:`fwmr_drake.multibody.robot`).
+    """The MultibodyPlant robot with contact and gravity, on roller-carrier wheels
+    (:mod:`fwmr_drake.multibody.robot`) or on wheels of explicit rollers
+    (:mod:`fwmr_drake.multibody.explicit_rollers`); every run logs its wheels' slip.
 
     Attributes:
         hump: a hump on the ground, or ``None`` for flat ground.
         contact_approximation: Drake's discrete contact approximation, one of
             :data:`CONTACT_APPROXIMATIONS`.
         time_step: the MultibodyPlant's discrete step [s], > 0.
+        wheels: the wheel model, one of :data:`WHEEL_MODELS`.
+        rollers: rollers per wheel of the explicit-roller wheel (``wheels="rollers"``),
+            an integer in [``MIN_ROLLERS``, ``MAX_ROLLERS``].
     """
 
     hump: Hump | None = None
     contact_approximation: str = "tamsi"
     time_step: float = 1e-3
+    wheels: str = "carrier"
+    rollers: int = DEFAULT_ROLLERS
 
     has_disturbance_input = False
 
@@ -139,10 +151,17 @@ class MultibodyRobotPlant(PlantSpec):
         require_choice("contact_approximation", self.contact_approximation,
                        CONTACT_APPROXIMATIONS)
         set_checked(self, require_positive, "time_step")
+        require_choice("wheels", self.wheels, WHEEL_MODELS)
+        if (isinstance(self.rollers, bool) or not isinstance(self.rollers, (int, np.integer))
+                or not MIN_ROLLERS <= self.rollers <= MAX_ROLLERS):
+            raise ValueError(f"rollers must be an integer in [{MIN_ROLLERS}, {MAX_ROLLERS}], "
+                             f"got {self.rollers!r}")
+        object.__setattr__(self, "rollers", int(self.rollers))
 
     @property
     def name(self) -> str:
-        return "multibody"
+        """``multibody`` on roller-carrier wheels, ``multibody-rollers<N>`` on N rollers."""
+        return "multibody" if self.wheels == "carrier" else f"multibody-rollers{self.rollers}"
 
     def check(self, config: "SimulationConfig") -> None:
         super().check(config)

@@ -28,7 +28,7 @@ from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
                                PlanarPlant, SimulationConfig)
 from fwmr_drake.control_law import control
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics
-from fwmr_drake.multibody.robot import add_multibody_plant
+from fwmr_drake.multibody.plant import add_multibody_plant
 from fwmr_drake.results import Result, initial_state
 from fwmr_drake.systems.controller import FiniteTimeController
 from fwmr_drake.systems.gazebo import add_gazebo_plant

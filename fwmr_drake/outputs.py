@@ -18,7 +18,8 @@ from fwmr_drake.viz.plots import result_figures
 def metrics_record(result, hump_analysis=None) -> dict:
     """The content of ``metrics.json`` for a :class:`fwmr_drake.results.Result`; a run
     over a hump adds the hump and :class:`fwmr_drake.hump_metrics.HumpMetrics`
-    (from ``hump_analysis`` if given, else analysed here)."""
+    (from ``hump_analysis`` if given, else analysed here), and a multibody run its
+    :class:`fwmr_drake.metrics.SlipMetrics` (``max_slip_speed``, ``slip_fraction``...)."""
     config = result.config
     record = {
         "case": config.case,
@@ -32,6 +33,7 @@ def metrics_record(result, hump_analysis=None) -> dict:
         "initial_error": list(config.initial_error),
         "initial_z2": list(config.initial_z2),
         **result.metrics.to_json(),
+        **(result.slip.to_json() if result.slip is not None else {}),
         "wall_time": result.wall_time,
         "real_time_factor": result.real_time_factor,
     }

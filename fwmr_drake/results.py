@@ -12,7 +12,7 @@ import numpy as np
 
 from fwmr_drake.config import SimulationConfig
 from fwmr_drake.control_law import tracking_errors
-from fwmr_drake.metrics import TrackingMetrics, tracking_metrics
+from fwmr_drake.metrics import SlipMetrics, TrackingMetrics, slip_metrics, tracking_metrics
 
 
 def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -32,7 +32,8 @@ class Result:
     what the motors applied, logged at the same times (so under a zero-order hold it is
     the command held since the previous sample). ``extra`` holds the plant's further
     logged outputs (:attr:`fwmr_drake.systems.plant.PlantPorts.extra_outputs`) at the
-    same times, as (N, n) arrays.
+    same times, as (N, n) arrays. ``slip`` summarizes ``extra["slip_velocity"]`` (the
+    multibody robot's wheel slip), or is ``None`` for a plant without one.
     """
 
     config: SimulationConfig
@@ -48,10 +49,13 @@ class Result:
     wall_time: float
     extra: dict = field(default_factory=dict)
     metrics: TrackingMetrics = field(init=False)
+    slip: SlipMetrics | None = field(init=False)
 
     def __post_init__(self) -> None:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
                                         self.wheel_torque, self.config.gains)
+        slip = self.extra.get("slip_velocity")
+        self.slip = None if slip is None else slip_metrics(self.t, slip)
 
     SERIES = ("eta", "nu", "eta_d", "e", "z2", "tau_bar", "wheel_torque_command",
               "wheel_torque")

@@ -48,6 +48,10 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
     (["case1", "--initial-error", "nan", "0", "0"], "--initial-error must be 3 finite"),
     (["case1", "--motor", "turbo"], "invalid choice: 'turbo'"),
     (["case1", "--plant", "lego"], "--plant must be one of"),
+    (["case1", "--wheels", "rollers"], "--wheels needs plant 'multibody'"),
+    (["case1", "--plant", "multibody", "--rollers", "12"], "--rollers needs --wheels rollers"),
+    (["case1", "--plant", "multibody", "--wheels", "rollers", "--rollers", "2"],
+     "rollers must be an integer in [3, 30]"),
     (["case7"], "invalid choice: 'case7'"),
     (["case1", "--alpha", "abc"], "invalid float value: 'abc'"),
     (["case1", "--initial-error", "-inf", "0", "0"], "--initial-error must be 3 finite"),
@@ -71,7 +75,8 @@ def test_help_documents_every_option():
                                capture_output=True, text=True, timeout=120)
     assert completed.returncode == 0
     for option in ("--alpha", "--k-eta", "--k-z", "--initial-error", "--initial-z2",
-                   "--duration", "--period", "--motor", "--json", "--out", "--plant"):
+                   "--duration", "--period", "--motor", "--json", "--out", "--plant",
+                   "--wheels", "--rollers"):
         assert option in completed.stdout
 
 

@@ -1,7 +1,8 @@
 """The multibody robot against the planar model: kinematics, dynamics, bad input.
 
 (a) open loop on flat ground, wheel-speed patterns give nu = J rho' within 2%;
-(b) closed loop, Cases 1 and 2 track on the MultibodyPlant as on the planar plant;
+(b) closed loop, Cases 1 and 2 track on the MultibodyPlant as on the planar plant where
+    the wheels keep their grip; Case 1 with alpha = 1 slips and leaves the planar path;
 (c) a run turning while translating follows the planar model with its rotating-frame
     term, and not the model without it;
 (d) the explicit-roller wheel falls short of J rho' by its geometric limit, no more;
@@ -18,9 +19,9 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
-from fwmr_drake.analysis.metrics import wheel_slip_speed
-from fwmr_drake.cases import case_config
+from fwmr_drake.cases import CASES, case_config
 from fwmr_drake.diagrams import simulate
+from fwmr_drake.metrics import SLIP_SPEED_THRESHOLD, wheel_slip_speed
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
 from fwmr_drake.config import Hump, MultibodyRobotPlant
@@ -113,6 +114,24 @@ def test_explicit_roller_wheels_fall_short_by_their_geometric_limit(motion):
     assert expected[0] <= shortfall <= expected[1]
     cross = np.delete(nu - kinematic, main) * np.delete([1.0, 1.0, PARAMS.lever_arm], main)
     assert np.max(np.abs(cross)) < 0.01 * np.max(np.abs(nu_target))
+
+
+def test_case3_crosses_the_hump_closed_loop_on_explicit_rollers():
+    """The explicit-roller wheel as the multibody plant's wheel: the controller drives
+    it over the hump (one axle on the top lifts the chassis by h / 2) and along the
+    straight line, without slipping across its rollers."""
+    hump = CASES["case3"].plant.hump
+    config = case_config("case3", duration=8.0,
+                         plant=MultibodyRobotPlant(hump=hump, wheels="rollers", rollers=12))
+    result = simulate(config)
+    chassis = result.extra["chassis_position"]
+    assert config.plant.name == "multibody-rollers12"
+    assert chassis[-1, 0] > hump.x + 0.5                      # across, rear axle too
+    assert np.max(chassis[:, 2] - chassis[0, 2]) == pytest.approx(0.5 * hump.height,
+                                                                  abs=1e-3)
+    assert np.max(np.abs(result.e[:, 1])) < 1e-3 and np.max(np.abs(result.e[:, 2])) < 1e-2
+    assert np.hypot(*result.e[-1, :2]) < 0.01
+    assert result.slip.max_slip_speed_across < SLIP_SPEED_THRESHOLD
 
 
 def test_wheel_slip_reads_the_slip_of_wheels_that_spin():
@@ -218,11 +237,18 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     assert error_with < 0.02 * error_without      # measured: 4e-4 against 0.12
 
 
-@pytest.mark.parametrize("case", ["case1", "case2"])
-def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(case):
-    """(b) The same controller and motor stage, the plant swapped."""
-    planar = simulate(case_config(case))
-    multibody = simulate(case_config(case, plant=MultibodyRobotPlant()))
+@pytest.mark.parametrize("case, alpha, duration", [("case1", 0.75, None),
+                                                  ("case2", 0.75, None), ("case2", 1.0, 12.0)])
+def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(case, alpha,
+                                                                              duration):
+    """(b) The same controller and motor stage, the plant swapped: where the wheels keep
+    their grip, the runs agree. Case 2 never slips; Case 1's finite-time law slips only
+    in its first second (its 8.5 m/s start), too little to show."""
+    config = case_config(case, alpha=alpha)
+    if duration is not None:
+        config = config.with_changes(duration=duration)
+    planar = simulate(config)
+    multibody = simulate(config.with_changes(plant=MultibodyRobotPlant()))
     np.testing.assert_allclose(multibody.t, planar.t)
     final = multibody.e[-1]
     assert np.hypot(final[0], final[1]) <= 0.01
@@ -230,6 +256,27 @@ def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(cas
     trace_gap = np.linalg.norm(multibody.e[:, :2] - planar.e[:, :2], axis=1)
     assert trace_gap.max() <= 0.05
     assert np.abs(planar.e[0]).max() > 0.5        # the runs start far from the reference
+    slip = multibody.slip
+    if case == "case2":
+        assert slip.slip_fraction == 0.0 and slip.max_slip_speed < SLIP_SPEED_THRESHOLD
+    else:
+        assert slip.max_slip_speed > SLIP_SPEED_THRESHOLD and slip.last_slip_time < 1.0
+
+
+def test_case1_asymptotic_slips_on_the_multibody_plant_and_leaves_the_planar_path():
+    """With alpha = 1, Case 1 starts at 13 m/s and its law asks for more torque than
+    mu = 1.5 transmits at static load (mu m g r / (4 sqrt(2)) per wheel): the wheels
+    spin, and the run leaves the planar one by metres and radians."""
+    config = case_config("case1", alpha=1.0).with_changes(duration=5.0)
+    planar = simulate(config)
+    multibody = simulate(config.with_changes(plant=MultibodyRobotPlant()))
+    grip = 1.5 * PARAMS.mass * 9.81 * PARAMS.wheel_radius / (4.0 * np.sqrt(2.0))
+    assert planar.metrics.max_abs_wheel_torque > 2.0 * grip
+    assert multibody.slip.max_slip_speed > 1.0
+    assert multibody.slip.slip_fraction > 0.1
+    position_gap = np.linalg.norm(multibody.e[:, :2] - planar.e[:, :2], axis=1)
+    assert position_gap.max() > 1.0
+    assert np.max(np.abs(multibody.e[:, 2] - planar.e[:, 2])) > 1.0
 
 
 def test_model_matches_planar_parameters_and_rejects_others():

@@ -34,12 +34,10 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
-from fwmr_drake.config import (CONTACT_APPROXIMATIONS, Hump, SimulationConfig,
-                               require_hump_below_axle)
+from fwmr_drake.config import CONTACT_APPROXIMATIONS, Hump, require_hump_below_axle
 from fwmr_drake.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_positions
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.multibody.terrain import add_hump
-from fwmr_drake.systems.plant import PlantPorts
 from fwmr_drake.validation import require_positive
 
 MODELS_PACKAGE_XML = Path(__file__).resolve().parents[2] / "models" / "package.xml"
@@ -417,24 +415,3 @@ def _require_matches(checks: dict) -> None:
         if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
             raise ValueError(f"{name} must match the multibody model's "
                              f"{np.round(model_value, 6).tolist()}, got {value!r}")
-
-
-def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
-    """Add the MultibodyPlant robot (contact, roller-carrier wheels) of the config's
-    :class:`fwmr_drake.config.MultibodyRobotPlant` spec, on its terrain; it has no
-    disturbance input."""
-    spec = config.plant
-    robot = add_multibody_robot(builder, config.robot, hump=spec.hump,
-                                time_step=spec.time_step,
-                                contact_approximation=spec.contact_approximation)
-
-    def set_initial_state(root_context, eta, nu):
-        robot.set_state(robot.plant.GetMyMutableContextFromRoot(root_context), eta, nu)
-
-    def advance(simulator, t_final):
-        advance_with_roller_reset(simulator, robot, t_final)
-
-    return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
-                      robot.wheel_torque_input_port(), None, set_initial_state, advance,
-                      robot.scene_graph,
-                      {"chassis_position": robot.chassis_position_output_port()})

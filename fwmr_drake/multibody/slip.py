@@ -16,7 +16,7 @@ tangent directions it reads:
 Each wheel's slip is the normal-force-weighted mean over its contacts (two explicit
 rollers touch at a handover), and zero when the wheel is off the ground. Drake's
 discrete friction allows a small regularization creep under load; the slip threshold of
-the metrics (:data:`fwmr_drake.analysis.metrics.SLIP_SPEED_THRESHOLD`) sits well above
+the metrics (:data:`fwmr_drake.metrics.SLIP_SPEED_THRESHOLD`) sits well above
 it.
 """
 

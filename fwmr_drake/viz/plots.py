@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from fwmr_drake.metrics import SETTLING_THRESHOLD
+from fwmr_drake.metrics import SETTLING_THRESHOLD, wheel_slip_speed
 
 POSE_LABELS = ("x [m]", "y [m]", "theta [rad]")
 VELOCITY_LABELS = ("u [m/s]", "v [m/s]", "omega [rad/s]")
@@ -69,10 +69,37 @@ def path_figure(eta, eta_d, title: str) -> Figure:
     return figure
 
 
+def slip_figure(t, slip_velocity, threshold: float, title: str) -> Figure:
+    """Each wheel's sliding speed on a log scale against the slip threshold (top), and
+    its two components: across the contact roller and along its free direction."""
+    figure = Figure(figsize=(8, 6), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    speed = wheel_slip_speed(slip_velocity)
+    half = speed.shape[1]
+    for i in range(half):
+        top.semilogy(t, np.maximum(speed[:, i], 1e-9), label=f"wheel {i + 1}")
+        line, = bottom.plot(t, slip_velocity[:, half + i], label=f"wheel {i + 1} across")
+        bottom.plot(t, slip_velocity[:, i], color=line.get_color(), linestyle=":",
+                    label=f"wheel {i + 1} free")
+    top.axhline(threshold, color="k", linestyle="--", linewidth=0.8,
+                label=f"threshold {threshold:g} m/s")
+    top.set_ylabel("slip speed [m/s]")
+    top.set_ylim(1e-7, None)
+    top.legend(loc="upper right", fontsize="small")
+    top.grid(True, which="both", alpha=0.3)
+    bottom.set_ylabel("slip velocity [m/s]")
+    bottom.set_xlabel("t [s]")
+    bottom.legend(loc="upper right", fontsize="x-small", ncol=2)
+    bottom.grid(True)
+    figure.suptitle(title)
+    return figure
+
+
 def result_figures(result) -> dict[str, Figure]:
-    """The standard figures of a :class:`fwmr_drake.results.Result`, by file stem."""
+    """The standard figures of a :class:`fwmr_drake.results.Result`, by file stem; a run
+    that logs its wheels' slip adds ``wheel_slip``."""
     name = f"{result.config.case}, alpha = {result.config.gains.alpha:g}"
-    return {
+    figures = {
         "pose_errors": error_figure(result.t, result.e, POSE_LABELS,
                                     f"Pose errors e ({name})"),
         "velocity_errors": error_figure(result.t, result.z2, VELOCITY_LABELS,
@@ -81,3 +108,8 @@ def result_figures(result) -> dict[str, Figure]:
                                   f"Control forces and torque ({name})"),
         "xy_path": path_figure(result.eta, result.eta_d, f"XY path ({name})"),
     }
+    if result.slip is not None:
+        figures["wheel_slip"] = slip_figure(result.t, result.extra["slip_velocity"],
+                                            result.slip.slip_speed_threshold,
+                                            f"Wheel slip ({name}, {result.config.plant.name})")
+    return figures
