@@ -66,9 +66,9 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--period", type=float, default=DEFAULT_PERIOD,
                         help="controller sampling period [s], >= 0; 0 is continuous "
                              "control (default %(default)s)")
-    parser.add_argument("--motor", choices=MOTOR_MODES, default="ideal",
+    parser.add_argument("--motor", choices=MOTOR_MODES,
                         help="DC-motor stage: ideal (torque = command) or limited "
-                             "(12 V saturation and back-EMF) (default %(default)s)")
+                             f"(12 V saturation and back-EMF) (default {definition.motor})")
     parser.add_argument("--plant", default=definition.plant.name,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
     parser.add_argument("--wheels", choices=WHEEL_MODELS,
@@ -257,9 +257,8 @@ def _plant_from_args(args):
 
 
 def _config_from_args(args):
-    overrides = {"period": args.period, "motor": args.motor,
-                 "plant": _plant_from_args(args)}
-    for field in ("initial_error", "initial_z2", "duration"):
+    overrides = {"period": args.period, "plant": _plant_from_args(args)}
+    for field in ("initial_error", "initial_z2", "duration", "motor"):
         if getattr(args, field) is not None:
             overrides[field] = getattr(args, field)
     gains = ControlGains(alpha=args.alpha, k_eta=args.k_eta or ControlGains().k_eta,

@@ -435,7 +435,7 @@ def _findings(runs, studies) -> list[str]:
 
 
 def _case3_lines(runs, figures) -> list[str]:
-    keys = [k for k in runs if CASES[k[0]].paper is None]
+    keys = [k for k in runs if getattr(CASES[k[0]].plant, "hump", None) is not None]
     if not keys:
         return ["## Case 3", "",
                 "Not run: no case over a hump is registered (needs the multibody plant).",

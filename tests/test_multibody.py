@@ -24,7 +24,7 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.metrics import SLIP_SPEED_THRESHOLD, wheel_slip_speed
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
-from fwmr_drake.config import Hump, MultibodyRobotPlant
+from fwmr_drake.config import Hump, MultibodyRobotPlant, PlanarPlant
 from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
                                   advance_with_roller_reset)
 from fwmr_drake.multibody.explicit_rollers import (add_explicit_roller_robot,
@@ -277,6 +277,21 @@ def test_case1_asymptotic_slips_on_the_multibody_plant_and_leaves_the_planar_pat
     position_gap = np.linalg.norm(multibody.e[:, :2] - planar.e[:, :2], axis=1)
     assert position_gap.max() > 1.0
     assert np.max(np.abs(multibody.e[:, 2] - planar.e[:, 2])) > 1.0
+
+
+@pytest.mark.parametrize("alpha", [0.75, 1.0])
+def test_the_realisable_case1_runs_on_the_multibody_plant_without_slip(alpha):
+    """Case 1 scaled to the robot, from rest, through the limited motor stage: no wheel
+    slips, and the run follows the planar one."""
+    config = case_config("case1-realisable", alpha=alpha, duration=6.0)
+    multibody = simulate(config)
+    planar = simulate(config.with_changes(plant=PlanarPlant()))
+    assert (config.plant.name, config.motor) == ("multibody", "limited")
+    assert multibody.slip.slip_fraction == 0.0
+    assert multibody.slip.max_slip_speed < 0.1 * SLIP_SPEED_THRESHOLD
+    assert np.max(np.abs(multibody.e - planar.e)) < 2e-3
+    assert np.max(np.abs(multibody.e[0])) > 0.2
+    assert np.max(np.abs(multibody.e[-1])) < 0.01
 
 
 def test_model_matches_planar_parameters_and_rejects_others():
