@@ -19,8 +19,11 @@ a21 = 1/2, a31 = -1, a32 = 2; b = (1/6, 2/3, 1/6)); its embedded error estimate 
 part in fixed steps. ``tests/test_batch.py`` checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
-period, alpha, motor mode, robot and controller model); its members may differ in the
-gains K_eta and K_z, the initial errors and the wheel-torque disturbance.
+period, alpha, motor mode, robot and controller model, the disturbance observer and the
+velocity noise); its members may differ in the gains K_eta and K_z, the initial errors
+and the wheel-torque disturbance. The observer (:class:`DisturbanceFilter`) and the
+noise (:func:`fwmr_drake.measurement.run_velocity_noise`) enter at each sample as in
+the Drake diagram.
 :func:`fwmr_drake.studies.simulate_many` groups an arbitrary list of configurations into
 such batches and runs other plants in the Drake diagram. A batch of one run uses
 unbatched ``(6,)`` vectors, which take the functions' scalar path, as the Drake systems
@@ -36,7 +39,9 @@ import numpy as np
 
 from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
 from fwmr_drake.control_law import control
+from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake.observer import DisturbanceFilter, compensate
 from fwmr_drake.results import Result, initial_state
 
 
@@ -64,7 +69,8 @@ class _StackedGains(NamedTuple):
 def batch_key(config: SimulationConfig) -> tuple:
     """What the members of one batch must share (see the module docstring)."""
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
-            config.motor, config.plant, config.robot, config.model_robot)
+            config.motor, config.plant, config.robot, config.model_robot, config.observer,
+            config.observer_options, config.velocity_noise, config.noise_seed)
 
 
 def rk3_step(rate, t: float, x: np.ndarray, h: float) -> np.ndarray:
@@ -129,22 +135,35 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     period = step * steps_per_sample
     samples = int(np.floor(first.duration / period + 1e-9))
 
-    times, states, laws, torques = [], [], [], []
-    held = None
+    observer = (DisturbanceFilter(model, first.period, first.observer_options)
+                if first.has_observer else None)
+    noise = run_velocity_noise(first) if first.velocity_noise > 0.0 else None
+    d_hat = np.zeros_like(x[..., 3:])
+    times, states, laws, commands, torques, measurements, estimates = ([] for _ in range(7))
+    held = nu_held = None   # the command (tau_bar, wheel torque) held since t_(k-1)
     for k in range(samples + 1):
         t_k = k * period
-        sampled = law(t_k, x)
+        measured = x if noise is None else x + np.concatenate([np.zeros(3), noise[k]])
+        sampled = law(t_k, measured)
+        command = (sampled.tau_bar, sampled.wheel_torque)
+        if observer is not None:
+            if held is not None:
+                d_hat = observer.update(d_hat, nu_held, measured[..., 3:], held[0])
+            command = compensate(sampled.tau_bar, d_hat, model)
+            estimates.append(d_hat)
         times.append(t_k)
         states.append(x)
-        laws.append(sampled)
+        laws.append(sampled if noise is None else law(t_k, x))
+        commands.append(command)
+        measurements.append(measured)
         # Drake publishes (logs) after integrating to t_k and before the discrete update
         # at t_k, so the logged motor output uses the command held over the last period.
-        torques.append(applied((held or sampled).wheel_torque, x))
+        torques.append(applied((held or command)[1], x))
         if k == samples:
             break
-        held = sampled if first.period > 0.0 else None
         if first.period > 0.0:
-            x = rk3_step(lambda t, s: plant_rate(s, sampled.wheel_torque), t_k, x, step)
+            held, nu_held = command, measured[..., 3:]
+            x = rk3_step(lambda t, s: plant_rate(s, command[1]), t_k, x, step)
         else:
             for j in range(steps_per_sample):
                 x = rk3_step(lambda t, s: plant_rate(s, law(t, s).wheel_torque),
@@ -160,14 +179,20 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
 
     state = series(states)
     eta_d = trajectory.evaluate(t)[0]
-    fields = {name: series([getattr(out, name) for out in laws])
-              for name in ("e", "z2", "tau_bar", "wheel_torque")}
+    errors = {name: series([getattr(out, name) for out in laws]) for name in ("e", "z2")}
+    tau_bar = series([command[0] for command in commands])
+    wheel_torque_command = series([command[1] for command in commands])
     applied_torque = series(torques)
+    extra = {}
+    if noise is not None:
+        extra["measured_state"] = series(measurements)
+    if observer is not None:
+        extra["d_hat"] = series(estimates)
     return [Result(config=config, t=t, eta=state[i, :, :3], nu=state[i, :, 3:],
-                   eta_d=eta_d, e=fields["e"][i], z2=fields["z2"][i],
-                   tau_bar=fields["tau_bar"][i],
-                   wheel_torque_command=fields["wheel_torque"][i],
-                   wheel_torque=applied_torque[i], wall_time=wall_time)
+                   eta_d=eta_d, e=errors["e"][i], z2=errors["z2"][i], tau_bar=tau_bar[i],
+                   wheel_torque_command=wheel_torque_command[i],
+                   wheel_torque=applied_torque[i], wall_time=wall_time,
+                   extra={name: values[i] for name, values in extra.items()})
             for i, config in enumerate(configs)]
 
 

@@ -24,6 +24,8 @@ from fwmr_drake.config import (DEFAULT_PERIOD, DEFAULT_ROLLERS, MAX_ROLLERS, MIN
                                MOTOR_MODES, PLANTS, WHEEL_MODELS, MultibodyRobotPlant,
                                plant_spec)
 from fwmr_drake.control_law import ControlGains
+from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
+                                 DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
 
@@ -69,6 +71,25 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--motor", choices=MOTOR_MODES,
                         help="DC-motor stage: ideal (torque = command) or limited "
                              f"(12 V saturation and back-EMF) (default {definition.motor})")
+    parser.add_argument("--observer", choices=OBSERVERS, default="none",
+                        help="none (the paper's law) or dob, the speed-gated disturbance "
+                             "observer whose estimate the law cancels (default "
+                             "%(default)s)")
+    parser.add_argument("--observer-time", type=float, metavar="T_F",
+                        help="the observer's filter time constant [s], >= the period "
+                             f"(default {DEFAULT_TIME_CONSTANT_SAMPLES:g} periods)")
+    parser.add_argument("--observer-gate", type=float, metavar="S_C",
+                        help="the rim speed [m/s] > 0 at which the observer's gate halves "
+                             f"its gain (default {DEFAULT_GATE_SPEED:g})")
+    parser.add_argument("--observer-limit", type=float, nargs=3,
+                        metavar=("DX", "DY", "DTH"),
+                        help="bound of the estimate per component, > 0 [m/s^2, m/s^2, "
+                             f"rad/s^2] (default {' '.join(f'{x:g}' for x in DEFAULT_LIMIT)})")
+    parser.add_argument("--velocity-noise", type=float, default=0.0, metavar="STD",
+                        help="standard deviation of the noise on the measured body "
+                             "velocity [m/s, rad/s], >= 0 (default %(default)s)")
+    parser.add_argument("--noise-seed", type=int, default=0,
+                        help="seed of the velocity noise, >= 0 (default %(default)s)")
     parser.add_argument("--plant", default=definition.plant.name,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
     parser.add_argument("--wheels", choices=WHEEL_MODELS,
@@ -257,7 +278,13 @@ def _plant_from_args(args):
 
 
 def _config_from_args(args):
-    overrides = {"period": args.period, "plant": _plant_from_args(args)}
+    overrides = {"period": args.period, "plant": _plant_from_args(args),
+                 "observer": args.observer,
+                 "observer_options": ObserverOptions(
+                     args.observer_time,
+                     DEFAULT_GATE_SPEED if args.observer_gate is None else args.observer_gate,
+                     tuple(args.observer_limit or DEFAULT_LIMIT)),
+                 "velocity_noise": args.velocity_noise, "noise_seed": args.noise_seed}
     for field in ("initial_error", "initial_z2", "duration", "motor"):
         if getattr(args, field) is not None:
             overrides[field] = getattr(args, field)
@@ -299,6 +326,10 @@ def _check_case_flags(args) -> None:
                             ("--meshcat-host", args.meshcat_host is not None)):
             if given:
                 raise ValueError(f"{flag} needs --meshcat")
+    if args.observer == "none":
+        for flag in ("observer_time", "observer_gate", "observer_limit"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} needs --observer dob")
     if args.no_animation and args.html is not None:
         raise ValueError("--html and --no-animation conflict: --html writes the "
                          "animation that --no-animation turns off")

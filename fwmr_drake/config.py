@@ -17,6 +17,7 @@ import numpy as np
 
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.model import RobotParameters
+from fwmr_drake.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.trajectories import Trajectory
 from fwmr_drake.validation import (require_choice, require_finite, require_flag,
                                    require_instance, require_non_negative, require_positive,
@@ -234,6 +235,14 @@ class SimulationConfig:
         controller_robot: the controller's model of the robot; ``None`` means the
             plant's (a matched model).
         disturbance_torque: a constant wheel-torque disturbance tau_d [N m] (4).
+        observer: ``"none"`` (the paper's law) or ``"dob"``, the speed-gated disturbance
+            observer (:mod:`fwmr_drake.observer`), whose estimate the law subtracts; it
+            needs a sampled controller (period > 0).
+        observer_options: the observer's T_f, s_c and d_max.
+        velocity_noise: the standard deviation of the noise on the measured body
+            velocity nu [m/s, m/s, rad/s], >= 0; one draw per controller sample
+            (:mod:`fwmr_drake.measurement`). The pose is measured exactly.
+        noise_seed: the seed of that noise, an integer >= 0.
     """
 
     case: str
@@ -248,6 +257,10 @@ class SimulationConfig:
     robot: RobotParameters = field(default_factory=RobotParameters)
     controller_robot: RobotParameters | None = None
     disturbance_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
+    observer: str = "none"
+    observer_options: ObserverOptions = ObserverOptions()
+    velocity_noise: float = 0.0
+    noise_seed: int = 0
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -271,6 +284,26 @@ class SimulationConfig:
         if self.motor not in MOTOR_MODES:
             raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
                              f"got {self.motor!r}")
+        require_choice("observer", self.observer, OBSERVERS)
+        require_instance("observer_options", self.observer_options, ObserverOptions)
+        if self.has_observer:
+            if not self.period > 0.0:
+                raise ValueError("observer 'dob' needs a sampled controller (period > 0), "
+                                 "got period 0")
+            self.observer_options.filter_time(self.period)
+        set_checked(self, require_non_negative, "velocity_noise")
+        if self.velocity_noise > 0.0 and not self.period > 0.0:
+            raise ValueError("velocity_noise needs a sampled controller (period > 0), "
+                             "got period 0")
+        if (isinstance(self.noise_seed, (bool, np.bool_))
+                or not isinstance(self.noise_seed, (int, np.integer)) or self.noise_seed < 0):
+            raise ValueError(f"noise_seed must be an integer >= 0, got {self.noise_seed!r}")
+        object.__setattr__(self, "noise_seed", int(self.noise_seed))
+
+    @property
+    def has_observer(self) -> bool:
+        """Whether the disturbance observer closes the loop with the law."""
+        return self.observer != "none"
 
     @property
     def model_robot(self) -> RobotParameters:

@@ -7,6 +7,15 @@ Closed loop::
         --wheel_torque_command--> ZeroOrderHold --> DcMotorStage --wheel_torque--> plant
     plant --state--> FiniteTimeController,  plant --wheel_speed--> DcMotorStage
 
+With the disturbance observer (``config.observer == "dob"``)::
+
+    FiniteTimeController --tau_bar--> ZeroOrderHold --> DisturbanceObserver --d_hat-->
+        FiniteTimeController,   plant --state--> DisturbanceObserver
+
+and with velocity-measurement noise, controller and observer read the plant's state
+plus the noise of :func:`fwmr_drake.measurement.run_velocity_noise`, held over each
+sample (a piecewise-constant ``TrajectorySource`` and an ``Adder``).
+
 The controller is a feedthrough law; for a period > 0 this module puts Drake's
 ``ZeroOrderHold`` after it (for period 0 the command goes straight to the motors). The
 plant is built from the config's plant spec by :data:`PLANT_ADDERS`; every plant offers
@@ -22,17 +31,22 @@ from typing import Callable
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder
-from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, ZeroOrderHold
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput,
+                                        TrajectorySource, ZeroOrderHold)
+from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
                                PlanarPlant, SimulationConfig)
 from fwmr_drake.control_law import control
+from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics
 from fwmr_drake.multibody.plant import add_multibody_plant
 from fwmr_drake.results import Result, initial_state
 from fwmr_drake.systems.controller import FiniteTimeController
 from fwmr_drake.systems.gazebo import add_gazebo_plant
+from fwmr_drake.observer import compensate
 from fwmr_drake.systems.motor import DcMotorStage
+from fwmr_drake.systems.observer import DisturbanceObserver
 from fwmr_drake.systems.plant import PlantPorts, add_planar_plant
 from fwmr_drake.systems.reference import ReferenceSource
 
@@ -108,7 +122,12 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
 
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))
-    builder.Connect(plant.state, controller.GetInputPort("state"))
+    measured = plant.state
+    if config.velocity_noise > 0.0:
+        measured = _add_velocity_noise(builder, config, plant.state)
+    builder.Connect(measured, controller.GetInputPort("state"))
+    observer = _add_observer(builder, config, measured, controller) \
+        if config.has_observer else None
     command = controller.GetOutputPort("wheel_torque_command")
     hold = None
     if config.period > 0.0:
@@ -129,13 +148,46 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         "wheel_torque": LogVectorOutput(motors.GetOutputPort("wheel_torque"), builder,
                                         log_period),
     }
-    for name, port in plant.extra_outputs.items():
+    extra_outputs = dict(plant.extra_outputs)
+    if config.velocity_noise > 0.0:
+        extra_outputs["measured_state"] = measured
+    if observer is not None:
+        extra_outputs["d_hat"] = observer.GetOutputPort("d_hat")
+    for name, port in extra_outputs.items():
         loggers[name] = LogVectorOutput(port, builder, log_period)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     if visualize is not None:
         visualize(builder, plant)
     return ClosedLoop(builder.Build(), plant, controller, hold, loggers, config)
+
+
+def _add_velocity_noise(builder: DiagramBuilder, config: SimulationConfig, state):
+    """The plant's state plus the run's velocity noise n_k, held on
+    [(k - 1/2) period, (k + 1/2) period) so that every sample t_k reads n_k."""
+    noise = run_velocity_noise(config)
+    breaks = (np.arange(len(noise)) - 0.5) * config.period
+    values = np.hstack([np.zeros_like(noise), noise]).T
+    source = builder.AddNamedSystem("velocity_noise", TrajectorySource(
+        PiecewisePolynomial.ZeroOrderHold(breaks, values)))
+    measurement = builder.AddNamedSystem("measurement", Adder(2, 6))
+    builder.Connect(state, measurement.get_input_port(0))
+    builder.Connect(source.get_output_port(), measurement.get_input_port(1))
+    return measurement.get_output_port()
+
+
+def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
+                  controller: FiniteTimeController) -> DisturbanceObserver:
+    """The disturbance observer, fed by the measured state and the law's tau_bar held
+    as the wheel torques are, and feeding its estimate back into the law."""
+    observer = builder.AddNamedSystem("observer", DisturbanceObserver(
+        config.model_robot, config.period, config.observer_options))
+    held = builder.AddNamedSystem("tau_bar_hold", ZeroOrderHold(config.period, 3))
+    builder.Connect(controller.GetOutputPort("tau_bar"), held.get_input_port())
+    builder.Connect(held.get_output_port(), observer.GetInputPort("tau_bar"))
+    builder.Connect(measured, observer.GetInputPort("state"))
+    builder.Connect(observer.GetOutputPort("d_hat"), controller.GetInputPort("d_hat"))
+    return observer
 
 
 def simulate(config: SimulationConfig) -> Result:
@@ -176,10 +228,19 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     t = logs["state"].sample_times()
     state = logs["state"].data().T
     eta, nu = state[:, :3], state[:, 3:]
-    eta_d, eta_d_dot, eta_d_ddot = config.trajectory.evaluate(t)
-    law = control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, config.gains,
-                  MecanumDynamics(config.model_robot))
-    return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=law.e, z2=law.z2,
-                  tau_bar=law.tau_bar, wheel_torque_command=law.wheel_torque,
+    model = MecanumDynamics(config.model_robot)
+    reference = config.trajectory.evaluate(t)
+    law = control(eta, nu, *reference, config.gains, model)
+    extra = {name: logs[name].data().T for name in loop.loggers
+             if name not in ("state", "wheel_torque")}
+    tau_bar, wheel_torque_command = law.tau_bar, law.wheel_torque
+    if "measured_state" in extra:
+        measured = extra["measured_state"]
+        command = control(measured[:, :3], measured[:, 3:], *reference, config.gains, model)
+        tau_bar, wheel_torque_command = command.tau_bar, command.wheel_torque
+    if "d_hat" in extra:
+        tau_bar, wheel_torque_command = compensate(tau_bar, extra["d_hat"], model)
+    return Result(config=config, t=t, eta=eta, nu=nu, eta_d=reference[0], e=law.e,
+                  z2=law.z2, tau_bar=tau_bar, wheel_torque_command=wheel_torque_command,
                   wheel_torque=logs["wheel_torque"].data().T, wall_time=wall_time,
-                  extra={name: logs[name].data().T for name in loop.plant.extra_outputs})
+                  extra=extra)

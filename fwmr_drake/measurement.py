@@ -9,8 +9,11 @@ noise at the same samples. The pose is measured exactly.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
+from fwmr_drake.config import SimulationConfig
 from fwmr_drake.validation import require_non_negative
 
 
@@ -24,3 +27,11 @@ def velocity_noise(std: float, seed: int, samples: int) -> np.ndarray:
     """
     std = require_non_negative("velocity_noise", std)
     return np.random.default_rng(seed).normal(0.0, 1.0, size=(int(samples), 3)) * std
+
+
+
+def run_velocity_noise(config: SimulationConfig) -> np.ndarray:
+    """The noise of every sample t_k = k period of the run ``config`` (period > 0), with a
+    spare draw past its end, shape ``(samples, 3)``."""
+    return velocity_noise(config.velocity_noise, config.noise_seed,
+                          math.ceil(config.duration / config.period) + 2)

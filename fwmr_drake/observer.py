@@ -141,14 +141,19 @@ class DisturbanceFilter:
 
         A step of ``h = 0`` carries no information and returns ``d_hat_prev``.
         """
-        h = self.period if h is None else h
+        return pack(*self.update_components(
+            unpack(d_hat_prev), unpack(nu_prev), unpack(nu), unpack(tau_bar_held),
+            self.period if h is None else h))
+
+    def update_components(self, d_hat_prev, nu_prev, nu, tau_bar_held, h: float):
+        """:meth:`update` on the vectors' components (sequences of three floats, or of
+        three arrays for a batch); returns the components of d_hat_k."""
         if h == 0.0:
-            return np.array(d_hat_prev, dtype=float)
-        nu_now = unpack(nu)
-        raw = self._raw_components(unpack(nu_prev), nu_now, unpack(tau_bar_held), h)
-        gamma = self._gain(*nu_now, h)
-        return pack(*(_clip(d + gamma * (r - d), bound) for d, r, bound in
-                      zip(unpack(d_hat_prev), raw, self.options.limit)))
+            return tuple(d_hat_prev)
+        raw = self._raw_components(nu_prev, nu, tau_bar_held, h)
+        gamma = self._gain(*nu, h)
+        return tuple(_clip(d + gamma * (r - d), bound) for d, r, bound in
+                     zip(d_hat_prev, raw, self.options.limit))
 
     def _raw_components(self, nu_prev, nu, tau_bar_held, h):
         drift_prev = self.dynamics.drift_components(*nu_prev)
@@ -159,12 +164,27 @@ class DisturbanceFilter:
     def _gain(self, u, v, omega, h):
         # r J+ nu = (-u + v + L w, u + v - L w, -u + v - L w, u + v + L w): all four sign
         # combinations of u and L w added to v, so max_i |(r J+ nu)_i| = |u| + |v| + L|w|.
-        rim_speed = abs(u) + abs(v) + self.dynamics.params.lever_arm * abs(omega)
+        rim_speed = abs(u) + abs(v) + self._lever_arm * abs(omega)
         ratio = rim_speed / self.options.gate_speed
         return (h / self.time_constant) / (1.0 + ratio * ratio)
+
+    @cached_property
+    def _lever_arm(self) -> float:
+        return self.dynamics.params.lever_arm
 
 
 def _clip(value, bound: float):
     if isinstance(value, float):
         return min(max(value, -bound), bound)
     return np.clip(value, -bound, bound)
+
+
+def compensate(tau_bar_nominal, d_hat, dynamics: MecanumDynamics):
+    """Cancel the estimate: tau_bar = tau_bar_nominal - d_hat, and the wheel torques
+    tau = J^T M_q tau_bar (eq. ``actual controller`` with the estimate subtracted).
+
+    Returns:
+        ``(tau_bar, wheel_torque)``, shapes ``(..., 3)`` and ``(..., 4)``.
+    """
+    tau_bar = np.asarray(tau_bar_nominal, dtype=float) - d_hat
+    return tau_bar, dynamics.wheel_torques(tau_bar)

@@ -32,6 +32,10 @@ def metrics_record(result, hump_analysis=None) -> dict:
         "duration": config.duration,
         "initial_error": list(config.initial_error),
         "initial_z2": list(config.initial_z2),
+        "velocity_noise": config.velocity_noise,
+        "noise_seed": config.noise_seed,
+        "observer": config.observer,
+        **_observer_record(result),
         **result.metrics.to_json(),
         **(result.slip.to_json() if result.slip is not None else {}),
         "wall_time": result.wall_time,
@@ -42,6 +46,19 @@ def metrics_record(result, hump_analysis=None) -> dict:
         record["hump"] = asdict(hump)
         record.update((hump_analysis or analyse_hump_run(result)).metrics.to_json())
     return record
+
+
+def _observer_record(result) -> dict:
+    """The observer's options (T_f resolved for the period) and its estimate's peak and
+    final values, for a run with the observer; nothing otherwise."""
+    config = result.config
+    if not config.has_observer:
+        return {}
+    options, d_hat = config.observer_options, result.extra["d_hat"]
+    return {"observer_time": options.filter_time(config.period),
+            "observer_gate": options.gate_speed, "observer_limit": list(options.limit),
+            "peak_abs_d_hat": np.max(np.abs(d_hat), axis=0).tolist(),
+            "final_d_hat": d_hat[-1].tolist()}
 
 
 def _over_a_hump(result) -> bool:

@@ -27,13 +27,17 @@ def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
 class Result:
     """The time series and metrics of one run, sampled at the control period.
 
-    ``e``, ``z2``, ``tau_bar`` and ``wheel_torque_command`` are the law evaluated at the
-    logged states (what the controller computes at each sample); ``wheel_torque`` is
-    what the motors applied, logged at the same times (so under a zero-order hold it is
-    the command held since the previous sample). ``extra`` holds the plant's further
-    logged outputs (:attr:`fwmr_drake.systems.plant.PlantPorts.extra_outputs`) at the
-    same times, as (N, n) arrays. ``slip`` summarizes ``extra["slip_velocity"]`` (the
-    multibody robot's wheel slip), or is ``None`` for a plant without one.
+    ``e`` and ``z2`` are the law's errors at the logged (true) states; ``tau_bar`` and
+    ``wheel_torque_command`` are what the controller computes at each sample: the law
+    at the measured states (the true ones without velocity noise), less the
+    disturbance estimate when the observer runs. ``wheel_torque`` is what the motors
+    applied, logged at the same times (so under a zero-order hold it is the command
+    held since the previous sample). ``extra`` holds further logged outputs at the same
+    times, as (N, n) arrays: the plant's
+    (:attr:`fwmr_drake.systems.plant.PlantPorts.extra_outputs`), ``d_hat`` (the
+    observer's estimate) and ``measured_state`` (with velocity noise). ``slip``
+    summarizes ``extra["slip_velocity"]`` (the multibody robot's wheel slip), or is
+    ``None`` for a plant without one.
     """
 
     config: SimulationConfig

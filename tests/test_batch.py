@@ -25,6 +25,10 @@ EQUIVALENCE_RUNS = {
                                             period=0.0).with_changes(duration=3.0),
     "case1 asymptotic, limited motors": case_config("case1", alpha=1.0, motor="limited"),
     "case2 finite-time, limited motors": case_config("case2", alpha=0.75, motor="limited"),
+    "case2 finite-time, disturbed, observer": case_config(
+        "case2", alpha=0.75, observer="dob", disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
+    "case1 finite-time, velocity noise, observer": case_config(
+        "case1", alpha=0.75, observer="dob", velocity_noise=1e-4, noise_seed=2),
 }
 
 

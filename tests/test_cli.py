@@ -30,6 +30,22 @@ def test_a_case_run_writes_metrics_timeseries_and_plots(tmp_path):
         assert (out / f"{stem}.png").stat().st_size > 10_000
 
 
+def test_observer_options_reach_the_run_its_metrics_and_a_plot(tmp_path):
+    out = tmp_path / "run"
+    assert main(["case1", "--duration", "2", "--no-animation", "--observer", "dob",
+                 "--observer-time", "0.08", "--observer-gate", "0.5", "--observer-limit",
+                 "0.4", "0.3", "1.5", "--velocity-noise", "1e-4", "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert record["observer"] == "dob" and record["observer_time"] == 0.08
+    assert record["observer_gate"] == 0.5 and record["observer_limit"] == [0.4, 0.3, 1.5]
+    assert record["velocity_noise"] == 1e-4
+    assert all(0 < peak <= bound for peak, bound in zip(record["peak_abs_d_hat"],
+                                                        record["observer_limit"]))
+    header = (out / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert {"d_hat_1", "d_hat_2", "d_hat_3"} <= set(header)
+    assert (out / "disturbance_estimate.png").stat().st_size > 10_000
+
+
 def test_initial_errors_and_period_reach_the_run(tmp_path):
     out = tmp_path / "run"
     main(["case2", "--duration", "1", "--period", "0.02", "--initial-error", "0.1", "0.2",
@@ -57,6 +73,15 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
     (["case1", "--initial-error", "-inf", "0", "0"], "--initial-error must be 3 finite"),
     (["case1", "--k-z", "-1e6", "1", "1"], "--k-z must be positive definite"),
     (["case1", "--dur", "3"], "unrecognized arguments: --dur"),
+    (["case1", "--observer", "kalman"], "invalid choice: 'kalman'"),
+    (["case1", "--observer", "dob", "--observer-time", "0.001"],
+     "--observer-time must be >= the sampling period 0.01 s"),
+    (["case1", "--observer", "dob", "--observer-gate", "0"], "--observer-gate must be"),
+    (["case1", "--observer", "dob", "--observer-limit", "1", "-1", "1"],
+     "--observer-limit must be 3 numbers > 0"),
+    (["case1", "--observer", "dob", "--period", "0"], "needs a sampled controller"),
+    (["case1", "--observer-time", "0.05"], "--observer-time needs --observer dob"),
+    (["case1", "--velocity-noise", "inf"], "--velocity-noise must be a finite number"),
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path):
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), *args,
@@ -76,7 +101,9 @@ def test_help_documents_every_option():
     assert completed.returncode == 0
     for option in ("--alpha", "--k-eta", "--k-z", "--initial-error", "--initial-z2",
                    "--duration", "--period", "--motor", "--json", "--out", "--plant",
-                   "--wheels", "--rollers"):
+                   "--wheels", "--rollers",
+                   "--observer", "--observer-time", "--observer-gate", "--observer-limit",
+                   "--velocity-noise", "--noise-seed"):
         assert option in completed.stdout
 
 

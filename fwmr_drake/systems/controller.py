@@ -8,6 +8,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.control_law import ControlGains, control
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
+from fwmr_drake.observer import compensate
 
 
 class FiniteTimeController(LeafSystem):
@@ -21,6 +22,7 @@ class FiniteTimeController(LeafSystem):
         - eta_d
         - eta_d_dot
         - eta_d_ddot
+        - d_hat (optional)
         output_ports:
         - tau_bar
         - wheel_torque_command
@@ -28,7 +30,10 @@ class FiniteTimeController(LeafSystem):
     ``state`` is the plant's ``(x, y, theta, u, v, omega)``; the reference inputs are
     eta_d and its first two derivatives (3 each). ``tau_bar`` is the commanded body
     acceleration (eq. ``actual controller``) and ``wheel_torque_command`` is
-    tau = J^T M_q tau_bar [N m] (4).
+    tau = J^T M_q tau_bar [N m] (4). When ``d_hat``, a disturbance estimate of the
+    :class:`~fwmr_drake.systems.observer.DisturbanceObserver` [m/s^2, m/s^2, rad/s^2],
+    is connected, the law cancels it: tau_bar = tau_bar_nominal - d_hat
+    (:func:`fwmr_drake.observer.compensate`); unconnected, the law is the paper's.
 
     The law is evaluated continuously: both outputs depend on every input and share one
     cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after
@@ -48,6 +53,7 @@ class FiniteTimeController(LeafSystem):
         self.state_input = self.DeclareVectorInputPort("state", 6)
         self.reference_inputs = [self.DeclareVectorInputPort(name, 3)
                                  for name in ("eta_d", "eta_d_dot", "eta_d_ddot")]
+        self.d_hat_input = self.DeclareVectorInputPort("d_hat", 3)
         self._law = self.DeclareCacheEntry(
             "law", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_law),
             {self.all_input_ports_ticket()})
@@ -64,7 +70,11 @@ class FiniteTimeController(LeafSystem):
         eta_d, eta_d_dot, eta_d_ddot = (port.Eval(context) for port in self.reference_inputs)
         law = control(state[:3], state[3:], eta_d, eta_d_dot, eta_d_ddot,
                       self.gains, self.dynamics)
-        command = np.concatenate([law.tau_bar, law.wheel_torque])
+        tau_bar, wheel_torque = law.tau_bar, law.wheel_torque
+        if self.d_hat_input.HasValue(context):
+            tau_bar, wheel_torque = compensate(tau_bar, self.d_hat_input.Eval(context),
+                                               self.dynamics)
+        command = np.concatenate([tau_bar, wheel_torque])
         if not np.all(np.isfinite(command)):
             raise RuntimeError(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "

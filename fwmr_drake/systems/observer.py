@@ -3,12 +3,13 @@ as a sampled LeafSystem."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.observer import DisturbanceFilter, ObserverOptions
-from fwmr_drake.validation import require_finite_signal
 
 
 class DisturbanceObserver(LeafSystem):
@@ -59,16 +60,15 @@ class DisturbanceObserver(LeafSystem):
                                    self.tau_bar_input.ticket()})
 
     def _calc_d_hat(self, context, output: BasicVector) -> None:
-        memory = context.get_discrete_state(self._memory).get_value()
-        nu = self.state_input.Eval(context)[3:]
-        tau_bar = self.tau_bar_input.Eval(context)
+        memory = context.get_discrete_state(self._memory).get_value().tolist()
+        nu = self.state_input.Eval(context)[3:].tolist()
         time = context.get_time()
-        require_finite_signal("DisturbanceObserver", "state", nu, time)
-        require_finite_signal("DisturbanceObserver", "tau_bar", tau_bar, time)
-        d_hat = self.filter.update(memory[3:6], memory[:3], nu, tau_bar, time - memory[6])
-        if not np.all(np.isfinite(d_hat)):
+        d_hat = self.filter.update_components(
+            memory[3:6], memory[:3], nu, self.tau_bar_input.Eval(context).tolist(),
+            time - memory[6])
+        if not math.isfinite(sum(d_hat)):   # from a non-finite input
             raise RuntimeError(f"DisturbanceObserver: non-finite estimate at t = {time} "
-                               f"from nu {nu.tolist()}")
+                               f"from nu {nu}")
         output.SetFromVector(d_hat)
 
     def _initialize(self, context, discrete_state) -> None:
@@ -77,7 +77,7 @@ class DisturbanceObserver(LeafSystem):
             np.concatenate([nu, np.zeros(3), [context.get_time()]]))
 
     def _sample(self, context, discrete_state) -> None:
-        nu = self.state_input.Eval(context)[3:]
-        d_hat = self.d_hat_output.Eval(context)
-        discrete_state.get_mutable_vector().SetFromVector(
-            np.concatenate([nu, d_hat, [context.get_time()]]))
+        memory = discrete_state.get_mutable_value()
+        memory[:3] = self.state_input.Eval(context)[3:]
+        memory[3:6] = self.d_hat_output.Eval(context)
+        memory[6] = context.get_time()

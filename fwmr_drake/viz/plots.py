@@ -10,6 +10,7 @@ from fwmr_drake.metrics import SETTLING_THRESHOLD, wheel_slip_speed
 POSE_LABELS = ("x [m]", "y [m]", "theta [rad]")
 VELOCITY_LABELS = ("u [m/s]", "v [m/s]", "omega [rad/s]")
 CONTROL_LABELS = ("tau_bar 1 [m/s^2]", "tau_bar 2 [m/s^2]", "tau_bar 3 [rad/s^2]")
+ESTIMATE_LABELS = ("d_hat 1 [m/s^2]", "d_hat 2 [m/s^2]", "d_hat 3 [rad/s^2]")
 
 
 def error_figure(t, error, labels, title: str) -> Figure:
@@ -49,6 +50,25 @@ def control_figure(t, tau_bar, wheel_torque, title: str) -> Figure:
     bottom.set_xlabel("t [s]")
     bottom.legend(loc="upper right")
     bottom.grid(True)
+    figure.suptitle(title)
+    return figure
+
+
+def estimate_figure(t, d_hat, title: str) -> Figure:
+    """The disturbance observer's estimate d_hat against time (top), and its magnitude
+    on a log scale (bottom)."""
+    figure = Figure(figsize=(8, 6), layout="constrained")
+    top, bottom = figure.subplots(2, 1, sharex=True)
+    for i, label in enumerate(ESTIMATE_LABELS):
+        top.plot(t, d_hat[:, i], label=label)
+        bottom.semilogy(t, np.maximum(np.abs(d_hat[:, i]), 1e-16), label=label)
+    top.set_ylabel("d_hat")
+    top.legend(loc="upper right")
+    top.grid(True)
+    bottom.set_ylabel("|d_hat|")
+    bottom.set_xlabel("t [s]")
+    bottom.set_ylim(1e-12, None)
+    bottom.grid(True, which="both", alpha=0.3)
     figure.suptitle(title)
     return figure
 
@@ -107,6 +127,9 @@ def result_figures(result) -> dict[str, Figure]:
         "control": control_figure(result.t, result.tau_bar, result.wheel_torque,
                                   f"Control forces and torque ({name})"),
         "xy_path": path_figure(result.eta, result.eta_d, f"XY path ({name})"),
+        **({"disturbance_estimate": estimate_figure(
+            result.t, result.extra["d_hat"], f"Disturbance estimate d_hat ({name})")}
+           if "d_hat" in result.extra else {}),
     }
     if result.slip is not None:
         figures["wheel_slip"] = slip_figure(result.t, result.extra["slip_velocity"],
