@@ -340,16 +340,22 @@ class DcMotorParameters:
         """Wheel speed at full voltage and zero torque [rad/s]."""
         return self.supply_voltage / self.back_emf_per_wheel_speed
 
+    def required_voltage(self, torque, wheel_speed):
+        """The drive voltage that produces ``torque`` at ``wheel_speed``:
+        V = R tau / (eta_g N k_t) + N k_t rho' [V] (unclipped)."""
+        back_emf = self.back_emf_per_wheel_speed * np.asarray(wheel_speed, dtype=float)
+        return self.armature_resistance * np.asarray(torque) / self.wheel_torque_per_amp \
+            + back_emf
+
     def delivered_torque(self, torque_command, wheel_speed):
         """Wheel torque under supply-voltage saturation and back-EMF.
 
         The drive asks for the voltage that produces the commanded torque at the present
-        speed, V = R tau_cmd / (eta_g N k_t) + N k_t rho', clips it to +-V_s, and the
-        motor delivers tau = eta_g N k_t (V - N k_t rho') / R. Below saturation the
-        command passes unchanged.
+        speed (:meth:`required_voltage`), clips it to +-V_s, and the motor delivers
+        tau = eta_g N k_t (V - N k_t rho') / R. Below saturation the command passes
+        unchanged.
         """
         back_emf = self.back_emf_per_wheel_speed * np.asarray(wheel_speed, dtype=float)
-        resistance = self.armature_resistance
-        voltage = resistance * np.asarray(torque_command) / self.wheel_torque_per_amp + back_emf
-        voltage = np.clip(voltage, -self.supply_voltage, self.supply_voltage)
-        return self.wheel_torque_per_amp * (voltage - back_emf) / resistance
+        voltage = np.clip(self.required_voltage(torque_command, wheel_speed),
+                          -self.supply_voltage, self.supply_voltage)
+        return self.wheel_torque_per_amp * (voltage - back_emf) / self.armature_resistance

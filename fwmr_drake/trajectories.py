@@ -32,6 +32,7 @@ from fwmr_drake.validation import (require_finite, require_positive, require_vec
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
+HEADINGS = ("tangent", "fixed", "file")   # the heading modes of PlanarPath
 MIN_TANGENT_SPEED = 1e-6   # [m/s]: below it the tangent heading atan2(y', x') is undefined
 
 
@@ -41,6 +42,12 @@ class Trajectory(ABC):
     @abstractmethod
     def evaluate(self, t) -> Reference:
         """Return ``(eta_d, eta_d_dot, eta_d_ddot)`` at time(s) ``t``."""
+
+    @property
+    def nominal_duration(self) -> float | None:
+        """The time the reference takes once through (a lap, or to its last waypoint)
+        [s], or ``None`` if it has no such end."""
+        return None
 
 
 @dataclass(frozen=True)
@@ -191,6 +198,11 @@ class CircleReference(PlanarPath):
         super().__post_init__()
         set_checked(self, require_positive, "radius", "speed")
 
+    @property
+    def nominal_duration(self) -> float:
+        """One lap, 2 pi R / v [s]."""
+        return 2.0 * math.pi * self.radius / self.speed
+
     def path(self, t):
         r, w = self.radius, self.speed / self.radius
         sine, cosine = sin(w * t), cos(w * t)
@@ -218,6 +230,11 @@ class FigureEightReference(PlanarPath):
     def __post_init__(self) -> None:
         super().__post_init__()
         set_checked(self, require_positive, "size", "period")
+
+    @property
+    def nominal_duration(self) -> float:
+        """One lap, the period [s]."""
+        return self.period
 
     def path(self, t):
         w, a = 2.0 * math.pi / self.period, 0.5 * self.size
@@ -267,6 +284,11 @@ class LissajousReference(PlanarPath):
         if ay != 0.0:
             return (0.5 * math.pi + math.pi * np.arange(2 * b)) / (b * w)
         return (0.5 * math.pi + math.pi * np.arange(2 * a) - self.phase) / (a * w)
+
+    @property
+    def nominal_duration(self) -> float:
+        """One lap, the period [s]."""
+        return self.period
 
     def path(self, t):
         (ax, ay), (a, b) = self.amplitude, self.frequencies
@@ -398,7 +420,7 @@ class WaypointReference(PlanarPath):
         theta: the waypoints' headings [rad], N or none; needed by heading ``file``.
     """
 
-    headings: ClassVar[tuple[str, ...]] = ("tangent", "fixed", "file")
+    headings: ClassVar[tuple[str, ...]] = HEADINGS
 
     times: tuple[float, ...]
     x: tuple[float, ...]
@@ -475,6 +497,11 @@ class WaypointReference(PlanarPath):
                        heading_angle=heading_angle)
         except ValueError as error:
             raise ValueError(f"{path}: {error}") from None
+
+    @property
+    def nominal_duration(self) -> float:
+        """The time of the last waypoint [s]."""
+        return self.times[-1]
 
     def path(self, t):
         value, slope, second, third = self._path(t)
