@@ -9,14 +9,14 @@ The package has three layers, with imports pointing down only (``tests/test_laye
 checks it):
 
 * core, pure numpy and no Drake: ``components``, ``validation``, ``model``,
-  ``control_law``, ``law_reference``, ``trajectories``, ``observer``, ``config``
-  (plant specs, the hump, ``SimulationConfig``), ``cases``, ``metrics``,
+  ``control_law``, ``law_reference``, ``trajectories``, ``observer``, ``feasibility``,
+  ``config`` (plant specs, the hump, ``SimulationConfig``), ``cases``, ``metrics``,
   ``hump_metrics`` and ``results``;
 * drivers: the Drake diagram (``systems/``, ``multibody/`` and the wiring,
   ``diagrams``) and the numpy batch simulator (``batch``), which both return a
   ``results.Result``;
 * application: ``execution``, ``cache``, ``files``, ``studies``, ``outputs``,
-  ``report``, ``viz/``, ``animation`` and ``cli``.
+  ``report``, ``scenario``, ``progress``, ``viz/``, ``animation`` and ``cli``.
 
 The names below resolve lazily, so ``import fwmr_drake`` loads no Drake until a Drake
 name is used.
@@ -38,6 +38,7 @@ _EXPORTS = {
     "DcMotorParameters": "fwmr_drake.model",
     "MecanumDynamics": "fwmr_drake.model",
     "RobotParameters": "fwmr_drake.model",
+    "reference_demand": "fwmr_drake.feasibility",
     "Result": "fwmr_drake.results",
     "CircleReference": "fwmr_drake.trajectories",
     "FigureEightReference": "fwmr_drake.trajectories",
@@ -53,6 +54,8 @@ _EXPORTS = {
     "DcMotorStage": "fwmr_drake.systems.motor",
     "MecanumPlant": "fwmr_drake.systems.plant",
     "ReferenceSource": "fwmr_drake.systems.reference",
+    "dump_scenario": "fwmr_drake.scenario",
+    "load_scenario": "fwmr_drake.scenario",
 }
 
 __all__ = sorted(_EXPORTS)

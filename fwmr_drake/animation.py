@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import logging
 from pathlib import Path
+from typing import Callable
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
@@ -21,7 +22,8 @@ from fwmr_drake.viz.meshcat import (FRAME_RATE, PlanarRobotView, add_multibody_v
 
 
 def simulate_with_meshcat(config: SimulationConfig, meshcat: Meshcat,
-                          realtime_rate: float = 0.0, live: bool = True) -> Result:
+                          realtime_rate: float = 0.0, live: bool = True,
+                          progress: Callable[[float], None] | None = None) -> Result:
     """Simulate ``config`` and draw it on ``meshcat``, recording every frame, then
     publish the recording, so that a browser can replay it.
 
@@ -33,6 +35,8 @@ def simulate_with_meshcat(config: SimulationConfig, meshcat: Meshcat,
             as fast as it can.
         live: send every frame to connected browsers too; ``False`` only records,
             which is cheaper when nobody watches.
+        progress: ``progress(t)`` after every simulation step (a progress bar), or
+            ``None``.
     """
     meshcat.Delete()
     meshcat.DeleteRecording()
@@ -45,10 +49,10 @@ def simulate_with_meshcat(config: SimulationConfig, meshcat: Meshcat,
 
     loop = build_closed_loop(config, visualize=visualize)
     if loop.plant.scene_graph is not None:
-        result = run_closed_loop(loop, realtime_rate)
+        result = run_closed_loop(loop, realtime_rate, progress)
         play_run(meshcat, result)
     else:
-        result = run_closed_loop(loop)
+        result = run_closed_loop(loop, progress=progress)
         play_run(meshcat, result, PlanarRobotView(meshcat, config.robot.wheel_radius),
                  realtime_rate)
     meshcat.StopRecording()

@@ -1,8 +1,9 @@
-"""Command-line front end: ``python run.py [case1|case2|case3|paper|study] [options]``.
+"""Command-line front end: ``python run.py [case1|case2|case3|track|run|paper|study] ...``.
 
 With no command it runs the main job: every case with the finite-time (alpha = 0.75)
-and the asymptotic (alpha = 1) controller, written to ``results/``. ``paper`` runs
-everything and writes ``results/report.md``; ``study NAME`` runs one study.
+and the asymptotic (alpha = 1) controller, written to ``results/``. ``track --path``
+tracks a built-in path or a CSV of waypoints; ``run SCENARIO.yaml`` runs a scenario file;
+``paper`` runs everything and writes ``results/report.md``; ``study NAME`` runs one study.
 """
 
 from __future__ import annotations
@@ -19,15 +20,20 @@ from pydrake.geometry import Meshcat
 from fwmr_drake import studies
 from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                   simulate_with_meshcat, write_html)
-from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
+from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2, case_config
 from fwmr_drake.config import (DEFAULT_PERIOD, DEFAULT_ROLLERS, MAX_ROLLERS, MIN_ROLLERS,
                                MOTOR_MODES, PLANTS, WHEEL_MODELS, MultibodyRobotPlant,
-                               plant_spec)
+                               PlanarPlant, PlantSpec, SimulationConfig, plant_spec)
 from fwmr_drake.control_law import ControlGains
 from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
                                  DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
+from fwmr_drake.feasibility import reference_demand
 from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
+from fwmr_drake.progress import run_progress
+from fwmr_drake.scenario import ScenarioError, load_scenario
+from fwmr_drake.trajectories import (HEADINGS, CircleReference, FigureEightReference,
+                                     LissajousReference, WaypointReference)
 
 RESULTS = Path("results")
 
@@ -50,7 +56,12 @@ class _Parser(argparse.ArgumentParser):
         self.exit(2, f"{self.prog}: error: {message}\n")
 
 
-def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
+def _add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: str,
+                     defaults: str = "the case's") -> None:
+    """The options of one run: the law, the initial errors, the duration, the motors
+    (``motor`` by default), the observer, the plant (``plant`` by default, with its hump),
+    and the outputs; ``defaults`` says where the initial errors and the duration default
+    from."""
     parser.add_argument("--alpha", type=float, default=FINITE_TIME_ALPHA,
                         help="finite-time exponent in (0.5, 1]; 1 is the asymptotic "
                              "controller (default %(default)s)")
@@ -60,17 +71,17 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
                         help="diagonal of K_z (default 2 2 1)")
     parser.add_argument("--initial-error", type=float, nargs=3,
                         metavar=("EX", "EY", "ETH"), help="e(0) = eta(0) - eta_d(0) "
-                        "(default: the case's)")
+                        f"(default: {defaults})")
     parser.add_argument("--initial-z2", type=float, nargs=3, metavar=("ZX", "ZY", "ZTH"),
-                        help="z2(0) = nu(0) - Psi(0) (default: the case's)")
+                        help=f"z2(0) = nu(0) - Psi(0) (default: {defaults})")
     parser.add_argument("--duration", type=float, help="simulated time [s], > 0 "
-                        "(default: the case's, 25 s)")
+                        f"(default: {defaults})")
     parser.add_argument("--period", type=float, default=DEFAULT_PERIOD,
                         help="controller sampling period [s], >= 0; 0 is continuous "
                              "control (default %(default)s)")
     parser.add_argument("--motor", choices=MOTOR_MODES,
                         help="DC-motor stage: ideal (torque = command) or limited "
-                             f"(12 V saturation and back-EMF) (default {definition.motor})")
+                             f"(12 V saturation and back-EMF) (default {motor})")
     parser.add_argument("--observer", choices=OBSERVERS, default="none",
                         help="none (the paper's law) or dob, the speed-gated disturbance "
                              "observer whose estimate the law cancels (default "
@@ -90,7 +101,7 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
                              "velocity [m/s, rad/s], >= 0 (default %(default)s)")
     parser.add_argument("--noise-seed", type=int, default=0,
                         help="seed of the velocity noise, >= 0 (default %(default)s)")
-    parser.add_argument("--plant", default=definition.plant.name,
+    parser.add_argument("--plant", default=plant.name,
                         help=f"plant model, one of {', '.join(PLANTS)} (default %(default)s)")
     parser.add_argument("--wheels", choices=WHEEL_MODELS,
                         help="multibody plant's wheels: carrier (roller-carrier joints) or "
@@ -98,7 +109,8 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
     parser.add_argument("--rollers", type=int, metavar="N",
                         help=f"with --wheels rollers, rollers per wheel, in [{MIN_ROLLERS}, "
                              f"{MAX_ROLLERS}] (default {DEFAULT_ROLLERS})")
-    hump = getattr(definition.plant, "hump", None)
+    parser.set_defaults(default_plant=plant)
+    hump = getattr(plant, "hump", None)
     if hump is not None:
         parser.add_argument("--hump-height", type=float, default=hump.height,
                             help="height of the hump [m], in (0, wheel radius); "
@@ -106,6 +118,10 @@ def _add_run_options(parser: argparse.ArgumentParser, definition) -> None:
         parser.add_argument("--hump-x", type=float, default=hump.x,
                             help="position of the hump's top along x [m]; multibody "
                                  "plant (default %(default)s)")
+    _add_output_options(parser)
+
+
+def _add_output_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--json", type=Path, metavar="PATH",
                         help="also write metrics.json to PATH")
     parser.add_argument("--out", type=Path, metavar="DIR",
@@ -137,17 +153,82 @@ def build_parser() -> argparse.ArgumentParser:
         description="Finite-time trajectory tracking of a four-wheeled mecanum robot. "
                     "Without a command, runs every case with the finite-time and the "
                     "asymptotic controller and writes results/ and results/summary.md.")
-    commands = parser.add_subparsers(dest="command", parser_class=_Parser,
-                                     metavar="{" + ",".join([*CASES, "paper", "study"]) + "}")
+    commands = parser.add_subparsers(
+        dest="command", parser_class=_Parser,
+        metavar="{" + ",".join([*CASES, "track", "run", "paper", "study"]) + "}")
     for name, definition in CASES.items():
         case_parser = commands.add_parser(name, help=definition.title,
                                           description=definition.title)
-        _add_run_options(case_parser, definition)
+        _add_run_options(case_parser, definition.plant, definition.motor)
         case_parser.set_defaults(handler=_run_case)
+    _add_track_command(commands)
+    _add_scenario_command(commands)
     _add_study_commands(commands)
     _add_no_animation(parser)
     parser.set_defaults(handler=_run_all)
     return parser
+
+
+# The built-in paths of ``track --path`` and the options that set their fields:
+# option dest -> (the paths it applies to, the field it sets).
+PATHS = {"circle": CircleReference, "figure8": FigureEightReference,
+         "lissajous": LissajousReference}
+PATH_OPTIONS = {
+    "radius": (("circle",), "radius"),
+    "speed": (("circle",), "speed"),
+    "size": (("figure8",), "size"),
+    "lap_time": (("figure8", "lissajous"), "period"),
+    "amplitude": (("lissajous",), "amplitude"),
+    "frequencies": (("lissajous",), "frequencies"),
+    "phase": (("lissajous",), "phase"),
+}
+
+
+def _add_track_command(commands) -> None:
+    track = commands.add_parser(
+        "track", help="track your own path: a circle, a figure-eight, a Lissajous curve "
+        "or the waypoints of a CSV file", description="Track a built-in path or the "
+        "waypoints of a CSV file of t, x, y[, theta] (a C^4 quintic spline through them). "
+        "By default the robot starts on the path, at rest, and the run lasts one lap "
+        "(or until the last waypoint).")
+    track.add_argument("--path", required=True, metavar="{circle,figure8,lissajous,FILE.csv}",
+                       help="the path: a built-in one or a CSV file of waypoints")
+    circle, eight, lissajous = (PATHS[name]() for name in ("circle", "figure8", "lissajous"))
+    track.add_argument("--radius", type=float,
+                       help=f"circle: radius [m] (default {circle.radius:g})")
+    track.add_argument("--speed", type=float,
+                       help=f"circle: speed along it [m/s] (default {circle.speed:g})")
+    track.add_argument("--size", type=float,
+                       help=f"figure8: length along x [m] (default {eight.size:g})")
+    track.add_argument("--lap-time", type=float,
+                       help=f"figure8, lissajous: time of one lap [s] (default "
+                            f"{eight.period:g}, {lissajous.period:g})")
+    track.add_argument("--amplitude", type=float, nargs=2, metavar=("AX", "AY"),
+                       help=f"lissajous: amplitudes [m] (default {_listed(lissajous.amplitude)})")
+    track.add_argument("--frequencies", type=int, nargs=2, metavar=("A", "B"),
+                       help="lissajous: whole frequencies of x and y "
+                            f"(default {_listed(lissajous.frequencies)})")
+    track.add_argument("--phase", type=float,
+                       help=f"lissajous: phase of x [rad] (default {lissajous.phase:g})")
+    track.add_argument("--heading", choices=HEADINGS,
+                       help="tangent: along the path; fixed: constant; file: the CSV's "
+                            "theta column (default: file if the CSV has one, else tangent)")
+    track.add_argument("--heading-angle", type=float, default=0.0,
+                       help="the fixed heading, or an offset to the tangent's or the file's "
+                            "[rad] (default %(default)s)")
+    _add_run_options(track, PlanarPlant(), "ideal",
+                     defaults="on the path, at rest, for one lap")
+    track.set_defaults(handler=_run_track)
+
+
+def _add_scenario_command(commands) -> None:
+    run = commands.add_parser(
+        "run", help="run a scenario file (see examples/)",
+        description="Run the scenario file SCENARIO.yaml: a SimulationConfig in Drake's "
+                    "typed YAML. Every run folder holds the scenario.yaml that reproduces it.")
+    run.add_argument("scenario", type=Path, metavar="SCENARIO.yaml", help="the scenario file")
+    _add_output_options(run)
+    run.set_defaults(handler=_run_scenario)
 
 
 def _add_execution_options(parser: argparse.ArgumentParser) -> None:
@@ -268,7 +349,7 @@ def _plant_from_args(args):
             raise ValueError(f"--wheels needs plant 'multibody', got plant {args.plant!r}")
         spec = replace(spec, wheels=args.wheels,
                        rollers=DEFAULT_ROLLERS if args.rollers is None else args.rollers)
-    hump = getattr(CASES[args.command].plant, "hump", None)
+    hump = getattr(args.default_plant, "hump", None)
     if hump is None:
         return spec
     if not isinstance(spec, MultibodyRobotPlant):
@@ -277,35 +358,89 @@ def _plant_from_args(args):
     return replace(spec, hump=replace(hump, height=args.hump_height, x=args.hump_x))
 
 
+def _gains_from_args(args) -> ControlGains:
+    return ControlGains(alpha=args.alpha, k_eta=args.k_eta or ControlGains().k_eta,
+                        k_z=args.k_z or ControlGains().k_z)
+
+
+def _loop_overrides(args) -> dict:
+    """The fields of the closed loop that the run options set, for a case or a path."""
+    return {"gains": _gains_from_args(args), "period": args.period,
+            "plant": _plant_from_args(args), "observer": args.observer,
+            "observer_options": ObserverOptions(
+                args.observer_time,
+                DEFAULT_GATE_SPEED if args.observer_gate is None else args.observer_gate,
+                tuple(args.observer_limit or DEFAULT_LIMIT)),
+            "velocity_noise": args.velocity_noise, "noise_seed": args.noise_seed}
+
+
 def _config_from_args(args):
-    overrides = {"period": args.period, "plant": _plant_from_args(args),
-                 "observer": args.observer,
-                 "observer_options": ObserverOptions(
-                     args.observer_time,
-                     DEFAULT_GATE_SPEED if args.observer_gate is None else args.observer_gate,
-                     tuple(args.observer_limit or DEFAULT_LIMIT)),
-                 "velocity_noise": args.velocity_noise, "noise_seed": args.noise_seed}
+    overrides = _loop_overrides(args)
     for field in ("initial_error", "initial_z2", "duration", "motor"):
         if getattr(args, field) is not None:
             overrides[field] = getattr(args, field)
-    gains = ControlGains(alpha=args.alpha, k_eta=args.k_eta or ControlGains().k_eta,
-                         k_z=args.k_z or ControlGains().k_z)
-    return case_config(args.command, gains=gains, **overrides)
+    return case_config(args.command, **overrides)
+
+
+def _trajectory_from_args(args):
+    """The reference of ``track --path`` with its options; an option of another path
+    than the one chosen is an error."""
+    given = [dest for dest in PATH_OPTIONS if getattr(args, dest) is not None]
+    heading = {"heading_angle": args.heading_angle}
+    if args.path in PATHS:
+        for dest in given:
+            paths = PATH_OPTIONS[dest][0]
+            if args.path not in paths:
+                raise ValueError(f"--{dest.replace('_', '-')} applies to --path "
+                                 f"{' or '.join(paths)}, not {args.path}")
+        fields = {PATH_OPTIONS[dest][1]: getattr(args, dest) for dest in given}
+        return PATHS[args.path](**fields, heading=args.heading or "tangent", **heading)
+    if given:
+        raise ValueError(f"--{given[0].replace('_', '-')} applies to a built-in path, not "
+                         f"to the waypoints of {args.path}")
+    return WaypointReference.from_csv(args.path, heading=args.heading, **heading)
+
+
+def _track_config_from_args(args) -> SimulationConfig:
+    """The run of ``track``: by default on the path, at rest, for one lap."""
+    trajectory = _trajectory_from_args(args)
+    overrides = _loop_overrides(args)
+    initial_error = tuple(args.initial_error or (0.0, 0.0, 0.0))
+    name = args.path if args.path in PATHS else Path(args.path).stem
+    return SimulationConfig(
+        case=f"track_{name}", trajectory=trajectory, initial_error=initial_error,
+        initial_z2=tuple(args.initial_z2 or at_rest_z2(trajectory, initial_error,
+                                                       overrides["gains"])),
+        duration=args.duration or trajectory.nominal_duration, motor=args.motor or "ideal",
+        **overrides)
 
 
 def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
               realtime_rate: float = 0.0):
     """Simulate ``config``, drawing it on ``meshcat`` (live) if given, and recording it
-    to the standalone HTML file ``html`` if given."""
-    if meshcat is None and html is None:
-        return simulate(config)
-    live = meshcat is not None
-    meshcat = meshcat or offline_meshcat()
-    result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live)
+    to the standalone HTML file ``html`` if given; with a progress bar on a terminal."""
+    progress = run_progress(config.duration)
+    try:
+        if meshcat is None and html is None:
+            return simulate(config, progress)
+        live = meshcat is not None
+        meshcat = meshcat or offline_meshcat()
+        result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live,
+                                       progress=progress)
+    finally:
+        if progress is not None:
+            progress.close()
     if html is not None:
         size = write_html(meshcat, html)
         print(f"animation: {html} ({size / 1e6:.1f} MB)")
     return result
+
+
+def _warn_if_unfollowable(config: SimulationConfig) -> None:
+    """Warn on stderr if following the reference asks more than the motors give."""
+    warning = reference_demand(config.trajectory, config.duration, config.robot).warning()
+    if warning is not None:
+        print(f"warning: {warning}", file=sys.stderr, flush=True)
 
 
 def _live_meshcat(host: str) -> Meshcat:
@@ -337,7 +472,22 @@ def _check_case_flags(args) -> None:
 
 def _run_case(args) -> None:
     _check_case_flags(args)
-    config = _config_from_args(args)
+    _run_config(_config_from_args(args), args)
+
+
+def _run_track(args) -> None:
+    _check_case_flags(args)
+    _run_config(_track_config_from_args(args), args)
+
+
+def _run_scenario(args) -> None:
+    _check_case_flags(args)
+    _run_config(load_scenario(args.scenario), args)
+
+
+def _run_config(config: SimulationConfig, args) -> None:
+    """Run ``config`` with the output options of ``args`` and write its folder."""
+    _warn_if_unfollowable(config)
     out = args.out or RESULTS / config.case
     html = None if args.no_animation else args.html or out / "animation.html"
     meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
@@ -379,6 +529,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         args.handler(args)
+    except ScenarioError as error:   # names its file and key already
+        parser.exit(2, f"{parser.prog}: error: {error}\n")
     except ValueError as error:
         parser.exit(2, f"{parser.prog}: error: {_name_option(str(error), parser)}\n")
     return 0

@@ -30,7 +30,7 @@ from typing import Callable
 
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
-from pydrake.systems.framework import Diagram, DiagramBuilder
+from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput,
                                         TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
@@ -190,15 +190,36 @@ def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
     return observer
 
 
-def simulate(config: SimulationConfig) -> Result:
+def simulate(config: SimulationConfig,
+             progress: Callable[[float], None] | None = None) -> Result:
     """Build the closed loop for ``config``, run it for ``config.duration`` and return the
-    :class:`Result`."""
-    return run_closed_loop(build_closed_loop(config))
+    :class:`Result`; ``progress`` as in :func:`run_closed_loop`."""
+    return run_closed_loop(build_closed_loop(config), progress=progress)
 
 
-def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0) -> Result:
+class ProgressMonitor:
+    """A Simulator monitor that reports the simulated time after every step. It only
+    watches: the steps, and so the run, are those without it."""
+
+    def __init__(self, report: Callable[[float], None]):
+        self.report = report
+
+    def __call__(self, root_context) -> EventStatus:
+        self.report(root_context.get_time())
+        return EventStatus.Succeeded()
+
+
+def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
+                    progress: Callable[[float], None] | None = None) -> Result:
     """Simulate a built closed loop from its config's initial state to its duration, at
-    a target real-time rate (0: as fast as it can), and return the :class:`Result`."""
+    a target real-time rate (0: as fast as it can), and return the :class:`Result`.
+
+    Args:
+        loop: the built closed loop.
+        realtime_rate: the target multiple of real time; 0 runs as fast as it can.
+        progress: ``progress(t)``, called with the simulated time after every step
+            (a progress bar), or ``None``.
+    """
     config = loop.config
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(SimulatorConfig(
@@ -212,6 +233,8 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0) -> Result:
         integrator.set_throw_on_minimum_step_size_violation(False)
     context = simulator.get_mutable_context()
     loop.set_initial_state(context)
+    if progress is not None:
+        simulator.set_monitor(ProgressMonitor(progress))
     start = time.perf_counter()
     simulator.Initialize()
     if loop.plant.advance is None:

@@ -11,6 +11,7 @@ import numpy as np
 
 from fwmr_drake.hump_metrics import analyse_hump_run
 from fwmr_drake.cases import CASES
+from fwmr_drake.scenario import SCENARIO_FILE, write_scenario
 from fwmr_drake.viz.hump_plots import hump_figures
 from fwmr_drake.viz.plots import result_figures
 
@@ -80,8 +81,10 @@ def write_json(record: dict, path: Path) -> None:
 
 
 def write_run(result, directory: Path) -> dict:
-    """Write metrics.json, timeseries.csv and the PNG plots of a run; return the record."""
+    """Write the scenario.yaml that reproduces a run, its metrics.json, timeseries.csv
+    and PNG plots; return the record."""
     directory.mkdir(parents=True, exist_ok=True)
+    write_scenario(result.config, directory / SCENARIO_FILE)
     hump_analysis = analyse_hump_run(result) if _over_a_hump(result) else None
     record = metrics_record(result, hump_analysis)
     write_json(record, directory / "metrics.json")

@@ -21,13 +21,13 @@ from fwmr_drake.cases import case_config
 PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
 LAYERS = {
     "core": {"components", "validation", "model", "control_law", "law_reference",
-             "trajectories", "observer", "measurement",
+             "trajectories", "observer", "measurement", "feasibility",
              "config", "cases", "metrics", "hump_metrics", "results"},
     "systems": {"systems", "multibody"},
     "wiring": {"diagrams"},
     "batch": {"batch"},
     "application": {"execution", "cache", "files", "studies", "outputs", "report", "viz",
-                    "animation", "cli"},
+                    "animation", "scenario", "progress", "cli"},
 }
 # What each layer may import from the package: its own layer and those below it. The
 # two drivers (the Drake diagram and the batch) do not import each other.

@@ -12,7 +12,7 @@ SHORT_DURATION = "8"   # [s] of simulated time per run (the cases run 15 to 25 s
 
 def test_the_notebooks_are_all_here():
     assert {path.stem for path in NOTEBOOKS} >= {
-        "case1_stabilization", "case2_s_tracking", "case3_hump", "tuning"}
+        "case1_stabilization", "case2_s_tracking", "case3_hump", "tuning", "your_path"}
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[path.stem for path in NOTEBOOKS])
