@@ -456,15 +456,20 @@ def _live_meshcat(host: str) -> Meshcat:
 
 def _check_case_flags(args) -> None:
     """Flags that would be silently ignored are errors."""
+    if args.observer == "none":
+        for flag in ("observer_time", "observer_gate", "observer_limit"):
+            if getattr(args, flag) is not None:
+                raise ValueError(f"--{flag.replace('_', '-')} needs --observer dob")
+    _check_output_flags(args)
+
+
+def _check_output_flags(args) -> None:
+    """The output flags that would be silently ignored are errors."""
     if not args.meshcat:
         for flag, given in (("--realtime", args.realtime),
                             ("--meshcat-host", args.meshcat_host is not None)):
             if given:
                 raise ValueError(f"{flag} needs --meshcat")
-    if args.observer == "none":
-        for flag in ("observer_time", "observer_gate", "observer_limit"):
-            if getattr(args, flag) is not None:
-                raise ValueError(f"--{flag.replace('_', '-')} needs --observer dob")
     if args.no_animation and args.html is not None:
         raise ValueError("--html and --no-animation conflict: --html writes the "
                          "animation that --no-animation turns off")
@@ -481,7 +486,7 @@ def _run_track(args) -> None:
 
 
 def _run_scenario(args) -> None:
-    _check_case_flags(args)
+    _check_output_flags(args)
     _run_config(load_scenario(args.scenario), args)
 
 

@@ -12,9 +12,10 @@ a tag such as ``!CircleReference``), loads into the twins and builds the frozen 
 from them, so every check of the configs runs on every file.
 
 A file names its run with ``case``. If that is one of the paper's cases
-(:data:`fwmr_drake.cases.CASES`), every key it leaves out takes that case's value (and a
-case that starts at rest does so for the file's gains and errors, as with
-:func:`fwmr_drake.cases.case_config`); otherwise the keys without a default (``trajectory``, ``initial_error``,
+(:data:`fwmr_drake.cases.CASES`), every top-level key it leaves out takes that case's
+value (a key it gives is read whole: what it leaves out inside takes the class's
+default), and a case that starts at rest does so for the file's gains and errors, as
+with :func:`fwmr_drake.cases.case_config`; otherwise the keys without a default (``trajectory``, ``initial_error``,
 ``initial_z2``, ``duration``) must be given. A ``WaypointReference`` may name a CSV file
 (``csv: path.csv``, relative to the scenario file) instead of listing its waypoints.
 
@@ -310,19 +311,17 @@ def parse_scenario(text: str, path: Path = Path("<scenario>")) -> SimulationConf
                                              f"{document!r}")
         _read_waypoint_file(document, path.parent)
         _check(document, schema, "")
-        case = document.get("case")
-        if case in CASES:
-            defaults = to_schema(case_config(case), SimulationConfig)
-        else:
-            defaults = None
-            for item in dataclasses.fields(SimulationConfig):
-                if item.name not in document and item.default is dataclasses.MISSING \
-                        and item.default_factory is dataclasses.MISSING:
-                    raise _KeyProblem(item.name, f"required, since case {case!r} is not "
-                                                 f"one of {', '.join(CASES)}")
-        loaded = yaml_load_typed(schema=schema, data=yaml_dump(document), defaults=defaults)
+        given, case = set(document), document.get("case")
+        if case in CASES:   # the keys left out take the case's values
+            document = {**yaml_load(data=dump_scenario(case_config(case))), **document}
+        for item in dataclasses.fields(SimulationConfig):
+            if item.name not in document and item.default is dataclasses.MISSING \
+                    and item.default_factory is dataclasses.MISSING:
+                raise _KeyProblem(item.name, f"required, since case {case!r} is not "
+                                             f"one of {', '.join(CASES)}")
+        loaded = yaml_load_typed(schema=schema, data=yaml_dump(document))
         config = from_schema(loaded, SimulationConfig, "")
-        if case in CASES and CASES[case].initial_z2 is None and "initial_z2" not in document:
+        if case in CASES and CASES[case].initial_z2 is None and "initial_z2" not in given:
             # A case that starts at rest does so for this file's gains, reference and e(0).
             config = config.with_changes(initial_z2=at_rest_z2(
                 config.trajectory, config.initial_error, config.gains))
@@ -367,7 +366,11 @@ def dump_scenario(config: SimulationConfig) -> str:
     the run with no other file."""
     header = ("# A fwmr-drake scenario: python run.py run THIS_FILE reproduces the run.\n"
               "# Schema: fwmr_drake.config.SimulationConfig (see examples/ for comments).\n")
-    return header + yaml_dump_typed(to_schema(config, SimulationConfig))
+    # Drake's dump leaves a field that is None out; at the top level, where a paper
+    # case's value would fill it in again, it is written as null.
+    nulls = "".join(f"{item.name}: null\n" for item in dataclasses.fields(config)
+                    if getattr(config, item.name) is None)
+    return header + yaml_dump_typed(to_schema(config, SimulationConfig)) + nulls
 
 
 def write_scenario(config: SimulationConfig, path: Path) -> Path:

@@ -6,6 +6,7 @@ import json
 import math
 import subprocess
 import sys
+import typing
 from pathlib import Path
 
 import numpy as np
@@ -41,6 +42,9 @@ CONFIGS = {
     "multibody": case_config("case1", trajectory=FigureEightReference(heading="fixed"),
                              plant=MultibodyRobotPlant(contact_approximation="sap",
                                                        time_step=2e-3)),
+    "flat_case3": case_config("case3", plant=MultibodyRobotPlant(wheels="rollers", rollers=8),
+                              observer="dob", velocity_noise=0.01, noise_seed=3),
+    "case3_matched_none": case_config("case3", controller_robot=RobotParameters(mass=4.0)),
 }
 
 
@@ -70,6 +74,29 @@ def test_the_schema_is_the_config_dataclasses_themselves():
                     (getattr(defaults, field.name) for field in dataclasses.fields(twin))
                     if dataclasses.is_dataclass(value)]
     assert {"SimulationConfig", "ControlGains", "RobotParameters", "PlanarPlant"} <= \
+        {cls.__name__ for cls in seen}
+
+
+def test_every_optional_field_of_the_configs_defaults_to_none():
+    """Drake's dump leaves out a field that is None; inside a key, the loader then gives
+    it the class's default, which must be None too for the file to reproduce the run."""
+    pending, seen = [SimulationConfig], set()
+    while pending:
+        cls = pending.pop()
+        if cls in seen:
+            continue
+        seen.add(cls)
+        pending += cls.__subclasses__()
+        if not dataclasses.is_dataclass(cls):
+            continue
+        hints = typing.get_type_hints(cls)
+        for field in dataclasses.fields(cls):
+            args = typing.get_args(hints[field.name])
+            if type(None) in args:
+                assert field.default is None, f"{cls.__name__}.{field.name}"
+            pending += [arg for arg in (hints[field.name], *args)
+                        if isinstance(arg, type) and arg.__module__.startswith("fwmr_drake")]
+    assert {"Hump", "ObserverOptions", "MultibodyRobotPlant", "WaypointReference"} <= \
         {cls.__name__ for cls in seen}
 
 
