@@ -17,6 +17,7 @@ The references:
 
 from __future__ import annotations
 
+import bisect
 import csv
 import math
 from abc import ABC, abstractmethod
@@ -350,6 +351,7 @@ class QuinticSpline:
         nodes = nodes.reshape(count, 3, -1)
         ends = np.concatenate([nodes[:-1], nodes[1:]], axis=1)     # (N-1, 6, d)
         self.coefficients = hermite @ ends                          # (N-1, 6, d)
+        self._knot_list, self._step_list = self.knots.tolist(), self.steps.tolist()
 
     def slowest_times(self) -> np.ndarray:
         """The knots and, on each piece, the times where |p'|^2 is stationary: the
@@ -368,6 +370,8 @@ class QuinticSpline:
         """The spline and its first three derivatives at ``t``, each of shape
         ``t.shape + (d,)``."""
         t = np.asarray(t, dtype=float)
+        if t.ndim == 0:
+            return self._at(float(t))
         piece = np.clip(np.searchsorted(self.knots, t, side="right") - 1,
                         0, len(self.steps) - 1)
         s = t - self.knots[piece]
@@ -378,6 +382,19 @@ class QuinticSpline:
         beyond = (s != inside)[..., None]
         value = value + slope * (s - inside)[..., None]
         return value, slope, np.where(beyond, 0.0, second), np.where(beyond, 0.0, third)
+
+
+    def _at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`__call__` at one time, with scalar arithmetic where it can (the Drake
+        source evaluates one time per step)."""
+        piece = min(max(bisect.bisect_right(self._knot_list, t) - 1, 0), len(self.steps) - 1)
+        s = t - self._knot_list[piece]
+        inside = min(max(s, 0.0), self._step_list[piece])
+        value, slope, second, third = (_FACTORS[:4] * inside ** _POWERS[:4]) \
+            @ self.coefficients[piece]
+        if s == inside:
+            return value, slope, second, third
+        return value + slope * (s - inside), slope, 0.0 * second, 0.0 * third
 
 
 def _hermite_coefficients(steps: np.ndarray) -> np.ndarray:
