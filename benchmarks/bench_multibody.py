@@ -23,7 +23,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
 from fwmr_drake.cases import CASES, case_config
-from fwmr_drake.config import CONTACT_APPROXIMATIONS, MultibodyRobotPlant
+from fwmr_drake.config import CONTACT_APPROXIMATIONS, DEFAULT_ROLLERS, MultibodyRobotPlant
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
 from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
@@ -91,7 +91,8 @@ def main() -> int:
     print(f"open loop, wheel-speed servo, {OPEN_LOOP_DURATION:g} s on flat ground:")
     models = [(f"carrier, {approximation}", add_multibody_robot, approximation)
               for approximation in CONTACT_APPROXIMATIONS]
-    models.append(("8 explicit rollers, tamsi", add_explicit_roller_robot, "tamsi"))
+    models.append((f"{DEFAULT_ROLLERS} explicit rollers, tamsi", add_explicit_roller_robot,
+                   "tamsi"))
     for label, add_robot, approximation in models:
         for motion, nu_target in (("body x", (0.3, 0, 0)), ("body y", (0, 0.3, 0)),
                                   ("rotation", (0, 0, 1.0))):

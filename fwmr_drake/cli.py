@@ -253,6 +253,9 @@ def _add_study_commands(commands) -> None:
         "results/report.md", description="Reproduce the paper: every case with both "
         "controllers on every plant, every study, and results/report.md with its PNGs.")
     _add_execution_options(paper)
+    paper.add_argument("--rollers", action="store_true",
+                       help="also run the explicit-roller study: Cases 1, 2 and the "
+                            "realisable Case 1 on wheels of 12 and 24 rollers (minutes)")
     paper.set_defaults(handler=_run_paper)
     study = commands.add_parser("study", help="run one study",
                                 description="Run one study and write its JSON and "
@@ -335,7 +338,7 @@ def _run_study(args) -> None:
 
 def _run_paper(args) -> None:
     from fwmr_drake.report import write_report
-    print(f"report: {write_report(args.out, _execution(args))}")
+    print(f"report: {write_report(args.out, _execution(args), rollers=args.rollers)}")
 
 
 def _plant_from_args(args):

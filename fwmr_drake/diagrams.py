@@ -237,12 +237,28 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         simulator.set_monitor(ProgressMonitor(progress))
     start = time.perf_counter()
     simulator.Initialize()
-    if loop.plant.advance is None:
-        simulator.AdvanceTo(config.duration)
-    else:
-        loop.plant.advance(simulator, config.duration)
+    try:
+        if loop.plant.advance is None:
+            simulator.AdvanceTo(config.duration)
+        else:
+            loop.plant.advance(simulator, config.duration)
+    except RuntimeError as error:
+        raise SimulationFailed(simulator.get_context().get_time(), str(error)) from error
     wall_time = time.perf_counter() - start
     return _result(loop, context, wall_time)
+
+
+class SimulationFailed(RuntimeError):
+    """A run that Drake could not continue (for example, a plant state that became
+    non-finite), with the simulated time it stopped at.
+
+    Attributes:
+        time: the simulated time [s] of the failure.
+    """
+
+    def __init__(self, time: float, message: str):
+        super().__init__(f"the simulation failed at t = {time:.3f} s: {message}")
+        self.time = float(time)
 
 
 def _result(loop: ClosedLoop, context, wall_time: float) -> Result:

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import numpy as np
 
-from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, case_config
+from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, REALISABLE_SCALE,
+                              case_config)
 from fwmr_drake.config import PLANTS, SimulationConfig
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import simulate
@@ -26,7 +27,7 @@ from fwmr_drake.results import Result
 from fwmr_drake.outputs import format_seconds as _s
 from fwmr_drake.outputs import metrics_record, run_figures, write_json
 from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy, GainStudy,
-                                MismatchStudy, SamplingStudy, run_study)
+                                MismatchStudy, RollerStudy, SamplingStudy, run_study)
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -78,8 +79,16 @@ def case_configs() -> list:
     return configs
 
 
-def write_report(out: Path = Path("results"), execution: Execution | None = None) -> Path:
-    """Run everything and write ``out/report.md`` and ``out/report/*.png``."""
+def write_report(out: Path = Path("results"), execution: Execution | None = None,
+                 rollers: bool = False) -> Path:
+    """Run everything and write ``out/report.md`` and ``out/report/*.png``.
+
+    Args:
+        out: the output folder.
+        execution: how to run the tasks (workers, cache).
+        rollers: also run the explicit-roller study (:class:`RollerStudy`, minutes of
+            MultibodyPlant runs), for the report's "Finite time on real rollers".
+    """
     execution = execution or Execution()
     start = time.perf_counter()
     configs = case_configs()
@@ -87,7 +96,10 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
                     execution.map([CaseRun(c) for c in configs], "cases")))
     case_seconds = time.perf_counter() - start
     studies, study_seconds = {}, {}
-    for name, study in report_studies().items():
+    chosen = report_studies()
+    if rollers:
+        chosen.setdefault("rollers", RollerStudy())
+    for name, study in chosen.items():
         began = time.perf_counter()
         studies[name] = run_study(study, execution)
         study_seconds[name] = time.perf_counter() - began
@@ -128,6 +140,8 @@ def _study_figures(name: str, result) -> dict:
         return {name: plots.disturbance_figure(result)}
     if name == "mismatch":
         return {"mismatch": plots.mismatch_figure(result)}
+    if name == "rollers":
+        return {"roller_bands": plots.roller_band_figure(result)}
     return {"sampling": plots.sampling_figure(result)}
 
 
@@ -345,6 +359,12 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
     lines += _alpha_lines(studies["alpha"], figures)
     lines += _robustness_lines(studies, figures)
     lines += _sampling_lines(studies["sampling"], figures)
+    lines += _slip_lines(runs)
+    lines += (_roller_lines(studies["rollers"], figures) if "rollers" in studies else
+              ["## Finite time on real rollers", "",
+               "Not run in this report: `python run.py paper --rollers` adds the "
+               "explicit-roller study (Cases 1, 2 and the realisable Case 1 on 12 and 24 "
+               "rollers per wheel, against the roller-carrier wheel).", ""])
     return lines
 
 
@@ -431,6 +451,162 @@ def _findings(runs, studies) -> list[str]:
         f"(finite time, matched {mismatch.tail_max_norm_e[0, i, j]:.1e}) and "
         f"{mismatch.tail_max_norm_e[-1].max():.1e} (asymptotic, matched "
         f"{mismatch.tail_max_norm_e[-1, i, j]:.1e}); the inertia matters more than the mass.")
+    findings += _slip_findings(runs)
+    if "rollers" in studies:
+        findings += _roller_findings(studies["rollers"])
+    return findings
+
+
+# --------------------------------------------------------------------------- slip, rollers
+
+
+def _slipping(result) -> bool:
+    return result.slip.slip_fraction > 0.0
+
+
+def _slip_runs(runs) -> list:
+    """The multibody runs (they log slip), as (case, plant, alpha, result)."""
+    return [(case, plant, alpha, result) for (case, plant, alpha), result in runs.items()
+            if result.slip is not None]
+
+
+def _slip_findings(runs) -> list[str]:
+    slip_runs = _slip_runs(runs)
+    if not slip_runs:
+        return []
+    threshold = slip_runs[0][3].slip.slip_speed_threshold
+    slipping = [f"{case} alpha = {alpha:g} (max {result.slip.max_slip_speed:.2g} m/s, "
+                f"{result.slip.slip_fraction:.1%} of the run, last at "
+                f"{result.slip.last_slip_time:.2f} s)"
+                for case, _, alpha, result in slip_runs if _slipping(result)]
+    gripping = [f"{case} alpha = {alpha:g}" for case, _, alpha, result in slip_runs
+                if not _slipping(result)]
+    findings = [f"Wheel slip on the MultibodyPlant (a wheel slides faster than "
+                f"{threshold:g} m/s): " + ("; ".join(slipping) if slipping else "none")
+                + ". Without slip: " + (", ".join(gripping) if gripping else "none") + "."]
+    asymptotic = runs.get(("case1", "multibody", ASYMPTOTIC_ALPHA))
+    planar = runs.get(("case1", "planar", ASYMPTOTIC_ALPHA))
+    if asymptotic is not None and planar is not None:
+        gap = np.max(np.linalg.norm(asymptotic.e[:, :2] - planar.e[:, :2], axis=1))
+        yaw = np.max(np.abs(asymptotic.e[:, 2] - planar.e[:, 2]))
+        findings.append(
+            f"Case 1 with alpha = 1 is not realisable on the robot: it starts at "
+            f"{np.linalg.norm(planar.nu[0, :2]):.1f} m/s and asks for "
+            f"{planar.metrics.max_abs_wheel_torque:.2f} N m per wheel, so on the "
+            f"MultibodyPlant (mu = 1.5) its wheels slip and the run leaves the planar "
+            f"path by up to {gap:.2f} m and {yaw:.2f} rad; the finite-time run "
+            f"({np.linalg.norm(runs[('case1', 'planar', FINITE_TIME_ALPHA)].nu[0, :2]):.1f}"
+            " m/s) slips only at its start.")
+    realisable = [runs.get(("case1-realisable", "multibody", alpha)) for alpha in ALPHAS]
+    if all(r is not None for r in realisable):
+        ft, asym = realisable
+        findings.append(
+            f"The realisable Case 1 (Case 1's e(0) scaled by {REALISABLE_SCALE:g}, from rest, "
+            f"limited motors, MultibodyPlant) "
+            + ("does not slip" if not (_slipping(ft) or _slipping(asym)) else "slips")
+            + f" (max {max(ft.slip.max_slip_speed, asym.slip.max_slip_speed):.1e} m/s); "
+            f"e settles (1e-6) at {_s(ft.metrics.settling_time_eta)} (finite time, bound "
+            f"{ft.metrics.bound_T:.2f} s) and {_s(asym.metrics.settling_time_eta)} "
+            f"(asymptotic), peak wheel torque {ft.metrics.max_abs_wheel_torque:.2f} and "
+            f"{asym.metrics.max_abs_wheel_torque:.2f} N m.")
+    return findings
+
+
+def _slip_lines(runs) -> list[str]:
+    slip_runs = _slip_runs(runs)
+    if not slip_runs:
+        return []
+    threshold = slip_runs[0][3].slip.slip_speed_threshold
+    rows = [[case, plant, f"{alpha:g}", result.config.motor, _g(result.slip.max_slip_speed),
+             _g(result.slip.max_slip_speed_across), _g(result.slip.max_slip_speed_free),
+             f"{result.slip.slip_fraction:.1%}", _g(result.slip.last_slip_time)]
+            for case, plant, alpha, result in slip_runs]
+    return (["## Wheel slip on the MultibodyPlant", "",
+             "Each wheel's contact sliding velocity, across its contact roller and along "
+             "the roller's free direction (fwmr_drake.multibody.slip); a wheel slips when "
+             f"it slides faster than {threshold:g} m/s.", ""]
+            + _table(["case", "plant", "alpha", "motors", "max slip [m/s]",
+                      "max across [m/s]", "max free [m/s]", "slip fraction",
+                      "last slip [s]"], rows) + [""])
+
+
+def _band(run) -> str:
+    if run["failed_at"] is not None:
+        return f"failed at {run['failed_at']:.2f} s"
+    return ", ".join(f"{v:.1e}" for v in run["band_e"])
+
+
+def _roller_lines(effects, figures) -> list[str]:
+    study = effects.study
+    lines = ["## Finite time on real rollers", "",
+             "The MultibodyPlant robot on its roller-carrier wheel (`multibody`: an ideal "
+             "mecanum wheel, whose rolling radius does not ripple) and on wheels of N "
+             "explicit rollers (`multibody-rollersN`: ellipsoids whose envelope is the "
+             "rolling cylinder to second order, so the rolling radius dips at each roller "
+             "handover). Final band: max |e_i| (x, y [m], theta [rad]) over the last 10% of "
+             "the run. Breakaway: the smallest commanded body acceleration that moves the "
+             "resting robot out of its detent, from the shape (quasi-static) and measured "
+             "(a slow ramp on the MultibodyPlant).", ""]
+    detent_rows = [[f"{n}", f"{100 * d['sideways_deficit']:.2f}%", f"{1e6 * d['ripple']:.1f}",
+                    f"{d['breakaway_predicted'][1]:.3f} / {d['breakaway_measured'][0]:.3f}",
+                    f"{d['breakaway_predicted'][2]:.3f} / {d['breakaway_measured'][1]:.3f}"]
+                   for n, d in zip(study.roller_counts, effects.detents)]
+    lines += _table(["rollers N", "sideways limit 1 - sinc(pi/N)", "rolling-radius ripple [um]",
+                     "breakaway sideways [m/s^2] predicted / measured",
+                     "breakaway yaw [rad/s^2] predicted / measured"], detent_rows) + [""]
+    rows = []
+    for case in study.cases:
+        for alpha in study.alphas:
+            for k, wheel in enumerate(study.wheels):
+                run = effects.run(case, alpha, k)
+                failed = run["failed_at"] is not None
+                rows.append([case, f"{alpha:g}", wheel.name, _band(run),
+                             "-" if failed else " / ".join(
+                                 _s(x) for x in run["settling_eta_bands"]),
+                             "-" if failed else _g(run["max_slip_speed"]),
+                             "-" if failed else f"{run['slip_fraction']:.1%}",
+                             "-" if failed else ", ".join(
+                                 f"{v:.2g}" for v in run["tail_max_abs_tau_bar"])])
+    lines += _table(["case", "alpha", "wheel", "final band e (x, y, theta)",
+                     "e settles to " + " / ".join(f"{t:g}" for t in THRESHOLDS),
+                     "max slip [m/s]", "slip fraction", "tail max |tau_bar| (x, y, theta)"],
+                    rows) + [""]
+    lines += [f"![roller bands]({figures['roller_bands']})", ""] if "roller_bands" in figures \
+        else []
+    return lines
+
+
+def _roller_findings(effects) -> list[str]:
+    study = effects.study
+    findings = []
+    for case in study.cases:
+        if case not in ("case1", "case1-realisable"):
+            continue
+        for alpha in study.alphas:
+            carrier = effects.run(case, alpha, 0)
+            parts = []
+            for k, n in enumerate(study.roller_counts, start=1):
+                run = effects.run(case, alpha, k)
+                if run["failed_at"] is not None:
+                    parts.append(f"on {n} rollers the simulation fails at "
+                                 f"{run['failed_at']:.2f} s")
+                    continue
+                detent = effects.detents[k - 1]
+                limit = [detent["breakaway_measured"][0]] * 2 + [detent["breakaway_measured"][1]]
+                stalled = all(run["tail_max_abs_tau_bar"][i] < limit[i] for i in range(3))
+                parts.append(f"on {n} rollers it ends in a yaw band of "
+                             f"{run['band_e'][2]:.1e} rad, position "
+                             f"{max(run['band_e'][:2]):.1e} m ("
+                             + ("reaches 1e-6" if run["settling_eta_bands"][0] is not None
+                                else "never 1e-6")
+                             + ("; the law's tail commands lie below the measured breakaway"
+                                if stalled else "") + ")")
+            reference = ("fails" if carrier["failed_at"] is not None else
+                         f"yaw band {carrier['band_e'][2]:.1e} rad, e "
+                         + ("reaches 1e-6" if carrier["settling_eta_bands"][0] is not None
+                            else "never reaches 1e-6"))
+            findings.append(f"{case}, alpha = {alpha:g}, roller-carrier wheel: {reference}; "
+                            + "; ".join(parts) + ".")
     return findings
 
 

@@ -13,6 +13,8 @@ dataclass of arrays with ``to_json()``.
   ||tau_bar_d|| <= Upsilon(D_eta, D_z), testing the corollary (eq. ``normbound``).
 * :class:`MismatchStudy`: the controller's mass and yaw inertia off by up to 20%.
 * :class:`SamplingStudy`: the control period against alpha.
+* :class:`RollerStudy`: the cases on explicit-roller wheels against the roller-carrier
+  wheel, and each wheel's detent (issue 12).
 """
 
 from __future__ import annotations
@@ -26,12 +28,17 @@ import numpy as np
 from fwmr_drake.batch import MIN_BATCH, batch_key, simulate_batch
 from fwmr_drake.cache import require_plain_numbers
 from fwmr_drake.cases import case_config
-from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
+from fwmr_drake.config import DEFAULT_PERIOD, MultibodyRobotPlant, PlanarPlant, SimulationConfig
 from fwmr_drake.control_law import ControlGains, disturbance_bound
-from fwmr_drake.diagrams import simulate
+from fwmr_drake.diagrams import SimulationFailed, simulate
 from fwmr_drake.execution import Execution
 from fwmr_drake.metrics import NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time, steady_tail
-from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.model import MecanumDynamics, RobotParameters
+from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
+                                                   breakaway_acceleration,
+                                                   measure_breakaway_acceleration,
+                                                   rolling_radius_ripple,
+                                                   sideways_speed_deficit)
 from fwmr_drake.results import Result
 from fwmr_drake.validation import require_alpha, require_non_negative, require_positive
 
@@ -151,8 +158,11 @@ def run_configs(configs: Sequence[SimulationConfig], execution: Execution,
 
 
 def run_study(study, execution: Execution | None = None):
-    """Run every configuration of ``study`` and return its assembled result."""
+    """Run every configuration of ``study`` (or, for a study with ``tasks()`` of its
+    own, those tasks) and return its assembled result."""
     execution = execution or Execution()
+    if hasattr(study, "tasks"):
+        return study.assemble(execution.map(study.tasks(), study.name))
     return study.assemble(run_configs(study.configs(), execution, study.name))
 
 
@@ -540,4 +550,164 @@ class SamplingEffects:
                          "band_eta": self.band_eta, "band_z2": self.band_z2,
                          "settling_eta": self.settling_eta,
                          "settling_z2": self.settling_z2})
+
+
+
+# --------------------------------------------------------------------------- rollers
+
+
+@dataclass(frozen=True)
+class RollerRun:
+    """A task: one closed-loop run on the multibody plant, summarised for the roller
+    study; a run that Drake cannot finish is kept as the time it failed at."""
+
+    config: SimulationConfig
+
+    def run(self) -> dict:
+        try:
+            result = simulate(self.config)
+        except SimulationFailed as failure:
+            return {"failed_at": failure.time}
+        tail = steady_tail(len(result.t))
+        return {"failed_at": None,
+                "band_e": np.max(np.abs(result.e[tail]), axis=0).tolist(),
+                "band_z2": np.max(np.abs(result.z2[tail]), axis=0).tolist(),
+                "tail_max_abs_tau_bar": np.max(np.abs(result.tau_bar[tail]),
+                                               axis=0).tolist(),
+                "settling_eta_bands": [settling_time(result.t, result.e, band)
+                                       for band in THRESHOLDS],
+                "max_slip_speed": result.slip.max_slip_speed,
+                "max_slip_speed_across": result.slip.max_slip_speed_across,
+                "slip_fraction": result.slip.slip_fraction,
+                "wall_time": result.wall_time}
+
+    def encode_result(self, summary: dict) -> dict:
+        return summary
+
+    def decode_result(self, data) -> dict:
+        """``data`` if it is a summary of :meth:`run`, else ``ValueError``."""
+        keys = ({"failed_at"} if isinstance(data, dict) and data.get("failed_at") is not None
+                else {"failed_at", "band_e", "band_z2", "tail_max_abs_tau_bar",
+                      "settling_eta_bands", "max_slip_speed", "max_slip_speed_across",
+                      "slip_fraction", "wall_time"})
+        if not isinstance(data, dict) or set(data) != keys:
+            raise ValueError("a roller-run summary has the wrong keys")
+        for key, value in data.items():
+            require_plain_numbers(key, value)
+        return data
+
+
+@dataclass(frozen=True)
+class DetentTask:
+    """A task: the detent of a wheel of N explicit rollers, from its shape and measured
+    on the MultibodyPlant (:mod:`fwmr_drake.multibody.explicit_rollers`):
+    ``breakaway_predicted`` forward, sideways, yaw; ``breakaway_measured`` sideways, yaw
+    (forward and sideways share the prediction)."""
+
+    rollers: int
+
+    def run(self) -> dict:
+        params = RobotParameters()
+        b = DEFAULT_ROLLER_RADIUS
+        return {"ripple": rolling_radius_ripple(params, self.rollers, b),
+                "sideways_deficit": sideways_speed_deficit(self.rollers),
+                "breakaway_predicted": breakaway_acceleration(params, self.rollers,
+                                                              b).tolist(),
+                "breakaway_measured": [measure_breakaway_acceleration(axis, params,
+                                                                      self.rollers, b)
+                                       for axis in (1, 2)]}
+
+    def encode_result(self, summary: dict) -> dict:
+        return summary
+
+    def decode_result(self, data) -> dict:
+        if not isinstance(data, dict) or set(data) != {"ripple", "sideways_deficit",
+                                                       "breakaway_predicted",
+                                                       "breakaway_measured"}:
+            raise ValueError("a detent summary has the wrong keys")
+        for key, value in data.items():
+            require_plain_numbers(key, value)
+        return data
+
+
+@dataclass(frozen=True)
+class RollerStudy:
+    """Finite time on real rollers: cases on the multibody plant's roller-carrier wheel
+    and on wheels of N explicit rollers, both controllers, and each wheel's detent.
+
+    ``roller_counts`` lists N; the carrier wheel always runs as the reference.
+    """
+
+    cases: tuple[str, ...] = ("case1", "case2", "case1-realisable")
+    alphas: tuple[float, ...] = (0.75, 1.0)
+    roller_counts: tuple[int, ...] = (12, 24)
+    duration: float | None = None   # None: each case's own
+
+    name = "rollers"
+
+    def __post_init__(self) -> None:
+        for case in self.cases:
+            case_config(case)   # a ValueError names an unknown case
+        object.__setattr__(self, "cases", tuple(self.cases))
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
+        object.__setattr__(self, "roller_counts", tuple(
+            MultibodyRobotPlant(wheels="rollers", rollers=n).rollers
+            for n in self.roller_counts))
+        if self.duration is not None:
+            require_positive("duration", self.duration)
+
+    @property
+    def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
+        """The wheel of each column: the carrier, then N explicit rollers."""
+        return (MultibodyRobotPlant(), *(MultibodyRobotPlant(wheels="rollers", rollers=n)
+                                         for n in self.roller_counts))
+
+    def configs(self) -> list[SimulationConfig]:
+        configs = []
+        for case in self.cases:
+            for alpha in self.alphas:
+                for wheel in self.wheels:
+                    config = case_config(case, alpha=alpha)
+                    plant = config.plant if isinstance(config.plant,
+                                                       MultibodyRobotPlant) else wheel
+                    config = config.with_changes(plant=replace(
+                        plant, wheels=wheel.wheels, rollers=wheel.rollers))
+                    if self.duration is not None:
+                        config = config.with_changes(duration=self.duration)
+                    configs.append(config)
+        return configs
+
+    def tasks(self) -> list:
+        return ([RollerRun(config) for config in self.configs()]
+                + [DetentTask(n) for n in self.roller_counts])
+
+    def assemble(self, summaries: list) -> "RollerEffects":
+        runs = summaries[:len(summaries) - len(self.roller_counts)]
+        detents = summaries[len(runs):]
+        shape = (len(self.cases), len(self.alphas), len(self.wheels))
+        return RollerEffects(study=self, runs=np.array(runs, dtype=object).reshape(shape),
+                             detents=list(detents))
+
+
+@dataclass
+class RollerEffects:
+    """``runs[case, alpha, wheel]``: the :class:`RollerRun` summary (wheel 0 the carrier,
+    then ``study.roller_counts``); ``detents[k]``: the :class:`DetentTask` summary of
+    ``study.roller_counts[k]``."""
+
+    study: RollerStudy
+    runs: np.ndarray
+    detents: list
+
+    def run(self, case: str, alpha: float, wheel: int) -> dict:
+        study = self.study
+        return self.runs[study.cases.index(case), study.alphas.index(alpha), wheel]
+
+    def to_json(self) -> dict:
+        study = self.study
+        return _plain({"cases": list(study.cases), "alphas": list(study.alphas),
+                       "wheels": [w.name for w in study.wheels],
+                       "thresholds": list(THRESHOLDS), "runs": self.runs.tolist(),
+                       "detents": dict(zip((str(n) for n in study.roller_counts),
+                                           self.detents))})
 

@@ -11,7 +11,7 @@ import pytest
 from fwmr_drake import report
 from fwmr_drake.execution import Execution
 from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
-                                         MismatchStudy, SamplingStudy)
+                                         MismatchStudy, RollerStudy, SamplingStudy)
 from fwmr_drake.cases import case_config
 from fwmr_drake.config import PLANTS
 from fwmr_drake.cli import main
@@ -32,6 +32,8 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
     short = [case_config(case, alpha=alpha, plant=PLANTS[plant]).with_changes(duration=6.0)
              for case in ("case1", "case2") for plant in ("planar", "gazebo")
              for alpha in (0.75, 1.0)]
+    short += [case_config(case, alpha=alpha, plant=PLANTS["multibody"], duration=6.0)
+              for case in ("case1", "case1-realisable") for alpha in (0.75, 1.0)]
     monkeypatch.setattr(report, "case_configs", lambda: short)
     monkeypatch.setattr(report, "report_studies", lambda: {
         "gains": GainStudy(lambdas_eta=(1.0, 2.0), lambdas_z=(1.0, 2.0)),
@@ -39,7 +41,9 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
         "disturbance": DisturbanceStudy(samples=4),
         "disturbance_common": DisturbanceStudy(samples=4, bound_alpha=1.0),
         "mismatch": MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0,)),
-        "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0)})
+        "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
+        "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,),
+                               roller_counts=(12,), duration=3.0)})
     path = report.write_report(tmp_path, Execution(workers=1, cache_dir=None,
                                                    progress=False))
     text = path.read_text()
@@ -54,7 +58,14 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
     assert images and all((tmp_path / image).is_file() for image in images)
     studies = json.loads((tmp_path / "report" / "studies.json").read_text())
     assert set(studies) == {"gains", "alpha", "disturbance", "disturbance_common",
-                            "mismatch", "sampling"}
+                            "mismatch", "sampling", "rollers"}
+    # Issue 12: which multibody runs slip, the realisable Case 1, real rollers.
+    assert "## Wheel slip on the MultibodyPlant" in text
+    assert "Case 1 with alpha = 1 is not realisable on the robot" in text
+    assert "The realisable Case 1 (Case 1's e(0) scaled by 0.06" in text
+    assert "limited motors, MultibodyPlant) does not slip" in text
+    assert "## Finite time on real rollers" in text and "multibody-rollers12" in text
+    assert studies["rollers"]["wheels"] == ["multibody", "multibody-rollers12"]
 
 
 def _assert_tables_are_rectangular(text):

@@ -9,9 +9,9 @@ import pytest
 
 from fwmr_drake.cache import cache_key, key_digest
 from fwmr_drake.execution import Execution
-from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
-                                         MismatchStudy, SamplingStudy, chunk_configs,
-                                         run_study)
+from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy, MismatchStudy,
+                                RollerRun, RollerStudy, SamplingStudy, chunk_configs,
+                                run_study)
 from fwmr_drake.cases import case_config
 from fwmr_drake.control_law import ControlGains, settling_time_bound
 from fwmr_drake.model import MecanumDynamics
@@ -153,3 +153,23 @@ def test_dask_cluster_gives_the_local_results():
         remote = run_study(SMALL, Execution(scheduler=cluster.scheduler_address,
                                             cache_dir=None, progress=False))
     _same(remote, run_study(SMALL, LOCAL))
+
+
+def test_the_roller_study_lists_carrier_and_roller_runs_and_checks_its_options():
+    study = RollerStudy(cases=("case1-realisable",), alphas=(0.75,), roller_counts=(12, 24))
+    plants = [config.plant.name for config in study.configs()]
+    assert plants == ["multibody", "multibody-rollers12", "multibody-rollers24"]
+    assert all(config.motor == "limited" for config in study.configs())
+    assert [type(task).__name__ for task in study.tasks()] == ["RollerRun"] * 3 + [
+        "DetentTask"] * 2
+    with pytest.raises(ValueError, match="case must be one of"):
+        RollerStudy(cases=("case9",))
+    with pytest.raises(ValueError, match=r"rollers must be an integer in \[3, 30\]"):
+        RollerStudy(roller_counts=(2,))
+
+
+def test_a_roller_run_that_failed_keeps_only_its_failure_time():
+    task = RollerRun(case_config("case2"))
+    assert task.decode_result({"failed_at": 1.98}) == {"failed_at": 1.98}
+    with pytest.raises(ValueError, match="wrong keys"):
+        task.decode_result({"failed_at": None})

@@ -160,3 +160,27 @@ def plant_comparison_figure(results: dict, title: str) -> Figure:
     panels[0].legend(fontsize="small")
     figure.suptitle(title)
     return figure
+
+
+def roller_band_figure(effects) -> Figure:
+    """The final yaw band of each case and controller (bars) on each wheel, against the
+    1e-6 settling band, beside the breakaway yaw acceleration's share of the tail's
+    commanded yaw acceleration."""
+    study = effects.study
+    figure = Figure(figsize=(9, 5), layout="constrained")
+    axes = figure.subplots()
+    labels = [f"{case}\nalpha={alpha:g}" for case in study.cases for alpha in study.alphas]
+    width = 0.8 / len(study.wheels)
+    for k, wheel in enumerate(study.wheels):
+        bands = [np.nan if run["failed_at"] is not None else run["band_e"][2]
+                 for run in effects.runs[:, :, k].ravel()]
+        axes.bar(np.arange(len(labels)) + (k - (len(study.wheels) - 1) / 2) * width,
+                 np.nan_to_num(bands, nan=0.0), width, label=wheel.name, log=True)
+    axes.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8,
+                 label="settling band 1e-6")
+    axes.set_xticks(np.arange(len(labels)), labels, fontsize="small")
+    axes.set_ylabel("final |e_theta| band [rad] (no bar: the run failed)")
+    axes.legend(fontsize="small")
+    axes.grid(True, axis="y", which="both", alpha=0.3)
+    axes.set_title("Finite time on real rollers: the final yaw band on each wheel")
+    return figure
