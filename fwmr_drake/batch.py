@@ -14,16 +14,18 @@ functions as the Drake systems: :func:`fwmr_drake.control_law.control` (the
   integrates period 0 with error-controlled RK3 instead (its step floored at 0.1 ms),
   so here the two drivers agree to the integration error only.
 
-Drake's RK3 is Kutta's third-order scheme (Butcher tableau c = (0, 1/2, 1);
-a21 = 1/2, a31 = -1, a32 = 2; b = (1/6, 2/3, 1/6)); its embedded error estimate plays no
-part in fixed steps. ``tests/test_batch.py`` checks the batch against the Drake diagram.
+Drake's RK3 is Kutta's third-order scheme (:func:`fwmr_drake.integration.rk3_step`); its
+embedded error estimate plays no part in fixed steps. The law's discretization and
+half-step prediction are the controller's (:class:`FiniteTimeController`), with the
+hold latched at the initial state as the diagram latches it. ``tests/test_batch.py``
+checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
 period, alpha, motor mode, robot and controller model, the disturbance observer and the
-velocity noise); its members may differ in the gains K_eta and K_z, the initial errors
-and the wheel-torque disturbance. The observer (:class:`DisturbanceFilter`) and the
-noise (:func:`fwmr_drake.measurement.run_velocity_noise`) enter at each sample as in
-the Drake diagram.
+velocity noise, the law's discretization and prediction); its members may differ in the
+gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
+(:class:`DisturbanceFilter`) and the noise (:func:`fwmr_drake.measurement.run_velocity_noise`)
+enter at each sample as in the Drake diagram.
 :func:`fwmr_drake.studies.simulate_many` groups an arbitrary list of configurations into
 such batches and runs other plants in the Drake diagram. A batch of one run uses
 unbatched ``(6,)`` vectors, which take the functions' scalar path, as the Drake systems
@@ -38,7 +40,8 @@ from typing import NamedTuple, Sequence
 import numpy as np
 
 from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
-from fwmr_drake.control_law import control
+from fwmr_drake.control_law import control, predicted_control
+from fwmr_drake.integration import rk3_step
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics
 from fwmr_drake.observer import DisturbanceFilter, compensate
@@ -70,16 +73,8 @@ def batch_key(config: SimulationConfig) -> tuple:
     """What the members of one batch must share (see the module docstring)."""
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
             config.motor, config.plant, config.robot, config.model_robot, config.observer,
-            config.observer_options, config.velocity_noise, config.noise_seed)
-
-
-def rk3_step(rate, t: float, x: np.ndarray, h: float) -> np.ndarray:
-    """One step of Kutta's third-order method, as Drake's ``RungeKutta3Integrator``."""
-    k1 = rate(t, x)
-    k2 = rate(t + h / 2, x + h / 2 * k1)
-    k3 = rate(t + h, x + -h * k1 + 2 * h * k2)
-    h6 = h / 6.0
-    return x + h6 * k1 + 4 * h6 * k2 + h6 * k3
+            config.observer_options, config.velocity_noise, config.noise_seed,
+            config.law_discretization, config.prediction)
 
 
 def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
@@ -101,7 +96,8 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
                          f"got plant {first.plant.name!r}")
     if any(batch_key(config) != batch_key(first) for config in configs):
         raise ValueError("a batch must share reference, duration, period, alpha, motor, "
-                         "plant and robot models; use simulate_many for mixed lists")
+                         "plant, robot models, discretization and prediction; use "
+                         "simulate_many for mixed lists")
     start = time.perf_counter()
     plant = MecanumDynamics(first.robot)
     model = MecanumDynamics(first.model_robot)
@@ -113,10 +109,17 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if single:  # one run: unbatched (6,) vectors take the functions' fast scalar path
         disturbance, x = disturbance[0], x[0]
     trajectory = first.trajectory
+    discretization = first.law_discretization
+    predicting = first.prediction == "half-step"
 
     def law(t, state):
         return control(state[..., :3], state[..., 3:], *trajectory.evaluate(t), gains,
-                       model)
+                       model, discretization)
+
+    def predicted_law(t, state, held_torque):
+        """The controller's half-step prediction (FiniteTimeController)."""
+        return predicted_control(state, held_torque, trajectory.evaluate(t + period / 2),
+                                 gains, model, discretization, period / 2)
 
     def applied(command, state):
         """The wheel torque the motor stage delivers at ``state``."""
@@ -141,10 +144,13 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     d_hat = np.zeros_like(x[..., 3:])
     times, states, laws, commands, torques, measurements, estimates = ([] for _ in range(7))
     held = nu_held = None   # the command (tau_bar, wheel torque) held since t_(k-1)
+    if predicting:   # the hold latches the law at the initial state, as the diagram's
+        latched = predicted_law(0.0, x, np.zeros_like(x[..., :4]))
+        held = (latched.tau_bar, latched.wheel_torque)   # (no observer with a prediction)
     for k in range(samples + 1):
         t_k = k * period
         measured = x if noise is None else x + np.concatenate([np.zeros(3), noise[k]])
-        sampled = law(t_k, measured)
+        sampled = predicted_law(t_k, measured, held[1]) if predicting else law(t_k, measured)
         command = (sampled.tau_bar, sampled.wheel_torque)
         if observer is not None:
             if held is not None:
@@ -153,7 +159,7 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
             estimates.append(d_hat)
         times.append(t_k)
         states.append(x)
-        laws.append(sampled if noise is None else law(t_k, x))
+        laws.append(sampled if noise is None and not predicting else law(t_k, x))
         commands.append(command)
         measurements.append(measured)
         # Drake publishes (logs) after integrating to t_k and before the discrete update

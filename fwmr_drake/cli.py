@@ -24,7 +24,7 @@ from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest
 from fwmr_drake.config import (DEFAULT_PERIOD, DEFAULT_ROLLERS, MAX_ROLLERS, MIN_ROLLERS,
                                MOTOR_MODES, PLANTS, WHEEL_MODELS, MultibodyRobotPlant,
                                PlanarPlant, PlantSpec, SimulationConfig, plant_spec)
-from fwmr_drake.control_law import ControlGains
+from fwmr_drake.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
 from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
                                  DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
@@ -79,6 +79,18 @@ def _add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: s
     parser.add_argument("--period", type=float, default=DEFAULT_PERIOD,
                         help="controller sampling period [s], >= 0; 0 is continuous "
                              "control (default %(default)s)")
+    parser.add_argument("--discretization", choices=DISCRETIZATIONS, default="explicit",
+                        help="how the sampled law evaluates K sig: explicit (the paper's "
+                             "law) or implicit (its resolvent form, which converges to "
+                             "machine precision under the hold); needs --period > 0 "
+                             "(default %(default)s)")
+    parser.add_argument("--implicit-step", type=float, metavar="LAMBDA",
+                        help="the implicit step lambda [s], > 0; implicit only "
+                             "(default 2 x period)")
+    parser.add_argument("--prediction", choices=PREDICTIONS, default="none",
+                        help="none, or half-step: evaluate the law at the state and "
+                             "reference half a period ahead; needs --period > 0 "
+                             "(default %(default)s)")
     parser.add_argument("--motor", choices=MOTOR_MODES,
                         help="DC-motor stage: ideal (torque = command) or limited "
                              f"(12 V saturation and back-EMF) (default {motor})")
@@ -374,7 +386,9 @@ def _loop_overrides(args) -> dict:
                 args.observer_time,
                 DEFAULT_GATE_SPEED if args.observer_gate is None else args.observer_gate,
                 tuple(args.observer_limit or DEFAULT_LIMIT)),
-            "velocity_noise": args.velocity_noise, "noise_seed": args.noise_seed}
+            "velocity_noise": args.velocity_noise, "noise_seed": args.noise_seed,
+            "discretization": args.discretization, "implicit_step": args.implicit_step,
+            "prediction": args.prediction}
 
 
 def _config_from_args(args):
@@ -510,10 +524,14 @@ def _run_config(config: SimulationConfig, args) -> None:
 
 def _run_all(args) -> None:
     records = []
-    for case in CASES:
-        for alpha, folder in ((FINITE_TIME_ALPHA, case),
-                              (ASYMPTOTIC_ALPHA, f"{case}_asymptotic")):
-            config = case_config(case, alpha=alpha)
+    for case, definition in CASES.items():
+        runs = [({"alpha": FINITE_TIME_ALPHA}, case),
+                ({"alpha": ASYMPTOTIC_ALPHA}, f"{case}_asymptotic")]
+        if definition.paper is not None:   # Cases 1 and 2: also the implicit law
+            runs.append(({"alpha": FINITE_TIME_ALPHA, "discretization": "implicit"},
+                         f"{case}_implicit"))
+        for overrides, folder in runs:
+            config = case_config(case, **overrides)
             html = None if args.no_animation else RESULTS / folder / "animation.html"
             record = write_run(_simulate(config, html), RESULTS / folder)
             records.append(record)
@@ -524,7 +542,10 @@ def _run_all(args) -> None:
 
 def _print_run(record: dict, out: Path) -> None:
     bound = record["bound_T"]   # None in JSON: the asymptotic law's infinite bound
-    print(f"{record['case']} alpha={record['alpha']:g}: settling e "
+    law = "".join(f" {record[key]}" for key, default in (("discretization", "explicit"),
+                                                         ("prediction", "none"))
+                  if record[key] != default)
+    print(f"{record['case']} alpha={record['alpha']:g}{law}: settling e "
           f"{format_seconds(record['settling_time_eta'])}, "
           f"z2 {format_seconds(record['settling_time_z2'])}, bound T "
           f"{'inf' if bound is None else format_seconds(bound, 4)}, TV "

@@ -15,7 +15,8 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from fwmr_drake.control_law import ControlGains
+from fwmr_drake.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
+                                    Discretization)
 from fwmr_drake.model import RobotParameters
 from fwmr_drake.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.trajectories import Trajectory
@@ -243,6 +244,14 @@ class SimulationConfig:
             velocity nu [m/s, m/s, rad/s], >= 0; one draw per controller sample
             (:mod:`fwmr_drake.measurement`). The pose is measured exactly.
         noise_seed: the seed of that noise, an integer >= 0.
+        discretization: how the sampled law evaluates K sig: ``explicit`` (the paper's
+            law, the default) or ``implicit`` (its resolvent form, issue 8); implicit
+            needs period > 0.
+        implicit_step: the implicit step lambda [s], > 0; ``None`` is two periods.
+            Implicit only.
+        prediction: ``none``, or ``half-step``: evaluate the law at the state and
+            reference half a period ahead (:func:`fwmr_drake.control_law.predicted_control`);
+            needs period > 0.
     """
 
     case: str
@@ -261,6 +270,9 @@ class SimulationConfig:
     observer_options: ObserverOptions = ObserverOptions()
     velocity_noise: float = 0.0
     noise_seed: int = 0
+    discretization: str = "explicit"
+    implicit_step: float | None = None
+    prediction: str = "none"
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -299,11 +311,34 @@ class SimulationConfig:
                 or not isinstance(self.noise_seed, (int, np.integer)) or self.noise_seed < 0):
             raise ValueError(f"noise_seed must be an integer >= 0, got {self.noise_seed!r}")
         object.__setattr__(self, "noise_seed", int(self.noise_seed))
+        require_choice("discretization", self.discretization, DISCRETIZATIONS)
+        require_choice("prediction", self.prediction, PREDICTIONS)
+        if self.implicit_step is not None:
+            set_checked(self, require_positive, "implicit_step")
+        sampled_only = [f"discretization {self.discretization!r}"] * (
+            self.discretization != "explicit") + [f"prediction {self.prediction!r}"] * (
+            self.prediction != "none")
+        if sampled_only and not self.period > 0.0:
+            raise ValueError(f"{' and '.join(sampled_only)} "
+                             f"need{'s' * (len(sampled_only) == 1)} a sampled controller "
+                             "(period > 0); continuous control evaluates the paper's law")
+        # raises ValueError for an implicit_step given with the explicit law
+        Discretization.for_period(self.discretization, self.period, self.implicit_step)
+        if self.has_observer and self.prediction != "none":
+            raise ValueError(f"prediction {self.prediction!r} does not combine with observer "
+                             f"{self.observer!r}: the prediction integrates the model, which "
+                             "does not hold the observer's estimate")
 
     @property
     def has_observer(self) -> bool:
         """Whether the disturbance observer closes the loop with the law."""
         return self.observer != "none"
+
+    @property
+    def law_discretization(self) -> Discretization:
+        """The :class:`Discretization` of the law, its implicit step resolved."""
+        return Discretization.for_period(self.discretization, self.period,
+                                         self.implicit_step)
 
     @property
     def model_robot(self) -> RobotParameters:

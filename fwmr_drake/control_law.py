@@ -45,12 +45,18 @@ import numpy as np
 
 from fwmr_drake.components import (cos, exp, log, matvec, norm3, pack, power_or_zero,
                                    rotate, rotate_back, sin, sqrt, unpack)
+from fwmr_drake.integration import rk3_step
 from fwmr_drake.model import MecanumDynamics
 from fwmr_drake.validation import require_alpha, require_choice, require_positive, require_spd
 
 PAPER_GAIN = (2.0, 2.0, 1.0)
 
 DISCRETIZATIONS = ("explicit", "implicit")
+PREDICTIONS = ("none", "half-step")
+
+# The half-step prediction solves u = law(state predicted under u, t + h/2) by this many
+# fixed-point passes from the previous command (a predictor and one corrector).
+PREDICTION_PASSES = 2
 
 # The implicit step lambda defaults to this multiple of the sampling period: at lambda = h
 # the hold of the linearised double integrator has an eigenvalue at -1, at 2 h its
@@ -260,9 +266,12 @@ def _feedback(k, alpha: float, discretization: Discretization, x) -> _Feedback:
     if not discretization.is_implicit:
         return _Feedback(matvec(k, *_sig(alpha, *x)))
     basis = _gain_basis(k)
-    x_eigen = _to_eigen(basis, *x)
-    resolved = _resolve(alpha, discretization.step, basis.values, *x_eigen)
-    value = _from_eigen(basis, *(gi * xi for gi, xi in zip(resolved.gain, x_eigen)))
+    x0, x1, x2 = x if basis.rows is None else _to_eigen(basis, *x)
+    resolved = _resolve(alpha, discretization.step, basis.values, x0, x1, x2)
+    g0, g1, g2 = resolved.gain
+    value = (g0 * x0, g1 * x1, g2 * x2)
+    if basis.rows is not None:
+        value = matvec(basis.rows, *value)
     return _Feedback(value, basis, resolved)
 
 
@@ -480,6 +489,37 @@ def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
         rotate(cos_theta, sin_theta, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2)))
     return LawOutput(pack(*e), pack(*terms.z2), pack(*psi), pack(*psi_dot),
                      tau_bar, dynamics.wheel_torques(tau_bar))
+
+
+def predicted_control(state, held_command, reference_ahead, gains: ControlGains,
+                      dynamics: MecanumDynamics, discretization: Discretization,
+                      horizon: float) -> LawOutput:
+    """The law at the state the controller's model predicts ``horizon`` ahead (the
+    ``half-step`` prediction, with horizon h/2 and the reference at t + h/2).
+
+    A held command u is best chosen for the middle of its hold, so u should satisfy
+    ``u = law(x(t + h/2 | u), eta_d(t + h/2))``, where x(. | u) integrates the model
+    nu' = f(nu) + B u, eta' = Q^T nu (one RK3 step). The first of
+    :data:`PREDICTION_PASSES` passes predicts under the previous command, each next one
+    under the command just computed: a prediction under the previous command alone is
+    off in velocity by (h/2) (u_k - u_(k-1)), which the law's gain (about 1/lambda)
+    would amplify back to first order in h.
+
+    Args:
+        state: the measured ``(eta, nu)``, shape ``(..., 6)``.
+        held_command: the wheel torques held over the last period (4).
+        reference_ahead: ``(eta_d, eta_d', eta_d'')`` at t + horizon.
+        gains, dynamics, discretization: as for :func:`control`.
+        horizon: the prediction horizon [s], h/2.
+    """
+    command = np.asarray(held_command, dtype=float)
+    for _ in range(PREDICTION_PASSES):
+        predicted = rk3_step(lambda t, x: dynamics.state_rate(x, command), 0.0,
+                             np.asarray(state, dtype=float), horizon)
+        law = control(predicted[..., :3], predicted[..., 3:], *reference_ahead, gains,
+                      dynamics, discretization)
+        command = law.wheel_torque
+    return law
 
 
 def lyapunov(e, z2):

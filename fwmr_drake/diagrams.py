@@ -37,7 +37,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
                                PlanarPlant, SimulationConfig)
-from fwmr_drake.control_law import control
+from fwmr_drake.control_law import control, predicted_control
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics
 from fwmr_drake.multibody.plant import add_multibody_plant
@@ -115,9 +115,12 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
                          f"got {config.plant!r}")
     builder = builder or DiagramBuilder()
     plant = PLANT_ADDERS[type(config.plant)](builder, config)
-    reference = builder.AddNamedSystem("reference", ReferenceSource(config.trajectory))
+    predicting = config.prediction == "half-step"
+    reference = builder.AddNamedSystem("reference", ReferenceSource(
+        config.trajectory, lead=config.period / 2 if predicting else 0.0))
     controller = builder.AddNamedSystem("controller", FiniteTimeController(
-        config.gains, config.model_robot))
+        config.gains, config.model_robot, config.law_discretization, config.prediction,
+        config.period))
     motors = builder.AddNamedSystem("motors", DcMotorStage(config.motor))
 
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
@@ -134,6 +137,8 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         hold = builder.AddNamedSystem("hold", ZeroOrderHold(config.period, NUM_WHEELS))
         builder.Connect(command, hold.get_input_port())
         command = hold.get_output_port()
+        if predicting:
+            builder.Connect(command, controller.GetInputPort("held_command"))
     builder.Connect(command, motors.GetInputPort("torque_command"))
     builder.Connect(plant.wheel_speed, motors.GetInputPort("wheel_speed"))
     builder.Connect(motors.GetOutputPort("wheel_torque"), plant.wheel_torque)
@@ -148,6 +153,9 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         "wheel_torque": LogVectorOutput(motors.GetOutputPort("wheel_torque"), builder,
                                         log_period),
     }
+    if predicting:   # the previous command, which the predicted law reads
+        loggers["held_command"] = LogVectorOutput(hold.get_output_port(), builder,
+                                                  log_period)
     extra_outputs = dict(plant.extra_outputs)
     if config.velocity_noise > 0.0:
         extra_outputs["measured_state"] = measured
@@ -269,14 +277,21 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     eta, nu = state[:, :3], state[:, 3:]
     model = MecanumDynamics(config.model_robot)
     reference = config.trajectory.evaluate(t)
-    law = control(eta, nu, *reference, config.gains, model)
+    law = control(eta, nu, *reference, config.gains, model, config.law_discretization)
     extra = {name: logs[name].data().T for name in loop.loggers
-             if name not in ("state", "wheel_torque")}
-    tau_bar, wheel_torque_command = law.tau_bar, law.wheel_torque
-    if "measured_state" in extra:
-        measured = extra["measured_state"]
-        command = control(measured[:, :3], measured[:, 3:], *reference, config.gains, model)
-        tau_bar, wheel_torque_command = command.tau_bar, command.wheel_torque
+             if name not in ("state", "wheel_torque", "held_command")}
+    measured = extra.get("measured_state", state)
+    if "held_command" in logs:
+        command = predicted_control(
+            measured, logs["held_command"].data().T,
+            config.trajectory.evaluate(t + config.period / 2), config.gains, model,
+            config.law_discretization, config.period / 2)
+    elif "measured_state" in extra:
+        command = control(measured[:, :3], measured[:, 3:], *reference, config.gains, model,
+                          config.law_discretization)
+    else:
+        command = law
+    tau_bar, wheel_torque_command = command.tau_bar, command.wheel_torque
     if "d_hat" in extra:
         tau_bar, wheel_torque_command = compensate(tau_bar, extra["d_hat"], model)
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=reference[0], e=law.e,

@@ -102,7 +102,8 @@ class TrackingMetrics:
 
 def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
                      threshold: float = SETTLING_THRESHOLD,
-                     neighbourhood: float = NEIGHBOURHOOD_SIZE) -> TrackingMetrics:
+                     neighbourhood: float = NEIGHBOURHOOD_SIZE,
+                     v0: float | None = None) -> TrackingMetrics:
     """Compute every metric of a run from its sampled errors and controls.
 
     Args:
@@ -111,8 +112,12 @@ def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
         tau_bar: the commanded body accelerations at those times (N, 3).
         wheel_torque: the applied wheel torques (N, 4).
         gains: the controller's gains (for the bounds).
+        v0: V at the start for the bound T (eq. ``time``); by default that of e[0] and
+            z2[0].
     """
-    bound = settling_time_bound(float(lyapunov(e[0], z2[0])), gains)
+    if v0 is None:
+        v0 = float(lyapunov(e[0], z2[0]))
+    bound = settling_time_bound(v0, gains)
     eta_settle = settling_time(t, e, threshold)
     z2_settle = settling_time(t, z2, threshold)
     settled = (eta_settle is not None and z2_settle is not None

@@ -28,6 +28,9 @@ def metrics_record(result, hump_analysis=None) -> dict:
         "k_eta": [list(row) for row in config.gains.k_eta],
         "k_z": [list(row) for row in config.gains.k_z],
         "period": config.period,
+        "discretization": config.discretization,
+        "implicit_step": config.law_discretization.step,
+        "prediction": config.prediction,
         "motor": config.motor,
         "plant": config.plant.name,
         "duration": config.duration,
@@ -177,7 +180,8 @@ def write_summary(records: list[dict], path: Path) -> None:
              ""]
     by_case: dict[str, dict] = {}
     for record in records:
-        kind = "finite" if record["alpha"] < 1.0 else "asymptotic"
+        kind = ("implicit" if record["discretization"] == "implicit"
+                else "finite" if record["alpha"] < 1.0 else "asymptotic")
         by_case.setdefault(record["case"], {})[kind] = record
     for case, runs in by_case.items():
         finite = runs.get("finite")
@@ -189,13 +193,22 @@ def write_summary(records: list[dict], path: Path) -> None:
         if "hump" in finite:
             lines += _hump_table(definition.title if definition else case, finite, asymptotic)
             continue
+        implicit = runs.get("implicit")
+        rows = _summary_rows(finite, asymptotic, paper)
+        header = ("| metric | ours, finite time | paper, finite time | ours, asymptotic "
+                  "| paper, asymptotic |")
+        if implicit is not None:   # the same law discretized implicitly (issue 8)
+            rows = [row + (cell[1],)
+                    for row, cell in zip(rows, _summary_rows(implicit, None, paper))]
+            header += " ours, finite time, implicit |"
         lines += [f"## {definition.title if definition else case}", "",
                   f"alpha = {finite['alpha']:g} against 1, period {finite['period']:g} s, "
-                  f"plant {finite['plant']}, motors {finite['motor']}.", "",
-                  "| metric | ours, finite time | paper, finite time | ours, asymptotic "
-                  "| paper, asymptotic |",
-                  "|---|---|---|---|---|"]
-        lines += [f"| {' | '.join(row)} |" for row in _summary_rows(finite, asymptotic, paper)]
+                  f"plant {finite['plant']}, motors {finite['motor']}."
+                  + (f" The implicit column evaluates the same law in its implicit "
+                     f"(resolvent) discretization, lambda = {implicit['implicit_step']:g} s."
+                     if implicit is not None else ""), "",
+                  header, "|---" * (len(rows[0])) + "|"]
+        lines += [f"| {' | '.join(row)} |" for row in rows]
         lines.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text("\n".join(lines))

@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from fwmr_drake.config import SimulationConfig
-from fwmr_drake.control_law import tracking_errors
+from fwmr_drake.control_law import lyapunov, tracking_errors
 from fwmr_drake.metrics import SlipMetrics, TrackingMetrics, slip_metrics, tracking_metrics
 
 
@@ -57,9 +57,20 @@ class Result:
 
     def __post_init__(self) -> None:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
-                                        self.wheel_torque, self.config.gains)
+                                        self.wheel_torque, self.config.gains,
+                                        v0=self.paper_v0)
         slip = self.extra.get("slip_velocity")
         self.slip = None if slip is None else slip_metrics(self.t, slip)
+
+    @property
+    def paper_v0(self) -> float:
+        """V0 = (|e(0)|^2 + |z2(0)|^2) / 2 with the paper's (explicit) z2 at the first
+        sample, which sets the bound T (eq. ``time``) whatever the discretization: the
+        implicit law's own z2 = nu - Psi_lambda differs from it."""
+        eta_d, eta_d_dot, _ = self.config.trajectory.evaluate(self.t[0])
+        e, z2, _ = tracking_errors(self.eta[0], self.nu[0], eta_d, eta_d_dot,
+                                   self.config.gains)
+        return float(lyapunov(e, z2))
 
     SERIES = ("eta", "nu", "eta_d", "e", "z2", "tau_bar", "wheel_torque_command",
               "wheel_torque")

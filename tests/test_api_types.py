@@ -66,6 +66,7 @@ def test_robot_parameters_mass_string_is_refused():
     ("case", 1), ("plant", None), ("motor", 3), ("trajectory", "scurve"),
     ("gains", "fast"), ("robot", {"mass": 4.0}), ("controller_robot", 4.0),
     ("initial_error", "abc"), ("duration", "10"), ("period", True),
+    ("discretization", 1), ("implicit_step", "0.02"), ("prediction", None),
 ])
 def test_simulation_config_refuses_wrong_types_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):

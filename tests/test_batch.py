@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from fwmr_drake.metrics import settling_time, total_variation
-from fwmr_drake.batch import batch_key, rk3_step, simulate_batch
+from fwmr_drake.batch import batch_key, simulate_batch
+from fwmr_drake.integration import rk3_step
 from fwmr_drake.cases import case_config
 from fwmr_drake.config import MultibodyRobotPlant
 from fwmr_drake.control_law import ControlGains
@@ -29,6 +30,14 @@ EQUIVALENCE_RUNS = {
         "case2", alpha=0.75, observer="dob", disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
     "case1 finite-time, velocity noise, observer": case_config(
         "case1", alpha=0.75, observer="dob", velocity_noise=1e-4, noise_seed=2),
+    "case1 implicit": case_config("case1", discretization="implicit"),
+    "case2 implicit, half-step prediction": case_config(
+        "case2", discretization="implicit", prediction="half-step"),
+    "case1 explicit, half-step prediction, limited motors, 0.02 s hold": case_config(
+        "case1", prediction="half-step", motor="limited", period=0.02),
+    "case1 implicit, disturbed, observer": case_config(
+        "case1", discretization="implicit", observer="dob",
+        disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
 }
 
 

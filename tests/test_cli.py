@@ -55,7 +55,45 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
     assert record["initial_error"] == [0.1, 0.2, 0.3]
 
 
+@pytest.mark.parametrize("case, plant", [("case1", "planar"), ("case2", "gazebo"),
+                                         ("case3", "multibody")])
+def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
+    """--discretization, --implicit-step and --prediction on each case command and
+    plant; metrics.json records all three (lambda null for the explicit law)."""
+    out = tmp_path / "run"
+    assert main([case, "--plant", plant, "--duration", "0.3", "--discretization",
+                 "implicit", "--implicit-step", "0.03", "--prediction", "half-step",
+                 "--no-animation", "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert (record["discretization"], record["implicit_step"], record["prediction"]) \
+        == ("implicit", 0.03, "half-step")
+    assert main([case, "--plant", plant, "--duration", "0.3", "--no-animation",
+                 "--period", "0.02", "--discretization", "implicit", "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert (record["implicit_step"], record["prediction"]) == (0.04, "none")
+    assert main([case, "--plant", plant, "--duration", "0.3", "--no-animation",
+                 "--out", str(out)]) == 0
+    record = json.loads((out / "metrics.json").read_text())
+    assert (record["discretization"], record["implicit_step"], record["prediction"]) \
+        == ("explicit", None, "none")
+
+
 @pytest.mark.parametrize("args, fragment", [
+    (["case1", "--discretization", "implicit", "--implicit-step", "0"],
+     "--implicit-step must be finite and > 0"),
+    (["case1", "--discretization", "implicit", "--implicit-step", "-0.01"],
+     "--implicit-step must be finite and > 0"),
+    (["case1", "--discretization", "implicit", "--implicit-step", "nan"],
+     "--implicit-step must be a finite number"),
+    (["case1", "--discretization", "implicit", "--implicit-step", "inf"],
+     "--implicit-step must be a finite number"),
+    (["case1", "--discretization", "implicit", "--period", "0"],
+     "--discretization 'implicit' needs a sampled controller (period > 0)"),
+    (["case1", "--prediction", "half-step", "--period", "0"],
+     "--prediction 'half-step' needs a sampled controller (period > 0)"),
+    (["case1", "--implicit-step", "0.02"], "--implicit-step applies to the implicit"),
+    (["case1", "--discretization", "trapezoid"], "invalid choice: 'trapezoid'"),
+    (["case1", "--prediction", "full"], "invalid choice: 'full'"),
     (["case1", "--alpha", "0.3"], "--alpha must lie in (0.5, 1]"),
     (["case1", "--alpha", "1.5"], "--alpha must lie in (0.5, 1]"),
     (["case1", "--k-eta", "1", "-1", "1"], "--k-eta must be positive definite"),
@@ -103,7 +141,8 @@ def test_help_documents_every_option():
                    "--duration", "--period", "--motor", "--json", "--out", "--plant",
                    "--wheels", "--rollers",
                    "--observer", "--observer-time", "--observer-gate", "--observer-limit",
-                   "--velocity-noise", "--noise-seed"):
+                   "--velocity-noise", "--noise-seed", "--discretization", "--implicit-step",
+                   "--prediction"):
         assert option in completed.stdout
 
 

@@ -9,12 +9,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fwmr_drake.batch import rk3_step, simulate_batch
+from fwmr_drake.batch import simulate_batch
 from fwmr_drake.cases import case_config
 from fwmr_drake.components import norm3
 from fwmr_drake.control_law import (ControlGains, Discretization, control, lyapunov,
                                     resolvent, resolvent_rate, sig, tracking_errors)
 from fwmr_drake.diagrams import simulate
+from fwmr_drake.integration import rk3_step
 from fwmr_drake.law_reference import (reference_control, reference_resolvent,
                                       reference_resolvent_jacobian)
 from fwmr_drake.model import MecanumDynamics, RobotParameters
@@ -371,3 +372,35 @@ def test_at_the_default_lambda_v_grows_by_at_most_the_hold_map_norm_then_decays(
     explicit = [worst_ratio(alpha, Discretization(), scale, 10, count=200)
                 for scale in (1e-5, 1e-7, 1e-9)]
     assert 1.0 < explicit[0] < explicit[1] < explicit[2]
+
+
+# --- Closed-loop runs -----------------------------------------------------------------
+
+
+@pytest.mark.parametrize("alpha", [0.6, 0.75, 0.9])
+def test_case1_implicit_settles_e_and_z2_to_1e_6_inside_the_bound(alpha):
+    """At the paper's 0.01 s hold the implicit law brings e and z2 to 1e-6 within T and
+    on to rounding level, where the explicit law leaves z2 in a limit cycle (alpha
+    < 0.9)."""
+    config = case_config("case1", alpha=alpha, discretization="implicit", duration=14.0)
+    metrics = simulate_batch([config])[0].metrics
+    assert metrics.settled_within_bound
+    assert max(metrics.settling_time_eta, metrics.settling_time_z2) <= metrics.bound_T
+    assert metrics.steady_band_eta < 1e-14 and metrics.steady_band_z2 < 1e-14
+    explicit = simulate_batch([config.with_changes(discretization="explicit")])[0].metrics
+    assert explicit.bound_T == metrics.bound_T   # T is the paper's, from the same V0
+    if alpha < 0.9:
+        assert explicit.settling_time_z2 is None and explicit.steady_band_z2 > 1e-6
+
+
+def test_the_explicit_limit_cycle_scales_with_the_laws_homogeneity():
+    """Under a hold of period h the explicit law's tail bands grow like
+    h^(alpha / (1 - alpha)) for z2 and h^(1 / (1 - alpha)) for e: slopes 3 and 4 on
+    log-log axes at alpha = 0.75, fitted over h from 1 to 20 ms."""
+    periods = np.array([0.001, 0.002, 0.005, 0.01, 0.02])
+    runs = [simulate_batch([case_config("case1", period=h, duration=8.0)])[0].metrics
+            for h in periods]
+    slope_e = np.polyfit(np.log(periods), np.log([m.steady_band_eta for m in runs]), 1)[0]
+    slope_z2 = np.polyfit(np.log(periods), np.log([m.steady_band_z2 for m in runs]), 1)[0]
+    assert slope_e == pytest.approx(4.0, abs=0.5)
+    assert slope_z2 == pytest.approx(3.0, abs=0.4)

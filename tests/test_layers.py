@@ -20,7 +20,7 @@ from fwmr_drake.cases import case_config
 
 PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
 LAYERS = {
-    "core": {"components", "validation", "model", "control_law", "law_reference",
+    "core": {"components", "validation", "integration", "model", "control_law", "law_reference",
              "trajectories", "observer", "measurement", "feasibility",
              "config", "cases", "metrics", "hump_metrics", "results"},
     "systems": {"systems", "multibody"},

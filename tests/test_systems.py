@@ -7,7 +7,7 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake import DcMotorStage, FiniteTimeController, MecanumPlant, ReferenceSource
-from fwmr_drake.control_law import ControlGains, control
+from fwmr_drake.control_law import ControlGains, Discretization, control, predicted_control
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.trajectories import SCurveReference
 
@@ -116,6 +116,41 @@ def test_controller_refuses_to_output_non_finite_commands():
         controller.GetInputPort(name).FixValue(context, np.zeros(3))
     with pytest.raises(RuntimeError, match="non-finite command"):
         controller.GetOutputPort("tau_bar").Eval(context)
+
+
+def _controller_output(controller, held=None):
+    context = controller.CreateDefaultContext()
+    controller.GetInputPort("state").FixValue(context, STATE)
+    reference = SCurveReference().evaluate(2.0)
+    for name, value in zip(("eta_d", "eta_d_dot", "eta_d_ddot"), reference):
+        controller.GetInputPort(name).FixValue(context, value)
+    if held is not None:
+        controller.GetInputPort("held_command").FixValue(context, held)
+    return controller.GetOutputPort("wheel_torque_command").Eval(context)
+
+
+def test_controller_discretization_and_prediction_apply_to_sampled_control_only():
+    """With period 0 the controller ignores both options (the paper's explicit law, no
+    held_command port); with a period it evaluates the implicit law, and with the
+    half-step prediction reads the held command."""
+    implicit = Discretization("implicit", 0.02)
+    explicit = _controller_output(FiniteTimeController())
+    continuous = FiniteTimeController(discretization=implicit, prediction="half-step")
+    assert not continuous.HasInputPort("held_command")
+    np.testing.assert_array_equal(_controller_output(continuous), explicit)
+    sampled = _controller_output(FiniteTimeController(discretization=implicit, period=0.01))
+    reference, dynamics = SCurveReference().evaluate(2.0), MecanumDynamics(RobotParameters())
+    expected = control(STATE[:3], STATE[3:], *reference, ControlGains(), dynamics,
+                       implicit).wheel_torque
+    np.testing.assert_allclose(sampled, expected, rtol=1e-14)
+    assert np.abs(sampled - explicit).max() > 1e-3
+    held = np.array([0.1, -0.2, 0.05, 0.0])
+    predicting = FiniteTimeController(discretization=implicit, prediction="half-step",
+                                      period=0.01)
+    expected = predicted_control(STATE, held, reference, ControlGains(), dynamics, implicit,
+                                 0.005)
+    np.testing.assert_allclose(_controller_output(predicting, held), expected.wheel_torque,
+                               rtol=1e-14)
 
 
 def test_plant_and_motors_refuse_non_finite_inputs():

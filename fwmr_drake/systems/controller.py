@@ -6,9 +6,11 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from fwmr_drake.control_law import ControlGains, control
+from fwmr_drake.control_law import (EXPLICIT, PREDICTIONS, ControlGains, Discretization,
+                                    control, predicted_control)
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.observer import compensate
+from fwmr_drake.validation import require_choice, require_instance, require_non_negative
 
 
 class FiniteTimeController(LeafSystem):
@@ -23,6 +25,7 @@ class FiniteTimeController(LeafSystem):
         - eta_d_dot
         - eta_d_ddot
         - d_hat (optional)
+        - held_command (half-step prediction only)
         output_ports:
         - tau_bar
         - wheel_torque_command
@@ -40,20 +43,43 @@ class FiniteTimeController(LeafSystem):
     ``wheel_torque_command``, as :func:`fwmr_drake.diagrams.build_closed_loop` does for a
     period > 0. A non-finite command raises ``RuntimeError``.
 
+    For a sampled controller (``period > 0``) the law can be discretized implicitly
+    (``discretization``: s_lambda replaces K sig in both layers) and evaluated half a
+    period ahead (``prediction="half-step"``, :func:`fwmr_drake.control_law.predicted_control`):
+    then the reference inputs must carry eta_d(t + period/2) and its derivatives, and
+    ``held_command`` the hold's output, the wheel torques held over the last period.
+    Continuous control (``period = 0``) ignores both options and evaluates the paper's
+    explicit law: the implicit form is a discretization for a hold, and with no hold
+    there is nothing to predict.
+
     Args:
         gains: alpha, K_eta and K_z (alpha = 1 is the asymptotic controller).
         params: the controller's model of the robot, whose drift it cancels.
+        discretization: explicit (the paper's law, default) or implicit.
+        prediction: ``none`` or ``half-step``.
+        period: the sampling period of the hold that follows [s], >= 0.
     """
 
     def __init__(self, gains: ControlGains | None = None,
-                 params: RobotParameters | None = None):
+                 params: RobotParameters | None = None,
+                 discretization: Discretization = EXPLICIT, prediction: str = "none",
+                 period: float = 0.0):
         super().__init__()
         self.gains = gains or ControlGains()
         self.dynamics = MecanumDynamics(params or RobotParameters())
+        require_instance("discretization", discretization, Discretization)
+        require_choice("prediction", prediction, PREDICTIONS)
+        self.period = require_non_negative("period", period)
+        sampled = self.period > 0.0
+        self.discretization = discretization if sampled else EXPLICIT
+        self.prediction = prediction if sampled else "none"
         self.state_input = self.DeclareVectorInputPort("state", 6)
         self.reference_inputs = [self.DeclareVectorInputPort(name, 3)
                                  for name in ("eta_d", "eta_d_dot", "eta_d_ddot")]
         self.d_hat_input = self.DeclareVectorInputPort("d_hat", 3)
+        self.held_command_input = (
+            self.DeclareVectorInputPort("held_command", NUM_WHEELS)
+            if self.prediction == "half-step" else None)
         self._law = self.DeclareCacheEntry(
             "law", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_law),
             {self.all_input_ports_ticket()})
@@ -67,9 +93,14 @@ class FiniteTimeController(LeafSystem):
     def _calc_law(self, context, value):
         """The law at the inputs, as one vector (tau_bar, wheel_torque_command)."""
         state = self.state_input.Eval(context)
-        eta_d, eta_d_dot, eta_d_ddot = (port.Eval(context) for port in self.reference_inputs)
-        law = control(state[:3], state[3:], eta_d, eta_d_dot, eta_d_ddot,
-                      self.gains, self.dynamics)
+        reference = [port.Eval(context) for port in self.reference_inputs]
+        if self.held_command_input is None:
+            law = control(state[:3], state[3:], *reference, self.gains, self.dynamics,
+                          self.discretization)
+        else:
+            law = predicted_control(state, self.held_command_input.Eval(context), reference,
+                                    self.gains, self.dynamics, self.discretization,
+                                    self.period / 2)
         tau_bar, wheel_torque = law.tau_bar, law.wheel_torque
         if self.d_hat_input.HasValue(context):
             tau_bar, wheel_torque = compensate(tau_bar, self.d_hat_input.Eval(context),

@@ -11,6 +11,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.trajectories import Trajectory
+from fwmr_drake.validation import require_non_negative
 
 
 class ReferenceSource(LeafSystem):
@@ -24,16 +25,19 @@ class ReferenceSource(LeafSystem):
         - eta_d_dot
         - eta_d_ddot
 
-    Each output is a 3-vector (x, y, theta) in the inertial frame. The three share one
-    cache entry that depends on time only.
+    Each output is a 3-vector (x, y, theta) in the inertial frame, at time t + lead.
+    The three share one cache entry that depends on time only.
 
     Args:
         trajectory: any :class:`fwmr_drake.trajectories.Trajectory`.
+        lead: how far ahead of the context time the reference is read [s], >= 0 (half
+            a period for the controller's half-step prediction).
     """
 
-    def __init__(self, trajectory: Trajectory):
+    def __init__(self, trajectory: Trajectory, lead: float = 0.0):
         super().__init__()
         self.trajectory = trajectory
+        self.lead = require_non_negative("lead", lead)
         self._reference = self.DeclareCacheEntry(
             "reference", ValueProducer(allocate=Value[object]().Clone,
                                        calc=self._calc_reference),
@@ -47,7 +51,7 @@ class ReferenceSource(LeafSystem):
                                      prerequisites_of_calc=prerequisites)
 
     def _calc_reference(self, context, value):
-        value.set_value(np.array(self.trajectory.evaluate(context.get_time())))
+        value.set_value(np.array(self.trajectory.evaluate(context.get_time() + self.lead)))
 
     def _calc_eta_d(self, context, output: BasicVector):
         output.SetFromVector(self._reference.Eval(context)[0])
