@@ -3,7 +3,8 @@
 Usage: ``python benchmarks/bench_studies.py [--workers N] [--skip-paper]``. Prints the
 cost of one run on each driver, the wall time of each study at its default size, and
 of ``python run.py paper --no-cache`` in a temporary folder. Exits 1 if the 15 x 15 gain
-surface takes more than 20 s or the report more than 120 s.
+surface takes more than 20 s, the same surface with the implicit law more than twice the
+explicit one (issue 8), or the report more than 120 s.
 """
 
 from __future__ import annotations
@@ -17,12 +18,13 @@ from pathlib import Path
 
 from fwmr_drake.execution import Execution
 from fwmr_drake.report import report_studies
-from fwmr_drake.studies import run_study
+from fwmr_drake.studies import GainStudy, run_study
 from fwmr_drake.batch import simulate_batch
 from fwmr_drake.cases import case_config
 from fwmr_drake.diagrams import simulate
 
 GAINS_TARGET = 20.0   # s, the 15 x 15 gain surface
+IMPLICIT_GAINS_RATIO = 2.0   # the implicit gain surface's wall time over the explicit's
 PAPER_TARGET = 120.0  # s, python run.py paper from a cold cache
 
 
@@ -52,15 +54,22 @@ def main() -> int:
     execution = Execution(workers=args.workers, cache_dir=None, progress=False)
     failed = False
     print("studies at their default sizes, no cache:")
-    for name, study in report_studies().items():
+    walls = {}
+    studies = {**report_studies(), "gains, implicit": GainStudy(discretization="implicit")}
+    for name, study in studies.items():
         start = time.perf_counter()
         run_study(study, execution)
-        wall = time.perf_counter() - start
+        walls[name] = wall = time.perf_counter() - start
         runs = len(study.configs())
         verdict = ""
         if name == "gains":
             failed |= wall > GAINS_TARGET
             verdict = f"  {'ok' if wall <= GAINS_TARGET else 'MISSED'} (<= {GAINS_TARGET:g} s)"
+        if name == "gains, implicit":
+            ratio = wall / walls["gains"]
+            failed |= ratio > IMPLICIT_GAINS_RATIO
+            status = "ok" if ratio <= IMPLICIT_GAINS_RATIO else "MISSED"
+            verdict = f"  {ratio:.2f}x explicit  {status} (<= {IMPLICIT_GAINS_RATIO:g}x)"
         print(f"  {name:<19} {runs:4d} runs  {wall:6.2f} s{verdict}")
 
     if not args.skip_paper:

@@ -273,7 +273,7 @@ def _add_study_commands(commands) -> None:
                                 description="Run one study and write its JSON and "
                                             "figures under results/studies/NAME.")
     names = study.add_subparsers(dest="study", parser_class=_Parser, required=True,
-                                 metavar="{gains,alpha,robustness,sampling}")
+                                 metavar="{gains,alpha,robustness,sampling,discretization}")
     gains = names.add_parser("gains", help="gain surface (fig:3dmesh, tradeoff)")
     lambdas = studies.DEFAULT_LAMBDAS
     gains.add_argument("--lambdas", type=float, nargs=3,
@@ -305,7 +305,21 @@ def _add_study_commands(commands) -> None:
     sampling.add_argument("--alphas", type=float, nargs="*",
                           default=studies.SamplingStudy.alphas,
                           help=f"values of alpha (default {_listed(studies.SamplingStudy.alphas)})")
-    for subparser in (gains, alpha, robustness, sampling):
+    discretization = names.add_parser(
+        "discretization", help="explicit against implicit law, with and without the "
+        "half-step prediction (issue 8)")
+    defaults = studies.DiscretizationStudy()
+    discretization.add_argument("--alphas", type=float, nargs="*", default=defaults.alphas,
+                                help=f"values of alpha at the default period (default: "
+                                     f"{len(defaults.alphas)} in [{defaults.alphas[0]:g}, "
+                                     f"{defaults.alphas[-1]:g}])")
+    discretization.add_argument("--periods", type=float, nargs="*", default=defaults.periods,
+                                help="control periods [s], > 0, at alpha "
+                                     f"{defaults.period_alpha:g} (default "
+                                     f"{_listed(defaults.periods)})")
+    discretization.add_argument("--samples", type=int, default=defaults.disturbance_samples,
+                                help="disturbances per alpha (default %(default)s)")
+    for subparser in (gains, alpha, robustness, sampling, discretization):
         _add_execution_options(subparser)
         subparser.set_defaults(handler=_run_study)
 
@@ -337,6 +351,9 @@ def _studies_from_args(args) -> dict:
                 "disturbance_common": studies.DisturbanceStudy(
                     alphas, args.samples, seed=args.seed, bound_alpha=1.0),
                 "mismatch": studies.MismatchStudy(alphas=alphas)}
+    if args.study == "discretization":
+        return {"discretization": studies.DiscretizationStudy(
+            tuple(args.alphas), tuple(args.periods), disturbance_samples=args.samples)}
     return {"sampling": studies.SamplingStudy(tuple(args.periods), tuple(args.alphas))}
 
 

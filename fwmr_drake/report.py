@@ -18,7 +18,7 @@ import numpy as np
 
 from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, REALISABLE_SCALE,
                               case_config)
-from fwmr_drake.config import PLANTS, SimulationConfig
+from fwmr_drake.config import DEFAULT_PERIOD, PLANTS, SimulationConfig
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.execution import Execution
@@ -26,8 +26,9 @@ from fwmr_drake.metrics import SETTLING_THRESHOLD
 from fwmr_drake.results import Result
 from fwmr_drake.outputs import format_seconds as _s
 from fwmr_drake.outputs import metrics_record, run_figures, write_json
-from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DisturbanceStudy, GainStudy,
-                                MismatchStudy, RollerStudy, SamplingStudy, run_study)
+from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DiscretizationStudy,
+                                DisturbanceStudy, GainStudy, MismatchStudy, RollerStudy,
+                                SamplingStudy, run_study)
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -64,7 +65,8 @@ def report_studies() -> dict:
     """The studies of the report, at their default sizes."""
     return {"gains": GainStudy(), "alpha": AlphaStudy(), "disturbance": DisturbanceStudy(),
             "disturbance_common": DisturbanceStudy(bound_alpha=1.0),
-            "mismatch": MismatchStudy(), "sampling": SamplingStudy()}
+            "mismatch": MismatchStudy(), "sampling": SamplingStudy(),
+            "discretization": DiscretizationStudy()}
 
 
 def case_configs() -> list:
@@ -142,6 +144,9 @@ def _study_figures(name: str, result) -> dict:
         return {"mismatch": plots.mismatch_figure(result)}
     if name == "rollers":
         return {"roller_bands": plots.roller_band_figure(result)}
+    if name == "discretization":
+        return {"discretization_bands": plots.discretization_band_figure(result),
+                "discretization_tv": plots.discretization_tv_figure(result)}
     return {"sampling": plots.sampling_figure(result)}
 
 
@@ -365,6 +370,7 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
                "Not run in this report: `python run.py paper --rollers` adds the "
                "explicit-roller study (Cases 1, 2 and the realisable Case 1 on 12 and 24 "
                "rollers per wheel, against the roller-carrier wheel).", ""])
+    lines += _discretization_lines(studies["discretization"], figures)
     return lines
 
 
@@ -739,3 +745,198 @@ def _sampling_lines(effects, figures) -> list[str]:
             + _table(["period [ms]", "alpha", "band e", "band z2"]
                      + [f"settling {b}" for b in bands], rows)
             + ["", f"![sampling]({figures['sampling']})", ""])
+
+
+# --------------------------------------------------------------------------- issue 8
+
+# The independent reference of issue 8 (a separate implementation on the planar model,
+# RK4 with 10 substeps a sample), per row of the report's table: e settles, z2 settles,
+# tail max e / z2, TV against explicit. Its figures, to compare with ours.
+IMPLICIT_REFERENCE = {
+    ("case1", 0.75, 0.01, "explicit", "none"): ("4.04 s", "never", "6e-8 / 2e-5", "1"),
+    ("case1", 0.75, 0.01, "implicit", "none"): ("4.1-4.2 s", "4.1-4.2 s", "< 1e-14",
+                                                "0.65-0.8"),
+    ("case1", 0.6, 0.01, "explicit", "none"): ("never", "never", "3e-5 / 8e-3", "1"),
+    ("case1", 0.6, 0.01, "implicit", "none"): ("3.1 s", "3.2 s", "< 1e-12", "about 0.01"),
+    ("case1", 0.75, 0.05, "explicit", "none"): ("never", "never", "4e-5 / 4e-3", "1"),
+    ("case1", 0.75, 0.05, "implicit", "none"): ("4.6 s", "4.8 s", "< 1e-14", "about 0.5"),
+    ("case2", 0.75, 0.01, "explicit", "half-step"): ("4.1 s", "never", "1.3e-7 / 1.5e-5",
+                                                     "-"),
+}
+
+
+@dataclass(frozen=True)
+class Finding:
+    """A claim of the paper or of issue 8 at the 0.01 s hold, whether our runs bear it
+    out (computed), and the measured figures behind the verdict."""
+
+    claim: str
+    holds: bool
+    measured: str
+    verdicts: tuple[str, str] = ("reachable", "out of reach")
+
+    def line(self) -> str:
+        return f"{self.claim}: **{self.verdicts[not self.holds]}** ({self.measured})"
+
+
+def _implicit_table(comparison) -> list[str]:
+    """Issue 8's reference table, our runs beside its figures."""
+    rows = []
+    for (case, alpha, period, method, prediction), reference in IMPLICIT_REFERENCE.items():
+        from_sweep = "alpha" if period == DEFAULT_PERIOD else "period"
+        if not comparison.has(from_sweep, case, alpha if from_sweep == "alpha" else period):
+            continue
+        run = comparison.at(from_sweep, case, method, prediction,
+                            alpha if from_sweep == "alpha" else period)
+        explicit = comparison.at(from_sweep, case, "explicit", "none",
+                                 alpha if from_sweep == "alpha" else period)
+        duration = (comparison.study.period_duration if from_sweep == "period"
+                    else CASES[case].duration)
+        rows.append([f"{case}, alpha {alpha:g}, h = {period * 1e3:g} ms, {method}"
+                     + (f" + {prediction} prediction" if prediction != "none" else ""),
+                     _s(_nan_none(run["settling_eta"])), _s(_nan_none(run["settling_z2"])),
+                     f"{run['band_eta']:.1e} / {run['band_z2']:.1e}",
+                     f"{run['tv_total'] / explicit['tv_total']:.2f} ({duration:g} s run)",
+                     " / ".join(reference)])
+    return _table(["run", "e settles (1e-6)", "z2 settles", "tail max e / z2",
+                   "TV against explicit", "reference: e, z2, tails, TV ratio"], rows)
+
+
+def _nan_none(value: float):
+    return None if math.isnan(value) else value
+
+
+def _implicit_findings(comparison) -> list[Finding]:
+    study = comparison.study
+    findings = []
+    paper1, paper2 = CASES["case1"].paper, CASES["case2"].paper
+    for case, paper in (("case1", paper1), ("case2", paper2)):
+        if not all(comparison.has("alpha", case, a) for a in ALPHAS):
+            continue
+        best = {variant: comparison.at("alpha", case, *variant, FINITE_TIME_ALPHA)
+                for variant in (("explicit", "none"), ("implicit", "none"),
+                                ("implicit", "half-step"))}
+        reached = {v: not math.isnan(r["settling_z2"]) and not math.isnan(r["settling_eta"])
+                   and max(r["settling_eta"], r["settling_z2"]) <= r["bound_T"]
+                   for v, r in best.items()}
+        chosen = next((v for v in best if reached[v]), ("implicit", "half-step"))
+        run = best[chosen]
+        findings.append(Finding(
+            f"{case}: e and z2 to 1e-6 within T = {run['bound_T']:.2f} s (paper "
+            f"{paper.settling_time_eta:g} s and {paper.settling_time_z2:g} s)",
+            reached[chosen],
+            f"{chosen[0]}{', half-step prediction' if chosen[1] != 'none' else ''}: e "
+            f"{_s(_nan_none(run['settling_eta']))}, z2 {_s(_nan_none(run['settling_z2']))}, "
+            f"tail bands {run['band_eta']:.1e} / {run['band_z2']:.1e}; explicit: e "
+            f"{_s(_nan_none(best[('explicit', 'none')]['settling_eta']))}, z2 "
+            f"{_s(_nan_none(best[('explicit', 'none')]['settling_z2']))} (band "
+            f"{best[('explicit', 'none')]['band_z2']:.1e})"))
+    if all(comparison.has("alpha", "case1", a) for a in ALPHAS):
+        c = study.cases.index("case1")
+        alphas = np.array(study.alphas)
+        recommended = (alphas >= PAPER_RECOMMENDED_ALPHA[0] - 1e-9) & (
+            alphas <= PAPER_RECOMMENDED_ALPHA[1] + 1e-9)
+        sweep = comparison.over_alpha
+
+        def settled(method):
+            row = comparison.variant(method)
+            return (np.isfinite(sweep["settling_z2"][c, row])
+                    & (np.fmax(sweep["settling_eta"][c, row], sweep["settling_z2"][c, row])
+                       <= sweep["bound_T"][c, row]))
+
+        implicit, explicit = settled("implicit"), settled("explicit")
+        tv = sweep["tv_total"][c]
+        findings.append(Finding(
+            f"the recommended alpha {PAPER_RECOMMENDED_ALPHA[0]:g} to "
+            f"{PAPER_RECOMMENDED_ALPHA[1]:g} usable at 0.01 s (Case 1, e and z2 to 1e-6 "
+            "within T)", bool(np.all(implicit[recommended])),
+            "implicit settles within T at alpha = "
+            + (", ".join(f"{a:g}" for a in alphas[implicit]) or "none")
+            + "; explicit at alpha = " + (", ".join(f"{a:g}" for a in alphas[explicit])
+                                          or "none")
+            + f"; TV at alpha = {alphas[0]:g}: implicit "
+            f"{tv[comparison.variant('implicit'), 0]:.1f}, explicit "
+            f"{tv[comparison.variant('explicit'), 0]:.1f}"))
+        ft = comparison.at("alpha", "case1", "implicit", "none", FINITE_TIME_ALPHA)
+        asym = comparison.at("alpha", "case1", "implicit", "none", ASYMPTOTIC_ALPHA)
+        findings.append(Finding(
+            "finite time with less control effort than asymptotic (Case 1, paper "
+            f"{sum(paper1.tv_tau_bar) / sum(paper1.asymptotic_tv_tau_bar):.2f}x)",
+            ft["tv_total"] < asym["tv_total"],
+            f"implicit TV {ft['tv_total']:.1f} against {asym['tv_total']:.1f} at alpha = 1 "
+            f"({ft['tv_total'] / asym['tv_total']:.2f}x)"))
+    return findings
+
+
+# "The same neighbourhood": implicit's worst tail norms within this factor of explicit's,
+# and its share of runs that end inside N within this many points.
+SAME_NEIGHBOURHOOD_RATIO = 1.25
+SAME_NEIGHBOURHOOD_POINTS = 0.05
+
+
+def _robustness_comparison(comparison) -> tuple[list[str], Finding]:
+    """The robustness rows by discretization, and the finding whether implicit ends in
+    the same neighbourhood as explicit (:data:`SAME_NEIGHBOURHOOD_RATIO`,
+    :data:`SAME_NEIGHBOURHOOD_POINTS`)."""
+    rows, ratios, points = [], [], []
+    explicit, implicit = (comparison.disturbance[m] for m in ("explicit", "implicit"))
+    for i, alpha in enumerate(explicit.study.alphas):
+        cells = []
+        for result in (explicit, implicit):
+            cells += [f"{result.fraction_inside[i]:.1%}",
+                      f"{result.tail_max_norm_e[i].max():.2e}",
+                      f"{result.tail_max_norm_z2[i].max():.2e}"]
+        rows.append([f"disturbance, Case 1, alpha {alpha:g}"] + cells)
+        points.append(abs(explicit.fraction_inside[i] - implicit.fraction_inside[i]))
+        ratios += [implicit.tail_max_norm_e[i].max() / explicit.tail_max_norm_e[i].max(),
+                   implicit.tail_max_norm_z2[i].max() / explicit.tail_max_norm_z2[i].max()]
+    mismatch = {m: comparison.mismatch[m] for m in ("explicit", "implicit")}
+    rows.append([f"mismatch +-20%, {mismatch['explicit'].study.case}, alpha "
+                 f"{mismatch['explicit'].study.alphas[0]:g}", "-",
+                 f"{mismatch['explicit'].tail_max_norm_e.max():.2e}", "-", "-",
+                 f"{mismatch['implicit'].tail_max_norm_e.max():.2e}", "-"])
+    ratios.append(mismatch["implicit"].tail_max_norm_e.max()
+                  / mismatch["explicit"].tail_max_norm_e.max())
+    case1 = comparison.mismatch_case1
+    rows.append([f"mass and inertia x{comparison.study.mismatch_case1:g}, Case 1", "-",
+                 f"{case1['explicit']['steady_band_eta']:.2e}",
+                 f"{case1['explicit']['steady_band_z2']:.2e}", "-",
+                 f"{case1['implicit']['steady_band_eta']:.2e}",
+                 f"{case1['implicit']['steady_band_z2']:.2e}"])
+    table = _table(["runs", "explicit: inside N", "worst tail e", "worst tail z2",
+                    "implicit: inside N", "worst tail e", "worst tail z2"], rows)
+    finding = Finding(
+        "implicit ends in the same neighbourhood as explicit under the robustness study's "
+        f"disturbances and +-20% mismatch (worst tails within {SAME_NEIGHBOURHOOD_RATIO:g}x, "
+        f"share inside N within {SAME_NEIGHBOURHOOD_POINTS:.0%})",
+        bool(max(ratios) <= SAME_NEIGHBOURHOOD_RATIO
+             and max(points) <= SAME_NEIGHBOURHOOD_POINTS),
+        f"worst-tail ratios implicit/explicit {min(ratios):.2f} to {max(ratios):.2f}, "
+        f"share inside N differs by up to {max(points):.1%}; with mass and inertia "
+        f"x{comparison.study.mismatch_case1:g} in Case 1 implicit converges (z2 "
+        f"{case1['implicit']['steady_band_z2']:.0e}) where explicit cycles "
+        f"({case1['explicit']['steady_band_z2']:.1e})", ("holds", "does not hold"))
+    return table, finding
+
+
+def _discretization_lines(comparison, figures) -> list[str]:
+    study = comparison.study
+    lines = ["## Implicit discretization at the paper's 0.01 s (issue 8)", "",
+             "The same law with each singular feedback K sig(x) replaced by its "
+             "implicit-Euler (resolvent) form s_lambda, lambda = 2 h, in both layers; "
+             "optionally evaluated at the state and reference half a sample ahead "
+             "(predictor and corrector under the controller's model). Batch simulator "
+             "(equal to the Drake diagram), planar model.", "",
+             "Which of the claims become reachable at 0.01 s with the implicit law:", ""]
+    lines += [f"- {finding.line()}" for finding in _implicit_findings(comparison)]
+    table, robustness = _robustness_comparison(comparison)
+    lines += [f"- {robustness.line()}", ""]
+    lines += ["Issue 8's reference table, from our runs (the TV ratio of a chattering "
+              "explicit run grows with the run's length, as the chattering keeps adding "
+              "to it after settling):", ""]
+    lines += _implicit_table(comparison) + [""]
+    lines += ["Robustness, explicit against implicit (tail: max norm over the last 10% of "
+              "the run):", ""] + table + [""]
+    lines += [f"![tail bands against h]({figures['discretization_bands']})",
+              f"![TV against alpha]({figures['discretization_tv']})", ""]
+    return lines

@@ -15,6 +15,8 @@ dataclass of arrays with ``to_json()``.
 * :class:`SamplingStudy`: the control period against alpha.
 * :class:`RollerStudy`: the cases on explicit-roller wheels against the roller-carrier
   wheel, and each wheel's detent (issue 12).
+* :class:`DiscretizationStudy`: the explicit law against its implicit discretization,
+  with and without the half-step prediction (issue 8).
 """
 
 from __future__ import annotations
@@ -29,7 +31,8 @@ from fwmr_drake.batch import MIN_BATCH, batch_key, simulate_batch
 from fwmr_drake.cache import require_plain_numbers
 from fwmr_drake.cases import case_config
 from fwmr_drake.config import DEFAULT_PERIOD, MultibodyRobotPlant, PlanarPlant, SimulationConfig
-from fwmr_drake.control_law import ControlGains, disturbance_bound
+from fwmr_drake.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
+                                    disturbance_bound)
 from fwmr_drake.diagrams import SimulationFailed, simulate
 from fwmr_drake.execution import Execution
 from fwmr_drake.metrics import NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time, steady_tail
@@ -40,7 +43,8 @@ from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                    rolling_radius_ripple,
                                                    sideways_speed_deficit)
 from fwmr_drake.results import Result
-from fwmr_drake.validation import require_alpha, require_non_negative, require_positive
+from fwmr_drake.validation import (require_alpha, require_choice, require_non_negative,
+                                   require_positive)
 
 THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
 CHUNK_SIZE = 64                   # runs per task: one batch, and one cache entry
@@ -211,6 +215,7 @@ class GainStudy:
     alpha: float = 0.75
     case: str = "case1"
     period: float = DEFAULT_PERIOD
+    discretization: str = "explicit"
 
     name = "gains"
 
@@ -219,10 +224,12 @@ class GainStudy:
         object.__setattr__(self, "lambdas_z", _require_grid("lambdas_z", self.lambdas_z))
         object.__setattr__(self, "alpha", require_alpha(self.alpha))
         require_non_negative("period", self.period)
+        require_choice("discretization", self.discretization, DISCRETIZATIONS)
 
     def configs(self) -> list[SimulationConfig]:
         return [case_config(self.case, period=self.period, gains=ControlGains(
-                    self.alpha, (l1, l1, 0.5 * l1), (l2, l2, 0.5 * l2)))
+                    self.alpha, (l1, l1, 0.5 * l1), (l2, l2, 0.5 * l2)),
+                    discretization=self.discretization)
                 for l1 in self.lambdas_eta for l2 in self.lambdas_z]
 
     def assemble(self, summaries: list[dict]) -> "GainSurface":
@@ -354,6 +361,7 @@ class DisturbanceStudy:
     case: str = "case1"
     period: float = DEFAULT_PERIOD
     bound_alpha: float | None = None
+    discretization: str = "explicit"
 
     name = "disturbance"
 
@@ -366,6 +374,7 @@ class DisturbanceStudy:
         require_non_negative("period", self.period)
         if self.bound_alpha is not None:
             require_alpha(self.bound_alpha)
+        require_choice("discretization", self.discretization, DISCRETIZATIONS)
 
     def upsilon(self, alpha: float) -> float:
         """The radius of the disturbance ball the controller with ``alpha`` faces."""
@@ -386,7 +395,8 @@ class DisturbanceStudy:
         base = case_config(self.case, period=self.period)
         to_wheels = MecanumDynamics(base.robot).wheel_torques
         return [case_config(self.case, alpha=alpha, period=self.period,
-                            disturbance_torque=tuple(to_wheels(tau_bar_d)))
+                            disturbance_torque=tuple(to_wheels(tau_bar_d)),
+                            discretization=self.discretization)
                 for alpha, row in zip(self.alphas, self.disturbances()) for tau_bar_d in row]
 
     def assemble(self, summaries: list[dict]) -> "DisturbanceRobustness":
@@ -442,6 +452,7 @@ class MismatchStudy:
     alphas: tuple[float, ...] = (0.75, 1.0)
     case: str = "case2"
     period: float = DEFAULT_PERIOD
+    discretization: str = "explicit"
 
     name = "mismatch"
 
@@ -452,12 +463,14 @@ class MismatchStudy:
                            _require_grid("inertia_factors", self.inertia_factors))
         object.__setattr__(self, "alphas", _require_alphas(self.alphas))
         require_non_negative("period", self.period)
+        require_choice("discretization", self.discretization, DISCRETIZATIONS)
 
     def configs(self) -> list[SimulationConfig]:
         robot = case_config(self.case).robot
         return [case_config(self.case, alpha=alpha, period=self.period,
                             controller_robot=replace(robot, mass=robot.mass * fm,
-                                                     yaw_inertia=robot.yaw_inertia * fi))
+                                                     yaw_inertia=robot.yaw_inertia * fi),
+                            discretization=self.discretization)
                 for alpha in self.alphas for fm in self.mass_factors
                 for fi in self.inertia_factors]
 
@@ -711,3 +724,169 @@ class RollerEffects:
                        "detents": dict(zip((str(n) for n in study.roller_counts),
                                            self.detents))})
 
+
+
+# --------------------------------------------------------------------------- discretization
+
+# The law's variants the discretization study compares: (discretization, prediction).
+LAW_VARIANTS = tuple((method, prediction) for method in DISCRETIZATIONS
+                     for prediction in PREDICTIONS)
+
+
+@dataclass(frozen=True)
+class DiscretizationStudy:
+    """The explicit law against its implicit discretization (issue 8), each without and
+    with the half-step prediction (:data:`LAW_VARIANTS`), on each case:
+
+    * over ``alphas`` at the case's default period, for the full case duration;
+    * over ``periods`` at ``period_alpha``, for ``period_duration`` (long enough for the
+      explicit law's limit cycle to set in; the h = 1 ms runs are 10 times dearer);
+    * under the robustness study's disturbances (:class:`DisturbanceStudy`, Case 1) and
+      parametric mismatch (:class:`MismatchStudy`, Case 2, at ``period_alpha``), and
+      with the mass and yaw inertia 10% high in Case 1 (the issue's reference run), for
+      both discretizations without prediction.
+    """
+
+    alphas: tuple[float, ...] = DEFAULT_ALPHAS
+    periods: tuple[float, ...] = (0.001, 0.005, 0.01, 0.02, 0.05)
+    cases: tuple[str, ...] = ("case1", "case2")
+    period_alpha: float = 0.75
+    period_duration: float = 12.0
+    disturbance_samples: int = DisturbanceStudy.samples
+    mass_factors: tuple[float, ...] = MismatchStudy.mass_factors
+    inertia_factors: tuple[float, ...] = MismatchStudy.inertia_factors
+    mismatch_case1: float = 1.1
+
+    name = "discretization"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "alphas", _require_alphas(self.alphas))
+        object.__setattr__(self, "periods", _require_grid("periods", self.periods))
+        object.__setattr__(self, "cases", tuple(self.cases))
+        for case in self.cases:
+            case_config(case)   # a known case, or ValueError
+        require_alpha(self.period_alpha)
+        require_positive("period_duration", self.period_duration)
+        require_positive("mismatch_case1", self.mismatch_case1)
+        self.disturbance_studies()   # they check the sample count and the factors
+        self.mismatch_studies()
+
+    def disturbance_studies(self) -> dict[str, DisturbanceStudy]:
+        return {method: DisturbanceStudy(samples=self.disturbance_samples,
+                                         discretization=method)
+                for method in DISCRETIZATIONS}
+
+    def mismatch_studies(self) -> dict[str, MismatchStudy]:
+        return {method: MismatchStudy(self.mass_factors, self.inertia_factors,
+                                      alphas=(self.period_alpha,), discretization=method)
+                for method in DISCRETIZATIONS}
+
+    def _alpha_configs(self) -> list[SimulationConfig]:
+        return [case_config(case, alpha=alpha, discretization=method, prediction=prediction)
+                for case in self.cases for method, prediction in LAW_VARIANTS
+                for alpha in self.alphas]
+
+    def _period_configs(self) -> list[SimulationConfig]:
+        return [case_config(case, alpha=self.period_alpha, period=period,
+                            duration=self.period_duration, discretization=method,
+                            prediction=prediction)
+                for case in self.cases for method, prediction in LAW_VARIANTS
+                for period in self.periods]
+
+    def _mismatch_case1_configs(self) -> list[SimulationConfig]:
+        robot = case_config("case1").robot
+        model = replace(robot, mass=robot.mass * self.mismatch_case1,
+                        yaw_inertia=robot.yaw_inertia * self.mismatch_case1)
+        return [case_config("case1", alpha=self.period_alpha, controller_robot=model,
+                            discretization=method) for method in DISCRETIZATIONS]
+
+    def _parts(self) -> list[tuple[str, list[SimulationConfig]]]:
+        parts = [("alpha", self._alpha_configs()), ("period", self._period_configs())]
+        parts += [(f"disturbance {m}", s.configs()) for m, s in self.disturbance_studies().items()]
+        parts += [(f"mismatch {m}", s.configs()) for m, s in self.mismatch_studies().items()]
+        return parts + [("mismatch case1", self._mismatch_case1_configs())]
+
+    def configs(self) -> list[SimulationConfig]:
+        return [config for _, configs in self._parts() for config in configs]
+
+    def assemble(self, summaries: list[dict]) -> "DiscretizationComparison":
+        by_part, start = {}, 0
+        for name, configs in self._parts():
+            by_part[name] = summaries[start:start + len(configs)]
+            start += len(configs)
+
+        def grid(part, key, size, index=None, none=np.nan):
+            shape = (len(self.cases), len(LAW_VARIANTS), size)
+            return _column(by_part[part], key, index, none).reshape(shape)
+
+        def sweep(part, size):
+            return {"settling_eta": grid(part, "settling_time_eta", size),
+                    "settling_z2": grid(part, "settling_time_z2", size),
+                    "band_eta": grid(part, "steady_band_eta", size),
+                    "band_z2": grid(part, "steady_band_z2", size),
+                    "tv_total": sum(grid(part, "tv_tau_bar", size, i) for i in range(3)),
+                    "bound_T": grid(part, "bound_T", size, none=np.inf)}
+
+        return DiscretizationComparison(
+            study=self, over_alpha=sweep("alpha", len(self.alphas)),
+            over_period=sweep("period", len(self.periods)),
+            disturbance={m: s.assemble(by_part[f"disturbance {m}"])
+                         for m, s in self.disturbance_studies().items()},
+            mismatch={m: s.assemble(by_part[f"mismatch {m}"])
+                      for m, s in self.mismatch_studies().items()},
+            mismatch_case1={m: summary for m, summary in
+                            zip(DISCRETIZATIONS, by_part["mismatch case1"])})
+
+
+@dataclass
+class DiscretizationComparison:
+    """``over_alpha`` and ``over_period``: arrays of shape (len(cases), len(LAW_VARIANTS),
+    len(alphas) or len(periods)) by metric (settling times NaN where never reached;
+    bands the largest |component| over the tail). ``disturbance`` and ``mismatch``: the
+    robustness studies' results by discretization; ``mismatch_case1``: the run summary
+    of Case 1 with the model's mass and inertia off, by discretization."""
+
+    study: DiscretizationStudy
+    over_alpha: dict
+    over_period: dict
+    disturbance: dict
+    mismatch: dict
+    mismatch_case1: dict
+
+    def variant(self, method: str, prediction: str = "none") -> int:
+        """The index of a law variant along the arrays' second axis."""
+        return LAW_VARIANTS.index((method, prediction))
+
+    def _grid_index(self, sweep: str, value: float) -> int | None:
+        axis = np.array(self.study.alphas if sweep == "alpha" else self.study.periods)
+        matches = np.flatnonzero(np.abs(axis - value) <= 1e-9 * max(1.0, abs(value)))
+        return int(matches[0]) if len(matches) else None
+
+    def has(self, sweep: str, case: str, value: float) -> bool:
+        """Whether the sweep (``alpha`` or ``period``) ran ``case`` at ``value``."""
+        return case in self.study.cases and self._grid_index(sweep, value) is not None
+
+    def at(self, sweep: str, case: str, method: str, prediction: str, value: float) -> dict:
+        """One run of a sweep (``alpha`` or ``period``) as a dict of floats."""
+        if not self.has(sweep, case, value):
+            raise ValueError(f"{case} at {value!r} is not on the study's {sweep} grid")
+        arrays = self.over_alpha if sweep == "alpha" else self.over_period
+        index = (self.study.cases.index(case), self.variant(method, prediction),
+                 self._grid_index(sweep, value))
+        return {key: float(values[index]) for key, values in arrays.items()}
+
+    def to_json(self) -> dict:
+        study = self.study
+        return _plain({
+            "cases": list(study.cases), "variants": [list(v) for v in LAW_VARIANTS],
+            "alphas": list(study.alphas), "periods": list(study.periods),
+            "period_alpha": study.period_alpha, "period_duration": study.period_duration,
+            "over_alpha": self.over_alpha, "over_period": self.over_period,
+            "disturbance": {m: r.to_json() for m, r in self.disturbance.items()},
+            "mismatch": {m: r.to_json() for m, r in self.mismatch.items()},
+            "mismatch_case1": {
+                m: {"factor": study.mismatch_case1, "steady_band_eta": s["steady_band_eta"],
+                    "steady_band_z2": s["steady_band_z2"],
+                    "settling_time_eta": s["settling_time_eta"],
+                    "settling_time_z2": s["settling_time_z2"]}
+                for m, s in self.mismatch_case1.items()}})

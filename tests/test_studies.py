@@ -9,8 +9,9 @@ import pytest
 
 from fwmr_drake.cache import cache_key, key_digest
 from fwmr_drake.execution import Execution
-from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy, MismatchStudy,
-                                RollerRun, RollerStudy, SamplingStudy, chunk_configs,
+from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
+                                GainStudy, MismatchStudy, RollerRun, RollerStudy,
+                                SamplingStudy, chunk_configs,
                                 run_study)
 from fwmr_drake.cases import case_config
 from fwmr_drake.control_law import ControlGains, settling_time_bound
@@ -103,7 +104,33 @@ def test_sampling_widens_the_chattering_band():
     assert effects.settling_eta[0, 0, 0] == pytest.approx(4.0, abs=0.1)
 
 
+def test_discretization_study_compares_the_laws_and_renders_its_findings(tmp_path):
+    """On a small grid: implicit settles Case 1 within T where explicit cycles, the
+    period sweep's explicit band grows with h, and the report section's findings and
+    figures come from the result."""
+    from fwmr_drake.report import _discretization_lines, _study_figures
+    study = DiscretizationStudy(alphas=(0.75, 1.0), periods=(0.01, 0.02), cases=("case1",),
+                                period_duration=6.0, disturbance_samples=1,
+                                mass_factors=(1.2,), inertia_factors=(1.0,))
+    comparison = run_study(study, LOCAL)
+    implicit = comparison.at("alpha", "case1", "implicit", "none", 0.75)
+    explicit = comparison.at("alpha", "case1", "explicit", "none", 0.75)
+    assert max(implicit["settling_eta"], implicit["settling_z2"]) <= implicit["bound_T"]
+    assert implicit["band_z2"] < 1e-14 < 1e-6 < explicit["band_z2"]
+    bands = comparison.over_period["band_z2"][0, comparison.variant("explicit")]
+    assert bands[1] > 4.0 * bands[0]     # ~ h^3
+    assert comparison.mismatch_case1["implicit"]["steady_band_z2"] < 1e-14
+    assert set(comparison.to_json()) >= {"over_alpha", "over_period", "disturbance"}
+    figures = _study_figures("discretization", comparison)
+    lines = "\n".join(_discretization_lines(comparison, {k: k for k in figures}))
+    assert "case1: e and z2 to 1e-6 within T" in lines and "**reachable**" in lines
+    assert f"{implicit['settling_z2']:.2f} s" in lines
+
+
 @pytest.mark.parametrize("make, message", [
+    (lambda: DiscretizationStudy(disturbance_samples=0), "samples"),
+    (lambda: DiscretizationStudy(periods=(0.0,)), "periods"),
+    (lambda: DiscretizationStudy(cases=("case9",)), "case"),
     (lambda: GainStudy(lambdas_eta=()), "must not be empty"),
     (lambda: GainStudy(lambdas_z=(1.0, -1.0)), "> 0"),
     (lambda: AlphaStudy(alphas=(0.5,)), "alpha"),

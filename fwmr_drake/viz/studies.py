@@ -7,6 +7,7 @@ from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
 from fwmr_drake.metrics import SETTLING_THRESHOLD
+from fwmr_drake.studies import LAW_VARIANTS
 
 
 def gain_surface_figure(surface) -> Figure:
@@ -137,6 +138,62 @@ def sampling_figure(effects) -> Figure:
         axes.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8)
         axes.set_xlabel("control period [ms] (0: continuous)")
         axes.set_title(f"steady band max |{name}| (last 10% of the run)")
+        axes.grid(True, which="both", alpha=0.3)
+        axes.legend(fontsize="small")
+    return figure
+
+
+# Bands below this are rounding (the implicit law reaches 1e-300); the plots floor them.
+BAND_FLOOR = 1e-16
+
+
+def discretization_band_figure(comparison) -> Figure:
+    """The tail bands of e and z2 against the period on log-log axes, explicit against
+    implicit (with and without the half-step prediction), with the h^(1/(1-alpha)) and
+    h^(alpha/(1-alpha)) lines of the explicit limit cycle through its 10 ms point."""
+    study = comparison.study
+    alpha = study.period_alpha
+    periods = np.array(study.periods)
+    figure = Figure(figsize=(11, 4.2 * len(study.cases)), layout="constrained")
+    panels = np.atleast_2d(figure.subplots(len(study.cases), 2, sharex=True))
+    for c, case in enumerate(study.cases):
+        for axes, key, name, degree in (
+                (panels[c, 0], "band_eta", "e", 1.0 / (1.0 - alpha)),
+                (panels[c, 1], "band_z2", "z2", alpha / (1.0 - alpha))):
+            bands = comparison.over_period[key][c]
+            for v, (method, prediction) in enumerate(LAW_VARIANTS):
+                axes.loglog(periods * 1e3, np.maximum(bands[v], BAND_FLOOR),
+                            "o-" if method == "explicit" else "s--",
+                            label=f"{method}, prediction {prediction}")
+            explicit = bands[comparison.variant("explicit")]
+            anchor = int(np.argmin(np.abs(periods - 0.01)))
+            if np.isfinite(degree) and explicit[anchor] > 0.0:
+                axes.loglog(periods * 1e3,
+                            explicit[anchor] * (periods / periods[anchor]) ** degree,
+                            "k:", label=f"h^{degree:g} (homogeneity)")
+            axes.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8)
+            axes.set_ylim(BAND_FLOOR / 3, None)
+            axes.set_xlabel("control period h [ms]")
+            axes.set_title(f"{case}: tail band max |{name}|, alpha = {alpha:g} "
+                           f"(floored at {BAND_FLOOR:g})")
+            axes.grid(True, which="both", alpha=0.3)
+            axes.legend(fontsize="small")
+    return figure
+
+
+def discretization_tv_figure(comparison) -> Figure:
+    """The TV of tau_bar over the run against alpha at the default period, explicit
+    against implicit, with and without the half-step prediction."""
+    study = comparison.study
+    figure = Figure(figsize=(11, 4.5), layout="constrained")
+    panels = np.atleast_1d(figure.subplots(1, len(study.cases)))
+    for c, (axes, case) in enumerate(zip(panels, study.cases)):
+        for v, (method, prediction) in enumerate(LAW_VARIANTS):
+            axes.semilogy(study.alphas, comparison.over_alpha["tv_total"][c, v],
+                          "o-" if method == "explicit" else "s--",
+                          label=f"{method}, prediction {prediction}")
+        axes.set_xlabel("alpha")
+        axes.set_title(f"{case}: TV of tau_bar (sum of 3)")
         axes.grid(True, which="both", alpha=0.3)
         axes.legend(fontsize="small")
     return figure
