@@ -152,3 +152,21 @@ def test_negative_numbers_are_values(tmp_path):
                  "--no-animation", "--out", str(tmp_path)]) == 0
     record = json.loads((tmp_path / "metrics.json").read_text())
     assert record["initial_error"] == [-0.1, -0.5, 0.0]
+
+
+def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
+    """The main job's summary.md: finite time, asymptotic and the implicit law side by
+    side, each row with a cell for each."""
+    from fwmr_drake.batch import simulate_batch
+    from fwmr_drake.cases import case_config
+    from fwmr_drake.outputs import metrics_record, write_summary
+    records = [metrics_record(simulate_batch([case_config(case, duration=6.0, **options)])[0])
+               for case in ("case1", "case2")
+               for options in ({}, {"alpha": 1.0}, {"discretization": "implicit"})]
+    write_summary(records, tmp_path / "summary.md")
+    text = (tmp_path / "summary.md").read_text()
+    assert text.count("| ours, finite time, implicit |") == 2
+    implicit_z2 = records[2]["settling_time_z2"]
+    rows = [line for line in text.splitlines() if line.startswith("| settling z2 (1e-6)")]
+    assert rows and all(len(row.split("|")) == 8 for row in rows)
+    assert rows[0].rstrip(" |").endswith(f"{implicit_z2:.2f} s")

@@ -10,8 +10,8 @@ import pytest
 
 from fwmr_drake import report
 from fwmr_drake.execution import Execution
-from fwmr_drake.studies import (AlphaStudy, DisturbanceStudy, GainStudy,
-                                         MismatchStudy, RollerStudy, SamplingStudy)
+from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
+                                GainStudy, MismatchStudy, RollerStudy, SamplingStudy)
 from fwmr_drake.cases import case_config
 from fwmr_drake.config import PLANTS
 from fwmr_drake.cli import main
@@ -43,7 +43,10 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
         "mismatch": MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0,)),
         "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
         "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,),
-                               roller_counts=(12,), duration=3.0)})
+                               roller_counts=(12,), duration=3.0),
+        "discretization": DiscretizationStudy(
+            alphas=(0.75, 1.0), periods=(0.01,), cases=("case1",), period_duration=4.0,
+            disturbance_samples=1, mass_factors=(1.2,), inertia_factors=(1.0,))})
     path = report.write_report(tmp_path, Execution(workers=1, cache_dir=None,
                                                    progress=False))
     text = path.read_text()
@@ -58,7 +61,7 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
     assert images and all((tmp_path / image).is_file() for image in images)
     studies = json.loads((tmp_path / "report" / "studies.json").read_text())
     assert set(studies) == {"gains", "alpha", "disturbance", "disturbance_common",
-                            "mismatch", "sampling", "rollers"}
+                            "mismatch", "sampling", "rollers", "discretization"}
     # Issue 12: which multibody runs slip, the realisable Case 1, real rollers.
     assert "## Wheel slip on the MultibodyPlant" in text
     assert "Case 1 with alpha = 1 is not realisable on the robot" in text
@@ -66,6 +69,7 @@ def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
     assert "limited motors, MultibodyPlant) does not slip" in text
     assert "## Finite time on real rollers" in text and "multibody-rollers12" in text
     assert studies["rollers"]["wheels"] == ["multibody", "multibody-rollers12"]
+    assert "## Implicit discretization at the paper's 0.01 s (issue 8)" in text
 
 
 def _assert_tables_are_rectangular(text):
@@ -97,6 +101,8 @@ def test_study_command_writes_its_results(tmp_path):
     (["study", "alpha", "--alphas"], "alphas must not be empty"),
     (["study", "sampling", "--alphas", "1.5"], "alpha must lie in (0.5, 1]"),
     (["study", "robustness", "--samples", "0"], "samples"),
+    (["study", "discretization", "--periods", "0"], "periods"),
+    (["study", "discretization", "--alphas", "0.4"], "alpha must lie in (0.5, 1]"),
     (["study", "nonsense"], "invalid choice"),
 ])
 def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
