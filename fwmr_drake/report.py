@@ -912,7 +912,9 @@ def _robustness_comparison(comparison) -> tuple[list[str], Finding]:
         bool(max(ratios) <= SAME_NEIGHBOURHOOD_RATIO
              and max(points) <= SAME_NEIGHBOURHOOD_POINTS),
         f"worst-tail ratios implicit/explicit {min(ratios):.2f} to {max(ratios):.2f}, "
-        f"share inside N differs by up to {max(points):.1%}; with mass and inertia "
+        f"share inside N differs by up to {max(points):.1%}: to balance the same "
+        "disturbance the implicit law needs a larger error, as s_lambda(x) is K sig at "
+        "y = x - lambda s_lambda(x), nearer 0 than x; with mass and inertia "
         f"x{comparison.study.mismatch_case1:g} in Case 1 implicit converges (z2 "
         f"{case1['implicit']['steady_band_z2']:.0e}) where explicit cycles "
         f"({case1['explicit']['steady_band_z2']:.1e})", ("holds", "does not hold"))
