@@ -29,9 +29,11 @@ from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
                                  DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.feasibility import reference_demand
-from fwmr_drake.outputs import format_seconds, write_json, write_run, write_summary
+from fwmr_drake.outputs import write_json, write_run, write_summary
 from fwmr_drake.progress import run_progress
+from fwmr_drake.results import RunRecord
 from fwmr_drake.scenario import ScenarioError, load_scenario
+from fwmr_drake.tables import format_seconds
 from fwmr_drake.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                      LissajousReference, WaypointReference)
 
@@ -177,6 +179,8 @@ def build_parser() -> argparse.ArgumentParser:
     _add_scenario_command(commands)
     _add_study_commands(commands)
     _add_no_animation(parser)
+    parser.add_argument("--duration", type=float, dest="main_duration", metavar="DURATION",
+                        help="simulated time of every run [s], > 0 (default: each case's)")
     parser.set_defaults(handler=_run_all)
     return parser
 
@@ -533,7 +537,7 @@ def _run_config(config: SimulationConfig, args) -> None:
     result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
     record = write_run(result, out)
     if args.json:
-        write_json(record, args.json)
+        write_json(record.metrics_json(), args.json)
     _print_run(record, out)
     if meshcat is not None and sys.stdin.isatty():
         input("The recording replays in the browser. Press Enter to quit. ")
@@ -549,6 +553,8 @@ def _run_all(args) -> None:
                          f"{case}_implicit"))
         for overrides, folder in runs:
             config = case_config(case, **overrides)
+            if args.main_duration is not None:
+                config = config.with_changes(duration=args.main_duration)
             html = None if args.no_animation else RESULTS / folder / "animation.html"
             record = write_run(_simulate(config, html), RESULTS / folder)
             records.append(record)
@@ -557,17 +563,17 @@ def _run_all(args) -> None:
     print(f"summary: {RESULTS / 'summary.md'}")
 
 
-def _print_run(record: dict, out: Path) -> None:
-    bound = record["bound_T"]   # None in JSON: the asymptotic law's infinite bound
-    law = "".join(f" {record[key]}" for key, default in (("discretization", "explicit"),
-                                                         ("prediction", "none"))
-                  if record[key] != default)
-    print(f"{record['case']} alpha={record['alpha']:g}{law}: settling e "
-          f"{format_seconds(record['settling_time_eta'])}, "
-          f"z2 {format_seconds(record['settling_time_z2'])}, bound T "
-          f"{'inf' if bound is None else format_seconds(bound, 4)}, TV "
-          f"{', '.join(f'{v:.2f}' for v in record['tv_tau_bar'])}, "
-          f"real-time factor {record['real_time_factor']:.0f} -> {out}")
+def _print_run(record: RunRecord, out: Path) -> None:
+    config, metrics = record.config, record.metrics
+    law = "".join(f" {value}" for value, default in ((config.discretization, "explicit"),
+                                                     (config.prediction, "none"))
+                  if value != default)
+    print(f"{config.case} alpha={config.gains.alpha:g}{law}: settling e "
+          f"{format_seconds(metrics.settling_time_eta)}, "
+          f"z2 {format_seconds(metrics.settling_time_z2)}, bound T "
+          f"{format_seconds(metrics.bound_T, 4)}, TV "
+          f"{', '.join(f'{v:.2f}' for v in metrics.tv_tau_bar)}, "
+          f"real-time factor {record.real_time_factor:.0f} -> {out}")
 
 
 def main(argv: list[str] | None = None) -> int:

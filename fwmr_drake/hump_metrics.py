@@ -12,7 +12,7 @@ after the start transient (``tests/test_multibody_case3.py`` bounds both).
 
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -70,9 +70,6 @@ class HumpMetrics:
     rms_position_error: float
     max_chassis_rise: float
     estimated_disturbance_peak: float
-
-    def to_json(self) -> dict:
-        return asdict(self)
 
 
 def hump_metrics(t, e, chassis_position, disturbance, hump: Hump,

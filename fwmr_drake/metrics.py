@@ -2,8 +2,7 @@
 
 from __future__ import annotations
 
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -75,7 +74,8 @@ def steady_band(signal, tail_fraction: float = STEADY_TAIL_FRACTION) -> float:
 
 @dataclass(frozen=True)
 class TrackingMetrics:
-    """The metrics of one run; ``None`` marks a settling that did not happen."""
+    """The metrics of one run; ``None`` marks a settling that did not happen, and
+    ``bound_T`` is inf for the asymptotic law (alpha = 1)."""
 
     bound_T: float
     settling_time_eta: float | None
@@ -92,12 +92,6 @@ class TrackingMetrics:
     upsilon: float
     upsilon_neighbourhood: list
 
-    def to_json(self) -> dict:
-        """A JSON-ready dict; an infinite bound becomes ``None``."""
-        data = asdict(self)
-        if math.isinf(self.bound_T):
-            data["bound_T"] = None
-        return data
 
 
 def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
@@ -169,9 +163,6 @@ class SlipMetrics:
     slip_fraction: float
     slip_speed_threshold: float
     last_slip_time: float | None
-
-    def to_json(self) -> dict:
-        return asdict(self)
 
 
 def slip_metrics(t, slip_velocity, threshold: float = SLIP_SPEED_THRESHOLD) -> SlipMetrics:

@@ -1,6 +1,11 @@
 """``python run.py paper``: every case on every plant, every study, and
 ``results/report.md`` with its PNGs, the paper's numbers beside ours.
 
+The runner, :func:`reproduce`, returns a typed :class:`Reproduction`; the renderer,
+:func:`render_report`, turns it into Markdown, with the findings of
+:mod:`fwmr_drake.findings` computed from it and every table from
+:func:`fwmr_drake.tables.markdown_table`.
+
 Every run goes through an :class:`~fwmr_drake.execution.Execution`, so the
 report runs in parallel, on a Dask cluster if asked, and reuses cached runs. The case
 runs use the Drake diagram (:func:`fwmr_drake.diagrams.simulate`); the studies use the
@@ -16,19 +21,22 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmr_drake import findings
 from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, REALISABLE_SCALE,
                               case_config)
 from fwmr_drake.config import DEFAULT_PERIOD, PLANTS, SimulationConfig
-from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.execution import Execution
-from fwmr_drake.metrics import SETTLING_THRESHOLD
-from fwmr_drake.results import Result
-from fwmr_drake.outputs import format_seconds as _s
-from fwmr_drake.outputs import metrics_record, run_figures, write_json
+from fwmr_drake.findings import (PAPER_RECOMMENDED_ALPHA, fine_periods, periods_text, v0,
+                                 v0_for_bound)
+from fwmr_drake.outputs import run_figures, write_json
+from fwmr_drake.results import Result, RunRecord
 from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DiscretizationStudy,
                                 DisturbanceStudy, GainStudy, MismatchStudy, RollerStudy,
                                 SamplingStudy, run_study)
+from fwmr_drake.systems.gazebo import GazeboParameters
+from fwmr_drake.tables import format_seconds as _s
+from fwmr_drake.tables import markdown_table as _table
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -42,7 +50,6 @@ PAPER_FIGURE_SETTLING = {
     "case2": {"e": ((4.42, 4.56, 4.17), (14.45, 14.84, 14.2)),
               "z2": ((4.85, 4.73, 4.15), (13.24, 12.85, 11.54))},
 }
-PAPER_RECOMMENDED_ALPHA = (0.6, 0.8)
 
 
 @dataclass(frozen=True)
@@ -81,16 +88,35 @@ def case_configs() -> list:
     return configs
 
 
-def write_report(out: Path = Path("results"), execution: Execution | None = None,
-                 rollers: bool = False) -> Path:
-    """Run everything and write ``out/report.md`` and ``out/report/*.png``.
+@dataclass
+class Reproduction:
+    """Everything ``run.py paper`` computes, typed: the case runs, the studies and how
+    long they took.
 
-    Args:
-        out: the output folder.
-        execution: how to run the tasks (workers, cache).
-        rollers: also run the explicit-roller study (:class:`RollerStudy`, minutes of
-            MultibodyPlant runs), for the report's "Finite time on real rollers".
+    Attributes:
+        runs: the :class:`~fwmr_drake.results.Result` of each case run by
+            (case, plant name, alpha).
+        studies: each study's result by name (:func:`report_studies`).
+        case_seconds: the wall time of the case runs [s].
+        study_seconds: the wall time of each study [s].
+        total_seconds: the whole reproduction's wall time [s].
     """
+
+    runs: dict
+    studies: dict
+    case_seconds: float
+    study_seconds: dict
+    total_seconds: float
+
+    def run(self, case: str, plant: str, alpha: float) -> Result | None:
+        """The run of ``case`` on ``plant`` with ``alpha``, or None if it was not run."""
+        return self.runs.get((case, plant, alpha))
+
+
+def reproduce(execution: Execution | None = None, rollers: bool = False) -> Reproduction:
+    """The runner: every case run of :func:`case_configs` and every study of
+    :func:`report_studies` (with ``rollers`` also the explicit-roller study,
+    :class:`RollerStudy`, minutes of MultibodyPlant runs), through ``execution``."""
     execution = execution or Execution()
     start = time.perf_counter()
     configs = case_configs()
@@ -105,15 +131,21 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
         began = time.perf_counter()
         studies[name] = run_study(study, execution)
         study_seconds[name] = time.perf_counter() - began
+    return Reproduction(runs, studies, case_seconds, study_seconds,
+                        time.perf_counter() - start)
+
+
+def write_report(out: Path = Path("results"), execution: Execution | None = None,
+                 rollers: bool = False) -> Path:
+    """Run everything (:func:`reproduce`) and write ``out/report.md``,
+    ``out/report/*.png`` and ``out/report/studies.json``."""
+    reproduction = reproduce(execution, rollers)
     figures_dir = out / "report"
-    figures_dir.mkdir(parents=True, exist_ok=True)
-    figures = _write_figures(runs, studies, figures_dir)
-    write_json({name: result.to_json() for name, result in studies.items()},
+    figures = _write_figures(reproduction, figures_dir)
+    write_json({name: result.record() for name, result in reproduction.studies.items()},
                figures_dir / "studies.json")
-    lines = _report_lines(runs, studies, figures, case_seconds, study_seconds,
-                          time.perf_counter() - start)
     path = out / "report.md"
-    path.write_text("\n".join(lines) + "\n")
+    path.write_text("\n".join(render_report(reproduction, figures)) + "\n")
     return path
 
 
@@ -122,7 +154,7 @@ def write_study(name: str, study, out: Path, execution: Execution) -> Path:
     result = run_study(study, execution)
     directory = out / "studies" / name
     directory.mkdir(parents=True, exist_ok=True)
-    write_json(result.to_json(), directory / f"{name}.json")
+    write_json(result.record(), directory / f"{name}.json")
     for stem, figure in _study_figures(name, result).items():
         figure.savefig(directory / f"{stem}.png", dpi=110)
     return directory
@@ -150,8 +182,10 @@ def _study_figures(name: str, result) -> dict:
     return {"sampling": plots.sampling_figure(result)}
 
 
-def _write_figures(runs: dict, studies: dict, directory: Path) -> dict:
-    """Save every figure; return the file names by key."""
+def _write_figures(reproduction: Reproduction, directory: Path) -> dict:
+    """Save every figure under ``directory``; return the file names by key."""
+    runs, studies = reproduction.runs, reproduction.studies
+    directory.mkdir(parents=True, exist_ok=True)
     from fwmr_drake.viz.studies import plant_comparison_figure
 
     figures = {}
@@ -189,54 +223,6 @@ def _g(value, digits=3) -> str:
     return f"{value:.{digits}g}"
 
 
-def _quotient(numerator, denominator) -> str:
-    """``numerator / denominator`` as '2.4x', or '-' if either is missing."""
-    if numerator is None or denominator is None or not denominator:
-        return "-"
-    return f"{numerator / denominator:.1f}x"
-
-
-def _verdict(ours, paper: float, tolerance: float) -> str:
-    """'holds' if ``ours`` is within the relative ``tolerance`` of the paper's value,
-    else by how much it differs."""
-    if ours is None:
-        return "does not hold: never reached"
-    difference = (ours - paper) / paper
-    if difference == 0.0 or abs(difference) < 1e-9:
-        return "holds"
-    return (f"holds, {difference:+.1%}" if abs(difference) <= tolerance
-            else f"does not hold, {difference:+.1%}")
-
-
-def _table(header, rows) -> list[str]:
-    """A Markdown table; pipes inside cells (norms like ||e||) are escaped."""
-    def line(cells):
-        return "| " + " | ".join(str(cell).replace("|", "\\|") for cell in cells) + " |"
-    return [line(header), "|" + "---|" * len(header)] + [line(row) for row in rows]
-
-
-def _fine_periods(sampling, alpha: float = FINITE_TIME_ALPHA) -> str:
-    """The periods of the sampling study at which z2's band is within 1e-6."""
-    if alpha not in sampling.study.alphas:
-        return "-"
-    column = sampling.study.alphas.index(alpha)
-    periods = [p for p, band in zip(sampling.study.periods, sampling.band_z2[:, column])
-               if band <= SETTLING_THRESHOLD]
-    return ", ".join("continuous" if p == 0 else f"{p * 1e3:g} ms" for p in periods) or "none"
-
-
-def _v0(config) -> float:
-    """V0 = (|e(0)|^2 + |z2(0)|^2) / 2 of a run."""
-    return float(lyapunov(config.initial_error, config.initial_z2))
-
-
-def _v0_for_bound(bound: float, gains: ControlGains) -> float:
-    """The V0 that gives the time bound ``bound`` (inverse of eq. ``time``): T grows as
-    V0^(1 - beta), so V0 = (T / T(V0 = 1))^(1 / (1 - beta))."""
-    beta = 0.5 * (1.0 + gains.alpha)
-    return (bound / settling_time_bound(1.0, gains)) ** (1.0 / (1.0 - beta))
-
-
 def _case_table(case: str, runs: dict, sampling) -> list[str]:
     """Table 1 or 2: every number of the paper beside ours on each plant, with a line
     on each difference."""
@@ -248,22 +234,23 @@ def _case_table(case: str, runs: dict, sampling) -> list[str]:
     m_ft, m_as = planar_ft.metrics, planar_as.metrics
     gz = ft.get("gazebo")
     config = planar_ft.config
-    v0 = _v0(config)
-    v0_paper = _v0_for_bound(paper.bound_T, config.gains)
+    v0_ours = v0(config)
+    v0_paper = v0_for_bound(paper.bound_T, config.gains)
     rows = []
 
     def row(label, paper_value, values, why):
         rows.append([label, paper_value, *values, why])
 
-    if abs(m_ft.bound_T - paper.bound_T) < 5e-5:
+    if abs(m_ft.bound_T - paper.bound_T) < findings.BOUND_DIGITS:
         why_T = "same eq. (time) with the inferred gains K = diag(2, 2, 1): equal to the printed digits"
     else:
-        why_T = (f"the printed initial errors give V0 = {v0:.4f}; the paper's T needs "
-                 f"V0 = {v0_paper:.4f} ({v0 - v0_paper:+.4f}), e.g. z2(0) = (-1, 1, 1)")
+        why_T = (f"the printed initial errors give V0 = {v0_ours:.4f}; the paper's T needs "
+                 f"V0 = {v0_paper:.4f} ({v0_ours - v0_paper:+.4f}), e.g. z2(0) = (-1, 1, 1)")
     row("bound T", f"{paper.bound_T:.4f} s", [_s(ft[p].metrics.bound_T, 4) for p in plants],
         why_T)
     gz_note = (f"; on the Gazebo pipeline e chatters at {gz.metrics.steady_band_eta:.0e} "
-               "(velocity P loop lag m/15 = 0.31 s, 25 Hz odometry)" if gz else "")
+               f"(velocity P loop lag m/k_xy = {_gazebo_lag(gz):.2f} s, "
+               f"{1.0 / GazeboParameters().odometry_period:g} Hz odometry)" if gz else "")
     why = (f"ideal model under the 0.01 s hold, e's final band {m_ft.steady_band_eta:.0e}"
            + gz_note if m_ft.settling_time_eta is not None else
            f"under the 0.01 s hold e keeps a band of {m_ft.steady_band_eta:.1e} "
@@ -273,7 +260,7 @@ def _case_table(case: str, runs: dict, sampling) -> list[str]:
     row("FT settling z2 (1e-6)", f"{paper.settling_time_z2:.2f} s",
         [_s(ft[p].metrics.settling_time_z2) for p in plants],
         f"the sampled non-Lipschitz law leaves z2 in a {m_ft.steady_band_z2:.1e} limit "
-        f"cycle; in Case 1 z2 reaches 1e-6 only with: {_fine_periods(sampling)}")
+        f"cycle; in Case 1 z2 reaches 1e-6 only with: {periods_text(fine_periods(sampling))}")
     for i in range(3):
         ours = m_ft.tv_tau_bar[i]
         row(f"FT TV tau_bar({i + 1})", f"{paper.tv_tau_bar[i]:.2f}",
@@ -298,6 +285,11 @@ def _case_table(case: str, runs: dict, sampling) -> list[str]:
             f"{m_ft.tv_tau_bar[i] / ours:.2f}, paper "
             f"{paper.tv_tau_bar[i] / paper.asymptotic_tv_tau_bar[i]:.2f}")
     return _table(["quantity", "paper (Gazebo)", *plants, "why ours differs"], rows)
+
+
+def _gazebo_lag(run) -> float:
+    """The time constant m / k_xy [s] of the Gazebo plugin's velocity P loop."""
+    return run.config.robot.mass / GazeboParameters.of(run.config.plant).velocity_gain_xy
 
 
 def _ratio(runs_by_plant, plant, i, reference) -> str:
@@ -328,7 +320,14 @@ def _figure_table(case: str, runs: dict) -> list[str]:
                    "paper AS", "planar AS", "gazebo AS", "multibody AS"], rows)
 
 
-def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) -> list[str]:
+def _finding_lines(found) -> list[str]:
+    return [f"- {finding.markdown()}" for finding in found]
+
+
+def render_report(reproduction: Reproduction, figures: dict) -> list[str]:
+    """The renderer: the lines of ``report.md`` for a reproduction whose figures were
+    saved under the names ``figures`` gives by key."""
+    runs, studies = reproduction.runs, reproduction.studies
     lines = ["# Reproduction report: finite-time tracking of the four-wheeled mecanum robot",
              "",
              "Written by `python run.py paper`. The paper's numbers were measured in "
@@ -341,9 +340,18 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
              "alpha = 0.75 (FT) and 1 (AS), K_eta = K_z = diag(2, 2, 1), sampled every "
              "0.01 s. \"never\" means still outside the 1e-6 band at the end of the run.",
              "",
-             f"Wall time {total:.1f} s (cases {case_seconds:.1f} s; studies "
-             + ", ".join(f"{k} {v:.1f} s" for k, v in study_seconds.items()) + ").", ""]
-    lines += ["## Headline findings", ""] + [f"- {x}" for x in _findings(runs, studies)] + [""]
+             f"Wall time {reproduction.total_seconds:.1f} s (cases "
+             f"{reproduction.case_seconds:.1f} s; studies "
+             + ", ".join(f"{k} {v:.1f} s" for k, v in reproduction.study_seconds.items())
+             + ").", ""]
+    lines += ["## Headline findings", "",
+              "Each finding is computed from the runs and studies below; \"holds\" and "
+              "\"does not hold\" are the outcome of its test on them.", ""]
+    lines += _finding_lines(findings.evaluate(reproduction, findings.HEADLINE))
+    lines += [f"- {line}" for line in _slip_findings(runs)]
+    if "rollers" in studies:
+        lines += [f"- {line}" for line in _roller_findings(studies["rollers"])]
+    lines.append("")
     for case, definition in CASES.items():
         if definition.paper is None:
             continue
@@ -360,8 +368,8 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
                     lines.append(f"![{key}]({figures[key]})")
         lines.append("")
     lines += _case3_lines(runs, figures)
-    lines += _gain_lines(studies["gains"], figures)
-    lines += _alpha_lines(studies["alpha"], figures)
+    lines += _gain_lines(reproduction, figures)
+    lines += _alpha_lines(reproduction, figures)
     lines += _robustness_lines(studies, figures)
     lines += _sampling_lines(studies["sampling"], figures)
     lines += _slip_lines(runs)
@@ -370,97 +378,9 @@ def _report_lines(runs, studies, figures, case_seconds, study_seconds, total) ->
                "Not run in this report: `python run.py paper --rollers` adds the "
                "explicit-roller study (Cases 1, 2 and the realisable Case 1 on 12 and 24 "
                "rollers per wheel, against the roller-carrier wheel).", ""])
-    lines += _discretization_lines(studies["discretization"], figures)
+    if "discretization" in studies:
+        lines += _discretization_lines(studies["discretization"], figures)
     return lines
-
-
-def _findings(runs, studies) -> list[str]:
-    c1 = {a: runs[("case1", "planar", a)].metrics for a in ALPHAS}
-    c2 = {a: runs[("case2", "planar", a)].metrics for a in ALPHAS}
-    paper1, paper2 = CASES["case1"].paper, CASES["case2"].paper
-    sweep, sampling = studies["alpha"], studies["sampling"]
-    rob, common = studies["disturbance"], studies["disturbance_common"]
-    settled = [a for a, s in zip(sweep.alphas, sweep.settling_eta) if np.isfinite(s)]
-    gz = runs.get(("case1", "gazebo", ASYMPTOTIC_ALPHA))
-    gz_ft = runs.get(("case1", "gazebo", FINITE_TIME_ALPHA))
-    tv1 = (sum(c1[FINITE_TIME_ALPHA].tv_tau_bar), sum(c1[ASYMPTOTIC_ALPHA].tv_tau_bar))
-    tv2 = (sum(c2[FINITE_TIME_ALPHA].tv_tau_bar), sum(c2[ASYMPTOTIC_ALPHA].tv_tau_bar))
-    findings = [
-        f"Bound T: Case 1 {c1[FINITE_TIME_ALPHA].bound_T:.4f} s against the paper's "
-        f"{paper1.bound_T:.4f} s ({_verdict(c1[FINITE_TIME_ALPHA].bound_T, paper1.bound_T, 1e-5)}). "
-        f"Case 2 {c2[FINITE_TIME_ALPHA].bound_T:.4f} s against {paper2.bound_T:.4f} s "
-        f"({_verdict(c2[FINITE_TIME_ALPHA].bound_T, paper2.bound_T, 1e-5)}): the printed "
-        "initial errors do not give the printed bound (their squared norm is "
-        f"{2 * (_v0(runs[('case2', 'planar', FINITE_TIME_ALPHA)].config) - _v0_for_bound(paper2.bound_T, ControlGains())):.3f} too large for it).",
-        f"Finite-time e settles (1e-6) at {_s(c1[FINITE_TIME_ALPHA].settling_time_eta)} in "
-        f"Case 1 (paper {paper1.settling_time_eta} s: "
-        f"{_verdict(c1[FINITE_TIME_ALPHA].settling_time_eta, paper1.settling_time_eta, 0.1)}), "
-        f"against the bound T {c1[FINITE_TIME_ALPHA].bound_T:.2f} s; asymptotic at "
-        f"{_s(c1[ASYMPTOTIC_ALPHA].settling_time_eta)} (paper "
-        f"{paper1.asymptotic_settling_time_eta} s). Speed-up ours "
-        f"{_quotient(c1[ASYMPTOTIC_ALPHA].settling_time_eta, c1[FINITE_TIME_ALPHA].settling_time_eta)}, "
-        f"paper {_quotient(paper1.asymptotic_settling_time_eta, paper1.settling_time_eta)}.",
-        f"The 1e-6 claim for z2 does not survive the 0.01 s sampled controller: z2 ends "
-        f"in a {c1[FINITE_TIME_ALPHA].steady_band_z2:.1e} limit cycle (Case 1) and "
-        f"{c2[FINITE_TIME_ALPHA].steady_band_z2:.1e} (Case 2); Case 2's e stays at "
-        f"{c2[FINITE_TIME_ALPHA].steady_band_eta:.1e}. At alpha = 0.75 z2 reaches 1e-6 "
-        f"only with: {_fine_periods(sampling)} (sampling study). In this chattering "
-        "regime the trajectory is sensitive to 1e-13 perturbations, so bands and TV "
-        "there are reproducible as orders of magnitude, not digits.",
-        f"TV: finite time lower than asymptotic? Case 1 ours {tv1[0]:.1f} vs {tv1[1]:.1f} "
-        f"(paper {sum(paper1.tv_tau_bar):.1f} vs {sum(paper1.asymptotic_tv_tau_bar):.1f}); "
-        f"Case 2 ours {tv2[0]:.1f} vs {tv2[1]:.1f} (paper {sum(paper2.tv_tau_bar):.1f} vs "
-        f"{sum(paper2.asymptotic_tv_tau_bar):.1f}). The paper's 2x reduction does not "
-        "appear on the ideal model"
-        + (" (Case 2: finite time costs more)." if tv2[0] > tv2[1] else "."),
-        f"alpha: T grows with alpha (holds). Under the 0.01 s hold e settles to 1e-6 only "
-        f"for alpha >= {min(settled):g}; at alpha = {sweep.alphas[0]:g} the TV is "
-        f"{sweep.tv_total[0] / sweep.tv_total[-1]:.0f}x the asymptotic one (Lemma 1's "
-        f"chattering near 1/2), so of the recommended {PAPER_RECOMMENDED_ALPHA[0]:g} to "
-        f"{PAPER_RECOMMENDED_ALPHA[1]:g} only {min(settled):g} to "
-        f"{PAPER_RECOMMENDED_ALPHA[1]:g} work at this period. TV is smallest at alpha = "
-        f"{sweep.alphas[int(np.nanargmin(sweep.tv_total))]:g}, not at the lowest alpha.",
-        f"Corollary (disturbances within Upsilon end in N): alpha = 1 "
-        f"{rob.fraction_inside[-1]:.0%} of {rob.study.samples}; alpha = 0.75 only "
-        f"{rob.fraction_inside[0]:.0%}, worst final ||z2|| {rob.final_norm_z2[0].max():.3f} "
-        f"= {rob.final_norm_z2[0].max() / rob.study.delta_z:.2f} D_z (yaw-heavy disturbances). "
-        "The larger Upsilon of finite time is not tolerated: the proof bounds V' only "
-        "where ||e|| = D_eta and ||z2|| = D_z at once, and elsewhere on N's boundary V' "
-        "can be positive. Against the same disturbances (||tau_bar_d|| <= "
-        f"{common.upsilon[0]:.2f}) finite time ends inside N in "
-        f"{common.fraction_inside[0]:.0%} with worst ||e|| "
-        f"{common.final_norm_e[0].max():.3f} vs {common.final_norm_e[-1].max():.3f}: "
-        "it is the more robust controller, by less than Upsilon claims.",
-    ]
-    if gz is not None and gz_ft is not None:
-        findings.append(
-            f"Gazebo-equivalent pipeline: asymptotic e settles at "
-            f"{_s(gz.metrics.settling_time_eta)}, finite time never reaches 1e-6 (band "
-            f"{gz_ft.metrics.steady_band_eta:.0e}); the velocity P loop's lag makes the "
-            "paper's 4.24 s to 1e-6 unreachable in its own set-up, so its plotted errors "
-            "are unlikely to be Gazebo odometry. Re-basing the Euler step on measured "
-            "velocity (`gazebo-rebased`) realises ~3% of the commanded acceleration and "
-            f"ends {np.linalg.norm(runs[('case1', 'gazebo-rebased', ASYMPTOTIC_ALPHA)].e[-1]):.1f} m off (asymptotic law)."
-            if ("case1", "gazebo-rebased", ASYMPTOTIC_ALPHA) in runs else "")
-    mb = runs.get(("case1", "multibody", FINITE_TIME_ALPHA))
-    if mb is not None:
-        findings.append(
-            f"MultibodyPlant (contact, roller-carrier wheels): Case 1 finite-time e "
-            f"settles at {_s(mb.metrics.settling_time_eta)} (planar "
-            f"{_s(c1[FINITE_TIME_ALPHA].settling_time_eta)}): the planar model and its "
-            "cancellation carry over to the 3D robot.")
-    mismatch = studies["mismatch"]
-    i, j = mismatch.matched()
-    findings.append(
-        f"Mass and yaw inertia off by up to 20% in the controller (Case 2): worst "
-        f"tracking error over the run's tail {mismatch.tail_max_norm_e[0].max():.1e} m "
-        f"(finite time, matched {mismatch.tail_max_norm_e[0, i, j]:.1e}) and "
-        f"{mismatch.tail_max_norm_e[-1].max():.1e} (asymptotic, matched "
-        f"{mismatch.tail_max_norm_e[-1, i, j]:.1e}); the inertia matters more than the mass.")
-    findings += _slip_findings(runs)
-    if "rollers" in studies:
-        findings += _roller_findings(studies["rollers"])
-    return findings
 
 
 # --------------------------------------------------------------------------- slip, rollers
@@ -633,13 +553,13 @@ def _case3_lines(runs, figures) -> list[str]:
             result = runs.get((case, CASES[case].plant.name, alpha))
             if result is None:
                 continue
-            record = metrics_record(result)
-            rows.append([f"{alpha:g}", _s(record["settling_time_eta"]),
-                         ", ".join(_g(v) for v in record.get("peak_abs_eta_error_hump", [])),
-                         _g(record.get("rms_position_error")),
-                         _g(record.get("max_chassis_rise")),
-                         _g(record.get("estimated_disturbance_peak")),
-                         _g(record["max_abs_wheel_torque"]), _g(record["upsilon"])])
+            record = RunRecord.of(result)
+            metrics, hump = record.metrics, record.hump
+            rows.append([f"{alpha:g}", _s(metrics.settling_time_eta),
+                         ", ".join(_g(v) for v in hump.peak_abs_eta_error_hump),
+                         _g(hump.rms_position_error), _g(hump.max_chassis_rise),
+                         _g(hump.estimated_disturbance_peak),
+                         _g(metrics.max_abs_wheel_torque), _g(metrics.upsilon)])
         lines += _table(["alpha", "settling e", "peak |e| from the hump on",
                          "RMS position error [m]", "max chassis rise [m]",
                          "peak ||tau_bar_d|| (estimated)", "max |wheel torque| [N m]",
@@ -648,25 +568,20 @@ def _case3_lines(runs, figures) -> list[str]:
     return lines
 
 
-def _gain_lines(surface, figures) -> list[str]:
+def _gain_lines(reproduction: Reproduction, figures) -> list[str]:
+    surface = reproduction.studies["gains"]
     l1, l2 = surface.study.lambdas_eta, surface.study.lambdas_z
-    best = np.unravel_index(np.nanargmin(surface.settling_eta), surface.settling_eta.shape)
     diagonal = np.diag(surface.settling_eta) if len(l1) == len(l2) else None
     lines = ["## Gain surface (the paper's fig:3dmesh and tradeoff)", "",
              f"{len(l1)} x {len(l2)} grid, lambda in [{min(l1):g}, {max(l1):g}], Case 1, "
-             f"alpha = {surface.study.alpha:g}.", "",
-             f"- T: from {np.nanmax(surface.bound_T):.2f} s to {np.nanmin(surface.bound_T):.2f} "
-             "s; it depends only on min(lambda_1, lambda_2)/2, the smallest gain (holds: "
-             "T falls as the gains rise).",
-             f"- TV: from {np.nanmin(surface.tv_total):.1f} to {np.nanmax(surface.tv_total):.1f}, "
-             "rising with the gains (holds: the trade-off is real).",
-             f"- Measured settling of e: fastest {_s(surface.settling_eta[best])} at "
-             f"lambda = ({l1[best[0]]:g}, {l2[best[1]]:g}); at the largest gains "
-             f"{_s(surface.settling_eta[-1, -1])}, and "
-             f"{np.isnan(surface.settling_eta).sum()} of {surface.settling_eta.size} runs "
-             "never settle: beyond lambda ~ 3.5 the sampled law chatters, so the measured "
-             "time does not follow T (the paper plots T only).",
-             ""]
+             f"alpha = {surface.study.alpha:g}; the paper plots T only.", ""]
+    lines += _finding_lines(findings.evaluate(reproduction, findings.GAIN_SURFACE))
+    if np.isfinite(surface.settling_eta).any():
+        best = np.unravel_index(np.nanargmin(surface.settling_eta), surface.settling_eta.shape)
+        lines.append(f"- Fastest measured settling of e: {_s(surface.settling_eta[best])} at "
+                     f"lambda = ({l1[best[0]]:g}, {l2[best[1]]:g}); at the largest gains "
+                     f"{_s(surface.settling_eta[-1, -1])}.")
+    lines.append("")
     if diagonal is not None:
         lines += ["Along lambda_1 = lambda_2:", ""]
         lines += _table(["lambda", "T", "settling e", "TV"],
@@ -678,7 +593,8 @@ def _gain_lines(surface, figures) -> list[str]:
     return lines
 
 
-def _alpha_lines(sweep, figures) -> list[str]:
+def _alpha_lines(reproduction: Reproduction, figures) -> list[str]:
+    sweep = reproduction.studies["alpha"]
     rows = [[f"{a:.3g}", _s(t), _s(s), _s(z), f"{tv:.1f}", f"{band:.1e}", f"{u:.3f}",
              f"{n:.2f}"]
             for a, t, s, z, tv, band, u, n in zip(
@@ -686,9 +602,8 @@ def _alpha_lines(sweep, figures) -> list[str]:
                 sweep.tv_total, sweep.steady_band_z2, sweep.upsilon,
                 sweep.upsilon_normalised)]
     return (["## alpha (the paper's fig:alphaTV, fig:alphaT and fig:robust2)", "",
-             "The paper plots these curves without numbers: T rises with alpha (ours "
-             "does), TV rises with alpha and is lower for finite time (ours only from the "
-             "TV minimum up), and Upsilon falls with alpha (it does, by its formula).", ""]
+             "The paper plots these curves without numbers; its claims, tested on ours:", ""]
+            + _finding_lines(findings.evaluate(reproduction, findings.ALPHA_SWEEP)) + [""]
             + _table(["alpha", "bound T", "settling e (1e-6)", "settling z2 (1e-4)",
                       "TV (sum)", "final band z2", "Upsilon(0.1, 0.1)",
                       "Upsilon / Upsilon(1)"], rows)
@@ -899,10 +814,10 @@ def _robustness_comparison(comparison) -> tuple[list[str], Finding]:
                   / mismatch["explicit"].tail_max_norm_e.max())
     case1 = comparison.mismatch_case1
     rows.append([f"mass and inertia x{comparison.study.mismatch_case1:g}, Case 1", "-",
-                 f"{case1['explicit']['steady_band_eta']:.2e}",
-                 f"{case1['explicit']['steady_band_z2']:.2e}", "-",
-                 f"{case1['implicit']['steady_band_eta']:.2e}",
-                 f"{case1['implicit']['steady_band_z2']:.2e}"])
+                 f"{case1['explicit'].metrics.steady_band_eta:.2e}",
+                 f"{case1['explicit'].metrics.steady_band_z2:.2e}", "-",
+                 f"{case1['implicit'].metrics.steady_band_eta:.2e}",
+                 f"{case1['implicit'].metrics.steady_band_z2:.2e}"])
     table = _table(["runs", "explicit: inside N", "worst tail e", "worst tail z2",
                     "implicit: inside N", "worst tail e", "worst tail z2"], rows)
     finding = Finding(
@@ -916,13 +831,12 @@ def _robustness_comparison(comparison) -> tuple[list[str], Finding]:
         "disturbance the implicit law needs a larger error, as s_lambda(x) is K sig at "
         "y = x - lambda s_lambda(x), nearer 0 than x; with mass and inertia "
         f"x{comparison.study.mismatch_case1:g} in Case 1 implicit converges (z2 "
-        f"{case1['implicit']['steady_band_z2']:.0e}) where explicit cycles "
-        f"({case1['explicit']['steady_band_z2']:.1e})", ("holds", "does not hold"))
+        f"{case1['implicit'].metrics.steady_band_z2:.0e}) where explicit cycles "
+        f"({case1['explicit'].metrics.steady_band_z2:.1e})", ("holds", "does not hold"))
     return table, finding
 
 
 def _discretization_lines(comparison, figures) -> list[str]:
-    study = comparison.study
     lines = ["## Implicit discretization at the paper's 0.01 s (issue 8)", "",
              "The same law with each singular feedback K sig(x) replaced by its "
              "implicit-Euler (resolvent) form s_lambda, lambda = 2 h, in both layers; "

@@ -1,17 +1,19 @@
-"""The typed result of one closed-loop run, which both drivers return (pure numpy).
+"""The typed results of one closed-loop run (pure numpy).
 
 :func:`fwmr_drake.diagrams.simulate` (the Drake diagram) and
-:func:`fwmr_drake.batch.simulate_batch` (the numpy batch) both return a :class:`Result`.
+:func:`fwmr_drake.batch.simulate_batch` (the numpy batch) both return a :class:`Result`;
+:class:`RunRecord` is what a run leaves in ``metrics.json``, typed until it is written.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
 from fwmr_drake.config import SimulationConfig
 from fwmr_drake.control_law import lyapunov, tracking_errors
+from fwmr_drake.hump_metrics import Case3Analysis, HumpMetrics, analyse_hump_run
 from fwmr_drake.metrics import SlipMetrics, TrackingMetrics, slip_metrics, tracking_metrics
 
 
@@ -124,3 +126,90 @@ class Result:
             for i in range(values.shape[1]):
                 columns[f"{name}_{i + 1}"] = values[:, i]
         return columns
+
+
+@dataclass(frozen=True)
+class ObserverEstimate:
+    """A run with the disturbance observer: its options (T_f resolved for the period)
+    and its estimate d_hat's peak and final values."""
+
+    observer_time: float
+    observer_gate: float
+    observer_limit: list
+    peak_abs_d_hat: list
+    final_d_hat: list
+
+    @classmethod
+    def of(cls, result: Result) -> "ObserverEstimate":
+        config = result.config
+        options, d_hat = config.observer_options, result.extra["d_hat"]
+        return cls(observer_time=options.filter_time(config.period),
+                   observer_gate=options.gate_speed, observer_limit=list(options.limit),
+                   peak_abs_d_hat=np.max(np.abs(d_hat), axis=0).tolist(),
+                   final_d_hat=d_hat[-1].tolist())
+
+
+@dataclass(frozen=True)
+class RunRecord:
+    """What a run leaves in ``metrics.json``, typed: its config, its metrics, for a
+    multibody run its wheels' slip (:class:`~fwmr_drake.metrics.SlipMetrics`) and, for a
+    run over a hump, the hump's (:class:`~fwmr_drake.hump_metrics.HumpMetrics`)."""
+
+    config: SimulationConfig
+    metrics: TrackingMetrics
+    slip: SlipMetrics | None
+    hump: HumpMetrics | None
+    wall_time: float
+    observer: ObserverEstimate | None = None
+
+    @classmethod
+    def of(cls, result: Result, hump_analysis: Case3Analysis | None = None) -> "RunRecord":
+        """The record of ``result``; a run over a hump is analysed here unless its
+        ``hump_analysis`` is given."""
+        hump = None
+        if over_a_hump(result.config):
+            hump = (hump_analysis or analyse_hump_run(result)).metrics
+        observer = ObserverEstimate.of(result) if result.config.has_observer else None
+        return cls(result.config, result.metrics, result.slip, hump, result.wall_time,
+                   observer)
+
+    @property
+    def real_time_factor(self) -> float:
+        return self.config.duration / self.wall_time
+
+    def metrics_json(self) -> dict:
+        """The fields of ``metrics.json`` by its keys, with their typed values (the JSON
+        encoder, :func:`fwmr_drake.outputs.json_ready`, turns them into JSON)."""
+        config = self.config
+        record = {
+            "case": config.case,
+            "alpha": config.gains.alpha,
+            "k_eta": [list(row) for row in config.gains.k_eta],
+            "k_z": [list(row) for row in config.gains.k_z],
+            "period": config.period,
+            "discretization": config.discretization,
+            "implicit_step": config.law_discretization.step,
+            "prediction": config.prediction,
+            "motor": config.motor,
+            "plant": config.plant.name,
+            "duration": config.duration,
+            "initial_error": list(config.initial_error),
+            "initial_z2": list(config.initial_z2),
+            "velocity_noise": config.velocity_noise,
+            "noise_seed": config.noise_seed,
+            "observer": config.observer,
+            **(asdict(self.observer) if self.observer is not None else {}),
+            **asdict(self.metrics),
+            **(asdict(self.slip) if self.slip is not None else {}),
+            "wall_time": self.wall_time,
+            "real_time_factor": self.real_time_factor,
+        }
+        if self.hump is not None:
+            record["hump"] = asdict(config.plant.hump)
+            record.update(asdict(self.hump))
+        return record
+
+
+def over_a_hump(config: SimulationConfig) -> bool:
+    """Whether the run's plant has a hump on its ground."""
+    return getattr(config.plant, "hump", None) is not None

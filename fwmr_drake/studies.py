@@ -4,7 +4,7 @@ Each study is a frozen dataclass of its parameters (validated on construction). 
 ``configs()`` lists the closed-loop runs, :func:`run_study` simulates them through an
 :class:`~fwmr_drake.execution.Execution` (in chunks, batched where the runs
 share a batch key) and its ``assemble()`` turns the per-run summaries into a result
-dataclass of arrays with ``to_json()``.
+dataclass of arrays whose ``record()`` holds what is written to JSON.
 
 * :class:`GainStudy`: the ``fig:3dmesh`` and ``tradeoff`` figures, a grid over
   K_eta = diag(l1, l1, l1/2), K_z = diag(l2, l2, l2/2) on Case 1.
@@ -21,8 +21,7 @@ dataclass of arrays with ``to_json()``.
 
 from __future__ import annotations
 
-import math
-from dataclasses import dataclass, fields, replace
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Sequence
 
 import numpy as np
@@ -83,35 +82,68 @@ def simulate_many(configs: Sequence[SimulationConfig],
     return results
 
 
-def run_summary(result) -> dict:
-    """What the studies keep of a run: its metrics and a few norms (all JSON-ready).
+@dataclass(frozen=True)
+class RunSummary:
+    """What the studies keep of a run: its metrics and a few norms.
 
-    Besides :meth:`TrackingMetrics.to_json`: the settling times of e and z2 into each
-    band of :data:`THRESHOLDS`, the final and the largest-over-the-tail (last
-    ``STEADY_TAIL_FRACTION`` of the run) norms ||e|| and ||z2||, and the tail's RMS of
-    ||e||.
+    Attributes:
+        metrics: the run's :class:`~fwmr_drake.metrics.TrackingMetrics`.
+        settling_eta_bands, settling_z2_bands: the settling times of e and z2 into
+            each band of :data:`THRESHOLDS` (``None``: never).
+        final_norm_e, final_norm_z2: ||e|| and ||z2|| at the end of the run.
+        tail_max_norm_e, tail_max_norm_z2: their largest value over the tail of the
+            run (its last ``STEADY_TAIL_FRACTION``).
+        tail_rms_norm_e: the RMS of ||e|| over the tail.
+        wall_time: the run's wall time [s].
     """
-    t, e, z2 = result.t, result.e, result.z2
-    norm_e, norm_z2 = np.linalg.norm(e, axis=1), np.linalg.norm(z2, axis=1)
-    tail = steady_tail(len(t))
-    return {
-        **result.metrics.to_json(),
-        "settling_eta_bands": [settling_time(t, e, band) for band in THRESHOLDS],
-        "settling_z2_bands": [settling_time(t, z2, band) for band in THRESHOLDS],
-        "final_norm_e": float(norm_e[-1]),
-        "final_norm_z2": float(norm_z2[-1]),
-        "tail_max_norm_e": float(norm_e[tail].max()),
-        "tail_max_norm_z2": float(norm_z2[tail].max()),
-        "tail_rms_norm_e": float(np.sqrt(np.mean(norm_e[tail] ** 2))),
-        "wall_time": result.wall_time,
-    }
+
+    metrics: TrackingMetrics
+    settling_eta_bands: tuple
+    settling_z2_bands: tuple
+    final_norm_e: float
+    final_norm_z2: float
+    tail_max_norm_e: float
+    tail_max_norm_z2: float
+    tail_rms_norm_e: float
+    wall_time: float
+
+    @classmethod
+    def of(cls, result: Result) -> "RunSummary":
+        t, e, z2 = result.t, result.e, result.z2
+        norm_e, norm_z2 = np.linalg.norm(e, axis=1), np.linalg.norm(z2, axis=1)
+        tail = steady_tail(len(t))
+        return cls(
+            metrics=result.metrics,
+            settling_eta_bands=tuple(settling_time(t, e, band) for band in THRESHOLDS),
+            settling_z2_bands=tuple(settling_time(t, z2, band) for band in THRESHOLDS),
+            final_norm_e=float(norm_e[-1]),
+            final_norm_z2=float(norm_z2[-1]),
+            tail_max_norm_e=float(norm_e[tail].max()),
+            tail_max_norm_z2=float(norm_z2[tail].max()),
+            tail_rms_norm_e=float(np.sqrt(np.mean(norm_e[tail] ** 2))),
+            wall_time=result.wall_time)
+
+    def to_data(self) -> dict:
+        """Plain data for the cache: the metrics' fields beside the others."""
+        data = {name: getattr(self, name) for name in _SUMMARY_FIELDS}
+        return {**asdict(self.metrics), **data}
+
+    @classmethod
+    def from_data(cls, data) -> "RunSummary":
+        """The inverse of :meth:`to_data`; ``ValueError`` if ``data`` does not fit."""
+        metric_fields = [f.name for f in fields(TrackingMetrics)]
+        if not isinstance(data, dict) or set(data) != {*metric_fields, *_SUMMARY_FIELDS}:
+            raise ValueError("a run summary has the wrong keys")
+        for key, value in data.items():
+            require_plain_numbers(key, value)
+        metrics = TrackingMetrics(**{name: data[name] for name in metric_fields})
+        return cls(metrics, **{name: tuple(data[name]) if name.endswith("_bands")
+                               else data[name] for name in _SUMMARY_FIELDS})
 
 
-def summary_keys() -> set[str]:
-    """The keys of every :func:`run_summary`."""
-    return {*(f.name for f in fields(TrackingMetrics)), "settling_eta_bands",
-            "settling_z2_bands", "final_norm_e", "final_norm_z2", "tail_max_norm_e",
-            "tail_max_norm_z2", "tail_rms_norm_e", "wall_time"}
+_SUMMARY_FIELDS = ("settling_eta_bands", "settling_z2_bands", "final_norm_e",
+                   "final_norm_z2", "tail_max_norm_e", "tail_max_norm_z2",
+                   "tail_rms_norm_e", "wall_time")
 
 
 @dataclass(frozen=True)
@@ -120,23 +152,17 @@ class SimulationChunk:
 
     configs: tuple[SimulationConfig, ...]
 
-    def run(self) -> list[dict]:
-        return [run_summary(result) for result in simulate_many(self.configs)]
+    def run(self) -> list[RunSummary]:
+        return [RunSummary.of(result) for result in simulate_many(self.configs)]
 
-    def encode_result(self, summaries: list[dict]) -> list[dict]:
-        return summaries
+    def encode_result(self, summaries: list[RunSummary]) -> list[dict]:
+        return [summary.to_data() for summary in summaries]
 
-    def decode_result(self, data) -> list[dict]:
-        """``data`` if it is one :func:`run_summary` per config, else ``ValueError``."""
-        keys = summary_keys()
+    def decode_result(self, data) -> list[RunSummary]:
+        """One :class:`RunSummary` per config from ``data``, else ``ValueError``."""
         if not isinstance(data, list) or len(data) != len(self.configs):
             raise ValueError(f"expected a list of {len(self.configs)} run summaries")
-        for summary in data:
-            if not isinstance(summary, dict) or set(summary) != keys:
-                raise ValueError("a run summary has the wrong keys")
-            for key, value in summary.items():
-                require_plain_numbers(key, value)
-        return data
+        return [RunSummary.from_data(summary) for summary in data]
 
 
 def chunk_configs(configs: Sequence[SimulationConfig],
@@ -151,11 +177,11 @@ def chunk_configs(configs: Sequence[SimulationConfig],
 
 
 def run_configs(configs: Sequence[SimulationConfig], execution: Execution,
-                description: str = "runs") -> list[dict]:
-    """The :func:`run_summary` of every run, in the order of ``configs``."""
+                description: str = "runs") -> list[RunSummary]:
+    """The :class:`RunSummary` of every run, in the order of ``configs``."""
     configs = list(configs)
     chunks = chunk_configs(configs)
-    summaries: dict[SimulationConfig, dict] = {}
+    summaries: dict[SimulationConfig, RunSummary] = {}
     for chunk, results in zip(chunks, execution.map(chunks, description)):
         summaries.update(zip(chunk.configs, results))
     return [summaries[config] for config in configs]
@@ -183,24 +209,10 @@ def _require_alphas(values) -> tuple[float, ...]:
     return _require_grid("alphas", values, lambda _, alpha: require_alpha(alpha))
 
 
-def _column(summaries, key, index=None, none=np.nan) -> np.ndarray:
-    """``summary[key]`` (or its ``index``-th entry) for every run; None becomes ``none``
-    (NaN for a settling that never happened, inf for the bound T of alpha = 1)."""
-    values = [s[key] if index is None else s[key][index] for s in summaries]
+def _column(values, none=np.nan) -> np.ndarray:
+    """``values`` as a float array, None becoming ``none`` (NaN for a settling that never
+    happened)."""
     return np.array([none if v is None else v for v in values], dtype=float)
-
-
-def _plain(value):
-    """JSON-ready, recursively: arrays to lists, tuples to lists, NaN and inf to None."""
-    if isinstance(value, np.ndarray):
-        value = value.tolist()
-    if isinstance(value, dict):
-        return {key: _plain(item) for key, item in value.items()}
-    if isinstance(value, (list, tuple)):
-        return [_plain(item) for item in value]
-    if isinstance(value, (float, np.floating)):
-        return float(value) if math.isfinite(value) else None
-    return value
 
 
 # --------------------------------------------------------------------------- gains
@@ -232,17 +244,19 @@ class GainStudy:
                     discretization=self.discretization)
                 for l1 in self.lambdas_eta for l2 in self.lambdas_z]
 
-    def assemble(self, summaries: list[dict]) -> "GainSurface":
+    def assemble(self, summaries: list[RunSummary]) -> "GainSurface":
         shape = (len(self.lambdas_eta), len(self.lambdas_z))
 
-        def grid(key, index=None, none=np.nan):
-            return _column(summaries, key, index, none).reshape(shape)
+        def grid(values):
+            return _column(values).reshape(shape)
 
+        tv = [grid(s.metrics.tv_tau_bar[i] for s in summaries) for i in range(3)]
         return GainSurface(
-            study=self, bound_T=grid("bound_T", none=np.inf), settling_eta=grid("settling_time_eta"),
-            settling_eta_1e4=grid("settling_eta_bands", 1),
-            settling_z2_1e4=grid("settling_z2_bands", 1),
-            tv_total=grid("tv_tau_bar", 0) + grid("tv_tau_bar", 1) + grid("tv_tau_bar", 2))
+            study=self, bound_T=grid(s.metrics.bound_T for s in summaries),
+            settling_eta=grid(s.metrics.settling_time_eta for s in summaries),
+            settling_eta_1e4=grid(s.settling_eta_bands[1] for s in summaries),
+            settling_z2_1e4=grid(s.settling_z2_bands[1] for s in summaries),
+            tv_total=tv[0] + tv[1] + tv[2])
 
 
 @dataclass
@@ -260,14 +274,15 @@ class GainSurface:
     settling_z2_1e4: np.ndarray
     tv_total: np.ndarray
 
-    def to_json(self) -> dict:
-        return _plain({"lambdas_eta": list(self.study.lambdas_eta),
-                         "lambdas_z": list(self.study.lambdas_z), "alpha": self.study.alpha,
-                         "case": self.study.case, "bound_T": self.bound_T,
-                         "settling_eta": self.settling_eta,
-                         "settling_eta_1e4": self.settling_eta_1e4,
-                         "settling_z2_1e4": self.settling_z2_1e4,
-                         "tv_total": self.tv_total})
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
+        return {"lambdas_eta": list(self.study.lambdas_eta),
+                "lambdas_z": list(self.study.lambdas_z), "alpha": self.study.alpha,
+                "case": self.study.case, "bound_T": self.bound_T,
+                "settling_eta": self.settling_eta,
+                "settling_eta_1e4": self.settling_eta_1e4,
+                "settling_z2_1e4": self.settling_z2_1e4,
+                "tv_total": self.tv_total}
 
 
 # --------------------------------------------------------------------------- alpha
@@ -293,19 +308,20 @@ class AlphaStudy:
         return [case_config(self.case, alpha=alpha, period=self.period)
                 for alpha in self.alphas]
 
-    def assemble(self, summaries: list[dict]) -> "AlphaSweep":
+    def assemble(self, summaries: list[RunSummary]) -> "AlphaSweep":
         delta = self.neighbourhood
         upsilon = np.array([disturbance_bound(delta, delta, ControlGains(alpha))
                             for alpha in self.alphas])
         asymptotic = disturbance_bound(delta, delta, ControlGains(1.0))
-        tv = np.stack([_column(summaries, "tv_tau_bar", i) for i in range(3)], axis=1)
+        tv = np.stack([_column(s.metrics.tv_tau_bar[i] for s in summaries)
+                       for i in range(3)], axis=1)
         return AlphaSweep(
             study=self, alphas=np.array(self.alphas),
-            bound_T=_column(summaries, "bound_T", none=np.inf),
-            settling_eta=_column(summaries, "settling_time_eta"),
-            settling_z2_1e4=_column(summaries, "settling_z2_bands", 1),
+            bound_T=_column(s.metrics.bound_T for s in summaries),
+            settling_eta=_column(s.metrics.settling_time_eta for s in summaries),
+            settling_z2_1e4=_column(s.settling_z2_bands[1] for s in summaries),
             tv=tv, upsilon=upsilon, upsilon_normalised=upsilon / asymptotic,
-            steady_band_z2=_column(summaries, "steady_band_z2"))
+            steady_band_z2=_column(s.metrics.steady_band_z2 for s in summaries))
 
 
 @dataclass
@@ -327,14 +343,15 @@ class AlphaSweep:
     def tv_total(self) -> np.ndarray:
         return self.tv.sum(axis=1)
 
-    def to_json(self) -> dict:
-        return _plain({"case": self.study.case, "neighbourhood": self.study.neighbourhood,
-                         "alphas": self.alphas, "bound_T": self.bound_T,
-                         "settling_eta": self.settling_eta,
-                         "settling_z2_1e4": self.settling_z2_1e4, "tv": self.tv,
-                         "tv_total": self.tv_total, "upsilon": self.upsilon,
-                         "upsilon_normalised": self.upsilon_normalised,
-                         "steady_band_z2": self.steady_band_z2})
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
+        return {"case": self.study.case, "neighbourhood": self.study.neighbourhood,
+                "alphas": self.alphas, "bound_T": self.bound_T,
+                "settling_eta": self.settling_eta,
+                "settling_z2_1e4": self.settling_z2_1e4, "tv": self.tv,
+                "tv_total": self.tv_total, "upsilon": self.upsilon,
+                "upsilon_normalised": self.upsilon_normalised,
+                "steady_band_z2": self.steady_band_z2}
 
 
 # --------------------------------------------------------------------------- robustness
@@ -399,16 +416,16 @@ class DisturbanceStudy:
                             discretization=self.discretization)
                 for alpha, row in zip(self.alphas, self.disturbances()) for tau_bar_d in row]
 
-    def assemble(self, summaries: list[dict]) -> "DisturbanceRobustness":
+    def assemble(self, summaries: list[RunSummary]) -> "DisturbanceRobustness":
         shape = (len(self.alphas), self.samples)
-        tail_e = _column(summaries, "tail_max_norm_e").reshape(shape)
-        tail_z2 = _column(summaries, "tail_max_norm_z2").reshape(shape)
+        tail_e = _column(s.tail_max_norm_e for s in summaries).reshape(shape)
+        tail_z2 = _column(s.tail_max_norm_z2 for s in summaries).reshape(shape)
         return DisturbanceRobustness(
             study=self, tau_bar_d=self.disturbances(),
             upsilon=np.array([self.upsilon(a) for a in self.alphas]),
             inside=(tail_e <= self.delta_eta) & (tail_z2 <= self.delta_z),
-            final_norm_e=_column(summaries, "final_norm_e").reshape(shape),
-            final_norm_z2=_column(summaries, "final_norm_z2").reshape(shape),
+            final_norm_e=_column(s.final_norm_e for s in summaries).reshape(shape),
+            final_norm_z2=_column(s.final_norm_z2 for s in summaries).reshape(shape),
             tail_max_norm_e=tail_e, tail_max_norm_z2=tail_z2)
 
 
@@ -429,9 +446,10 @@ class DisturbanceRobustness:
     def fraction_inside(self) -> np.ndarray:
         return self.inside.mean(axis=1)
 
-    def to_json(self) -> dict:
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
         study = self.study
-        return _plain({
+        return {
             "case": study.case, "alphas": list(study.alphas), "samples": study.samples,
             "seed": study.seed, "delta_eta": study.delta_eta, "delta_z": study.delta_z,
             "scale": study.scale, "bound_alpha": study.bound_alpha, "upsilon": self.upsilon,
@@ -439,7 +457,7 @@ class DisturbanceRobustness:
             "worst_final_norm_e": self.final_norm_e.max(axis=1),
             "worst_final_norm_z2": self.final_norm_z2.max(axis=1),
             "worst_tail_norm_e": self.tail_max_norm_e.max(axis=1),
-            "worst_tail_norm_z2": self.tail_max_norm_z2.max(axis=1)})
+            "worst_tail_norm_z2": self.tail_max_norm_z2.max(axis=1)}
 
 
 @dataclass(frozen=True)
@@ -474,13 +492,14 @@ class MismatchStudy:
                 for alpha in self.alphas for fm in self.mass_factors
                 for fi in self.inertia_factors]
 
-    def assemble(self, summaries: list[dict]) -> "ParametricMismatch":
+    def assemble(self, summaries: list[RunSummary]) -> "ParametricMismatch":
         shape = (len(self.alphas), len(self.mass_factors), len(self.inertia_factors))
         return ParametricMismatch(
             study=self,
-            tail_max_norm_e=_column(summaries, "tail_max_norm_e").reshape(shape),
-            tail_rms_norm_e=_column(summaries, "tail_rms_norm_e").reshape(shape),
-            settling_eta_1e2=_column(summaries, "settling_eta_bands", 2).reshape(shape))
+            tail_max_norm_e=_column(s.tail_max_norm_e for s in summaries).reshape(shape),
+            tail_rms_norm_e=_column(s.tail_rms_norm_e for s in summaries).reshape(shape),
+            settling_eta_1e2=_column(s.settling_eta_bands[2] for s in summaries
+                                     ).reshape(shape))
 
 
 @dataclass
@@ -497,14 +516,15 @@ class ParametricMismatch:
         """The indices of the matched model (factors 1, 1), if on the grid."""
         return (self.study.mass_factors.index(1.0), self.study.inertia_factors.index(1.0))
 
-    def to_json(self) -> dict:
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
         study = self.study
-        return _plain({"case": study.case, "alphas": list(study.alphas),
-                         "mass_factors": list(study.mass_factors),
-                         "inertia_factors": list(study.inertia_factors),
-                         "tail_max_norm_e": self.tail_max_norm_e,
-                         "tail_rms_norm_e": self.tail_rms_norm_e,
-                         "settling_eta_1e2": self.settling_eta_1e2})
+        return {"case": study.case, "alphas": list(study.alphas),
+                "mass_factors": list(study.mass_factors),
+                "inertia_factors": list(study.inertia_factors),
+                "tail_max_norm_e": self.tail_max_norm_e,
+                "tail_rms_norm_e": self.tail_rms_norm_e,
+                "settling_eta_1e2": self.settling_eta_1e2}
 
 
 # --------------------------------------------------------------------------- sampling
@@ -531,17 +551,18 @@ class SamplingStudy:
         return [case_config(self.case, alpha=alpha, period=period, duration=self.duration)
                 for period in self.periods for alpha in self.alphas]
 
-    def assemble(self, summaries: list[dict]) -> "SamplingEffects":
+    def assemble(self, summaries: list[RunSummary]) -> "SamplingEffects":
         shape = (len(self.periods), len(self.alphas))
 
-        def grid(key, index=None):
-            return _column(summaries, key, index).reshape(shape)
+        def grid(values):
+            return _column(values).reshape(shape)
 
         return SamplingEffects(
-            study=self, band_eta=grid("steady_band_eta"), band_z2=grid("steady_band_z2"),
-            settling_eta=np.stack([grid("settling_eta_bands", i)
+            study=self, band_eta=grid(s.metrics.steady_band_eta for s in summaries),
+            band_z2=grid(s.metrics.steady_band_z2 for s in summaries),
+            settling_eta=np.stack([grid(s.settling_eta_bands[i] for s in summaries)
                                    for i in range(len(THRESHOLDS))], axis=-1),
-            settling_z2=np.stack([grid("settling_z2_bands", i)
+            settling_z2=np.stack([grid(s.settling_z2_bands[i] for s in summaries)
                                   for i in range(len(THRESHOLDS))], axis=-1))
 
 
@@ -556,13 +577,14 @@ class SamplingEffects:
     settling_eta: np.ndarray
     settling_z2: np.ndarray
 
-    def to_json(self) -> dict:
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
         study = self.study
-        return _plain({"case": study.case, "periods": list(study.periods),
-                         "alphas": list(study.alphas), "thresholds": list(THRESHOLDS),
-                         "band_eta": self.band_eta, "band_z2": self.band_z2,
-                         "settling_eta": self.settling_eta,
-                         "settling_z2": self.settling_z2})
+        return {"case": study.case, "periods": list(study.periods),
+                "alphas": list(study.alphas), "thresholds": list(THRESHOLDS),
+                "band_eta": self.band_eta, "band_z2": self.band_z2,
+                "settling_eta": self.settling_eta,
+                "settling_z2": self.settling_z2}
 
 
 
@@ -716,13 +738,13 @@ class RollerEffects:
         study = self.study
         return self.runs[study.cases.index(case), study.alphas.index(alpha), wheel]
 
-    def to_json(self) -> dict:
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
         study = self.study
-        return _plain({"cases": list(study.cases), "alphas": list(study.alphas),
-                       "wheels": [w.name for w in study.wheels],
-                       "thresholds": list(THRESHOLDS), "runs": self.runs.tolist(),
-                       "detents": dict(zip((str(n) for n in study.roller_counts),
-                                           self.detents))})
+        return {"cases": list(study.cases), "alphas": list(study.alphas),
+                "wheels": [w.name for w in study.wheels],
+                "thresholds": list(THRESHOLDS), "runs": self.runs.tolist(),
+                "detents": dict(zip((str(n) for n in study.roller_counts), self.detents))}
 
 
 
@@ -809,15 +831,18 @@ class DiscretizationStudy:
     def configs(self) -> list[SimulationConfig]:
         return [config for _, configs in self._parts() for config in configs]
 
-    def assemble(self, summaries: list[dict]) -> "DiscretizationComparison":
+    def assemble(self, summaries: list[RunSummary]) -> "DiscretizationComparison":
         by_part, start = {}, 0
         for name, configs in self._parts():
             by_part[name] = summaries[start:start + len(configs)]
             start += len(configs)
 
-        def grid(part, key, size, index=None, none=np.nan):
+        def grid(part, name, size, index=None):
             shape = (len(self.cases), len(LAW_VARIANTS), size)
-            return _column(by_part[part], key, index, none).reshape(shape)
+            values = (getattr(s.metrics, name) for s in by_part[part])
+            if index is not None:
+                values = (value[index] for value in values)
+            return _column(values).reshape(shape)
 
         def sweep(part, size):
             return {"settling_eta": grid(part, "settling_time_eta", size),
@@ -825,7 +850,7 @@ class DiscretizationStudy:
                     "band_eta": grid(part, "steady_band_eta", size),
                     "band_z2": grid(part, "steady_band_z2", size),
                     "tv_total": sum(grid(part, "tv_tau_bar", size, i) for i in range(3)),
-                    "bound_T": grid(part, "bound_T", size, none=np.inf)}
+                    "bound_T": grid(part, "bound_T", size)}
 
         return DiscretizationComparison(
             study=self, over_alpha=sweep("alpha", len(self.alphas)),
@@ -875,18 +900,20 @@ class DiscretizationComparison:
                  self._grid_index(sweep, value))
         return {key: float(values[index]) for key, values in arrays.items()}
 
-    def to_json(self) -> dict:
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
         study = self.study
-        return _plain({
+        return {
             "cases": list(study.cases), "variants": [list(v) for v in LAW_VARIANTS],
             "alphas": list(study.alphas), "periods": list(study.periods),
             "period_alpha": study.period_alpha, "period_duration": study.period_duration,
             "over_alpha": self.over_alpha, "over_period": self.over_period,
-            "disturbance": {m: r.to_json() for m, r in self.disturbance.items()},
-            "mismatch": {m: r.to_json() for m, r in self.mismatch.items()},
+            "disturbance": {m: r.record() for m, r in self.disturbance.items()},
+            "mismatch": {m: r.record() for m, r in self.mismatch.items()},
             "mismatch_case1": {
-                m: {"factor": study.mismatch_case1, "steady_band_eta": s["steady_band_eta"],
-                    "steady_band_z2": s["steady_band_z2"],
-                    "settling_time_eta": s["settling_time_eta"],
-                    "settling_time_z2": s["settling_time_z2"]}
-                for m, s in self.mismatch_case1.items()}})
+                m: {"factor": study.mismatch_case1,
+                    "steady_band_eta": s.metrics.steady_band_eta,
+                    "steady_band_z2": s.metrics.steady_band_z2,
+                    "settling_time_eta": s.metrics.settling_time_eta,
+                    "settling_time_z2": s.metrics.settling_time_z2}
+                for m, s in self.mismatch_case1.items()}}

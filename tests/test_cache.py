@@ -18,6 +18,7 @@ import pytest
 from fwmr_drake import cache
 from fwmr_drake.cache import ResultCache, cache_key, default_cache_dir
 from fwmr_drake.execution import Execution
+from fwmr_drake.outputs import json_ready
 from fwmr_drake.report import CaseRun
 from fwmr_drake.studies import SamplingStudy, run_study
 from fwmr_drake.cases import case_config
@@ -197,7 +198,7 @@ def test_study_results_are_identical_with_and_without_the_cache(tmp_path, capsys
     study = SamplingStudy(periods=(0.0, 0.01), alphas=(0.75, 1.0), duration=3.0)
     cold = run_study(study, _cached(tmp_path / "cache"))
     warm = run_study(study, _cached(tmp_path / "cache"))
-    assert json.dumps(warm.to_json()) == json.dumps(cold.to_json())
+    assert json.dumps(json_ready(warm.record())) == json.dumps(json_ready(cold.record()))
     assert capsys.readouterr().err == ""        # every entry passed its schema check
 
 

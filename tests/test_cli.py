@@ -1,12 +1,14 @@
 """The command line: outputs of a run, and one-line errors with exit code 2."""
 
 import json
+import re
 import subprocess
 import sys
 from pathlib import Path
 
 import pytest
 
+from fwmr_drake.cases import CASES
 from fwmr_drake.cli import main
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -159,14 +161,61 @@ def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
     side, each row with a cell for each."""
     from fwmr_drake.batch import simulate_batch
     from fwmr_drake.cases import case_config
-    from fwmr_drake.outputs import metrics_record, write_summary
-    records = [metrics_record(simulate_batch([case_config(case, duration=6.0, **options)])[0])
+    from fwmr_drake.outputs import write_summary
+    from fwmr_drake.results import RunRecord
+    records = [RunRecord.of(simulate_batch([case_config(case, duration=6.0, **options)])[0])
                for case in ("case1", "case2")
                for options in ({}, {"alpha": 1.0}, {"discretization": "implicit"})]
     write_summary(records, tmp_path / "summary.md")
     text = (tmp_path / "summary.md").read_text()
     assert text.count("| ours, finite time, implicit |") == 2
-    implicit_z2 = records[2]["settling_time_z2"]
+    implicit_z2 = records[2].metrics.settling_time_z2
     rows = [line for line in text.splitlines() if line.startswith("| settling z2 (1e-6)")]
     assert rows and all(len(row.split("|")) == 8 for row in rows)
     assert rows[0].rstrip(" |").endswith(f"{implicit_z2:.2f} s")
+
+
+def _tables(markdown: str) -> list[list[list[str]]]:
+    """The Markdown tables of ``markdown``: each a list of rows of cells, split at the
+    pipes that are not escaped."""
+    tables, current = [], None
+    for line in markdown.splitlines():
+        if line.startswith("|"):
+            if current is None:
+                current = []
+                tables.append(current)
+            current.append([cell.strip() for cell in re.split(r"(?<!\\)\|", line)[1:-1]])
+        else:
+            current = None
+    return tables
+
+
+def test_the_main_job_writes_every_run_and_a_summary_whose_tables_parse(tmp_path):
+    """``python run.py`` itself, shortened to 2 s runs."""
+    completed = subprocess.run([sys.executable, str(ROOT / "run.py"), "--no-animation",
+                                "--duration", "2"], cwd=tmp_path, capture_output=True,
+                               text=True, timeout=600)
+    assert completed.returncode == 0, completed.stderr
+    results = tmp_path / "results"
+    for case in CASES:
+        for folder in (case, f"{case}_asymptotic"):
+            record = json.loads((results / folder / "metrics.json").read_text())
+            assert record["duration"] == 2.0 and record["case"] == case
+    summary = (results / "summary.md").read_text()
+    tables = _tables(summary)
+    assert len(tables) == len(CASES) and "## Case 3" in summary
+    for table in tables:
+        header, separator, *rows = table
+        assert set(separator) == {"---"} and len(separator) == len(header)
+        assert rows and all(len(row) == len(header) for row in rows), table
+    labels = [row[0] for row in tables[0][2:]]
+    assert "final band max\\|e\\|" in labels and "guaranteed bound T" in labels
+    assert tables[0][2][1:3] == ["6.40 s", "6.4031 s"]
+
+
+def test_the_main_job_refuses_a_bad_duration_in_one_line():
+    completed = subprocess.run([sys.executable, "run.py", "--duration", "-1"], cwd=ROOT,
+                               capture_output=True, text=True, timeout=60)
+    assert completed.returncode == 2
+    assert completed.stderr.strip().splitlines() == [
+        "run.py: error: --duration must be finite and > 0, got -1.0"]

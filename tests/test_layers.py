@@ -4,7 +4,8 @@ core         pure numpy, no pydrake: the math, the configuration, the metrics, R
 systems      the Drake LeafSystems and the MultibodyPlant robot (systems/, multibody/)
 wiring       the closed-loop diagram (diagrams)
 batch        the numpy batch simulator
-application  execution, cache, files, studies, outputs, report, viz/, animation, cli
+application  execution, cache, files, studies, tables, outputs, findings, report, viz/,
+             animation, cli
 """
 
 import ast
@@ -26,8 +27,9 @@ LAYERS = {
     "systems": {"systems", "multibody"},
     "wiring": {"diagrams"},
     "batch": {"batch"},
-    "application": {"execution", "cache", "files", "studies", "outputs", "report", "viz",
-                    "animation", "scenario", "progress", "cli"},
+    "application": {"execution", "cache", "files", "studies", "tables", "outputs",
+                    "findings", "report", "viz", "animation", "scenario", "progress",
+                    "cli"},
 }
 # What each layer may import from the package: its own layer and those below it. The
 # two drivers (the Drake diagram and the batch) do not import each other.

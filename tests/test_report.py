@@ -1,14 +1,16 @@
 """The one-command report and the study commands of the CLI."""
 
+import dataclasses
 import json
 import re
 import subprocess
 import sys
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from fwmr_drake import report
+from fwmr_drake import findings, report
 from fwmr_drake.execution import Execution
 from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
                                 GainStudy, MismatchStudy, RollerStudy, SamplingStudy)
@@ -28,48 +30,135 @@ def test_case_configs_cover_every_case_controller_and_plant():
     assert len(keys) == len(configs)
 
 
-def test_report_puts_the_paper_numbers_beside_ours(tmp_path, monkeypatch):
+SHORT_STUDIES = {
+    "gains": GainStudy(lambdas_eta=(1.0, 2.0), lambdas_z=(1.0, 2.0)),
+    "alpha": AlphaStudy(alphas=(0.6, 0.75, 1.0)),
+    "disturbance": DisturbanceStudy(samples=4),
+    "disturbance_common": DisturbanceStudy(samples=4, bound_alpha=1.0),
+    "mismatch": MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0, 1.2)),
+    "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
+    "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,), roller_counts=(12,),
+                           duration=3.0),
+    "discretization": DiscretizationStudy(
+        alphas=(0.75, 1.0), periods=(0.01,), cases=("case1",), period_duration=4.0,
+        disturbance_samples=1, mass_factors=(1.2,), inertia_factors=(1.0,))}
+
+
+@pytest.fixture(scope="module")
+def reproduction():
+    """A shortened ``run.py paper``: Cases 1 and 2 for 6 s on two plants, small studies."""
     short = [case_config(case, alpha=alpha, plant=PLANTS[plant]).with_changes(duration=6.0)
              for case in ("case1", "case2") for plant in ("planar", "gazebo")
              for alpha in (0.75, 1.0)]
     short += [case_config(case, alpha=alpha, plant=PLANTS["multibody"], duration=6.0)
               for case in ("case1", "case1-realisable") for alpha in (0.75, 1.0)]
-    monkeypatch.setattr(report, "case_configs", lambda: short)
-    monkeypatch.setattr(report, "report_studies", lambda: {
-        "gains": GainStudy(lambdas_eta=(1.0, 2.0), lambdas_z=(1.0, 2.0)),
-        "alpha": AlphaStudy(alphas=(0.75, 1.0)),
-        "disturbance": DisturbanceStudy(samples=4),
-        "disturbance_common": DisturbanceStudy(samples=4, bound_alpha=1.0),
-        "mismatch": MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0,)),
-        "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
-        "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,),
-                               roller_counts=(12,), duration=3.0),
-        "discretization": DiscretizationStudy(
-            alphas=(0.75, 1.0), periods=(0.01,), cases=("case1",), period_duration=4.0,
-            disturbance_samples=1, mass_factors=(1.2,), inertia_factors=(1.0,))})
-    path = report.write_report(tmp_path, Execution(workers=1, cache_dir=None,
-                                                   progress=False))
-    text = path.read_text()
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(report, "case_configs", lambda: short)
+        patch.setattr(report, "report_studies", lambda: SHORT_STUDIES)
+        yield report.reproduce(Execution(workers=1, cache_dir=None, progress=False))
+
+
+def test_report_puts_the_paper_numbers_beside_ours(reproduction, tmp_path):
+    figures = report._write_figures(reproduction, tmp_path / "report")
+    text = "\n".join(report.render_report(reproduction, figures))
     for number in ("6.4031 s", "5.2357 s", "4.24 s", "56.11", "116.76", "14.50 s", "36.19",
                    "4.35 s", "11.54 s"):
         assert number in text
     assert "5.4350 s" in text and "V0 = 5.8084" in text   # Case 2's bound and its reason
-    assert "## Headline findings" in text and "Corollary" in text
+    assert "## Headline findings" in text and "the corollary" in text
     _assert_tables_are_rectangular(text)
     images = [line[line.index("(") + 1:-1] for line in text.splitlines()
               if line.startswith("![")]
     assert images and all((tmp_path / image).is_file() for image in images)
-    studies = json.loads((tmp_path / "report" / "studies.json").read_text())
-    assert set(studies) == {"gains", "alpha", "disturbance", "disturbance_common",
-                            "mismatch", "sampling", "rollers", "discretization"}
     # Issue 12: which multibody runs slip, the realisable Case 1, real rollers.
     assert "## Wheel slip on the MultibodyPlant" in text
     assert "Case 1 with alpha = 1 is not realisable on the robot" in text
     assert "The realisable Case 1 (Case 1's e(0) scaled by 0.06" in text
     assert "limited motors, MultibodyPlant) does not slip" in text
     assert "## Finite time on real rollers" in text and "multibody-rollers12" in text
-    assert studies["rollers"]["wheels"] == ["multibody", "multibody-rollers12"]
     assert "## Implicit discretization at the paper's 0.01 s (issue 8)" in text
+
+
+def test_write_report_writes_the_report_and_the_studies(tmp_path, monkeypatch):
+    monkeypatch.setattr(report, "case_configs", lambda: [
+        case_config(case, alpha=alpha).with_changes(duration=2.0)
+        for case in ("case1", "case2") for alpha in (0.75, 1.0)])
+    monkeypatch.setattr(report, "report_studies", lambda: {
+        "gains": GainStudy(lambdas_eta=(2.0,), lambdas_z=(2.0,)),
+        "alpha": AlphaStudy(alphas=(0.75,)), "disturbance": DisturbanceStudy(samples=1),
+        "disturbance_common": DisturbanceStudy(samples=1, bound_alpha=1.0),
+        "mismatch": MismatchStudy(mass_factors=(1.0,), inertia_factors=(1.0,)),
+        "sampling": SamplingStudy(periods=(0.01,), alphas=(0.75,), duration=2.0)})
+    path = report.write_report(tmp_path, Execution(workers=1, cache_dir=None,
+                                                   progress=False))
+    _assert_tables_are_rectangular(path.read_text())
+    studies = json.loads((tmp_path / "report" / "studies.json").read_text())
+    assert set(studies) == {"gains", "alpha", "disturbance", "disturbance_common",
+                            "mismatch", "sampling"}
+    assert studies["gains"]["bound_T"] == [[pytest.approx(6.4031, abs=5e-5)]]
+
+
+def test_the_findings_are_the_data_s_verdicts(reproduction):
+    """Each finding's verdict, recomputed here from the runs and studies."""
+    run = reproduction.run
+    c1, c1_as = run("case1", "planar", 0.75).metrics, run("case1", "planar", 1.0).metrics
+    c2 = run("case2", "planar", 0.75).metrics
+    sweep, rob = reproduction.studies["alpha"], reproduction.studies["disturbance"]
+    expected = {
+        findings.bound_of_case1: abs(c1.bound_T - 6.4031) < 5e-5,
+        findings.bound_of_case2: abs(c2.bound_T - 5.2357) < 5e-5,
+        findings.settles_within_bound: c1.settling_time_eta <= c1.bound_T,
+        findings.finite_time_is_faster: (c1_as.settling_time_eta is None
+                                         or c1.settling_time_eta < c1_as.settling_time_eta),
+        findings.z2_settles_under_sampling: c1.settling_time_z2 is not None
+                                            and c2.settling_time_z2 is not None,
+        findings.bound_grows_with_alpha: bool(np.all(np.diff(sweep.bound_T[:2]) > 0)),
+        findings.corollary_holds: bool(rob.inside.all()),
+    }
+    for predicate, verdict in expected.items():
+        assert predicate(reproduction).holds == verdict, predicate.__name__
+    # What the 6 s runs show, as the full report does.
+    assert findings.bound_of_case1(reproduction).holds
+    assert not findings.bound_of_case2(reproduction).holds
+    assert not findings.z2_settles_under_sampling(reproduction).holds
+    predicates = findings.HEADLINE + findings.GAIN_SURFACE + findings.ALPHA_SWEEP
+    every = findings.evaluate(reproduction, predicates)
+    assert len(every) == len(predicates)   # this reproduction has the data of each
+    assert all(f.claim and f.evidence and isinstance(f.holds, bool) for f in every)
+
+
+def test_a_finding_flips_when_its_data_do(reproduction):
+    sweep = reproduction.studies["alpha"]
+    assert findings.bound_grows_with_alpha(reproduction).holds
+    reversed_bound = dataclasses.replace(sweep, bound_T=sweep.bound_T[::-1].copy())
+    altered = dataclasses.replace(reproduction,
+                                  studies={**reproduction.studies, "alpha": reversed_bound})
+    assert not findings.bound_grows_with_alpha(altered).holds
+
+    rob = reproduction.studies["disturbance"]
+    for inside in (np.ones_like(rob.inside), np.zeros_like(rob.inside)):
+        altered = dataclasses.replace(reproduction, studies={
+            **reproduction.studies, "disturbance": dataclasses.replace(rob, inside=inside)})
+        assert findings.corollary_holds(altered).holds == bool(inside.all())
+
+    c1 = reproduction.run("case1", "planar", 0.75)
+    never = dataclasses.replace(c1, e=np.ones_like(c1.e))   # e never settles
+    altered = dataclasses.replace(reproduction, runs={
+        **reproduction.runs, ("case1", "planar", 0.75): never})
+    assert findings.settles_within_bound(reproduction).holds
+    assert not findings.settles_within_bound(altered).holds
+    assert "never" in findings.settles_within_bound(altered).evidence
+
+
+def test_a_finding_without_its_data_is_left_out(reproduction):
+    bare = dataclasses.replace(reproduction, runs={}, studies={})
+    assert findings.evaluate(bare, findings.HEADLINE + findings.GAIN_SURFACE
+                             + findings.ALPHA_SWEEP) == []
+    no_settling = dataclasses.replace(reproduction.studies["alpha"],
+                                      settling_eta=np.full(3, np.nan))
+    finding = findings.recommended_alphas_settle(dataclasses.replace(
+        reproduction, studies={**reproduction.studies, "alpha": no_settling}))
+    assert not finding.holds and "none settle" in finding.evidence
 
 
 def _assert_tables_are_rectangular(text):

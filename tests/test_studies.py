@@ -1,6 +1,7 @@
 """The studies on small grids, and the execution layer: pool, Dask, errors (the cache
 has tests/test_cache.py)."""
 
+import dataclasses
 import math
 from dataclasses import dataclass
 
@@ -9,10 +10,10 @@ import pytest
 
 from fwmr_drake.cache import cache_key, key_digest
 from fwmr_drake.execution import Execution
+from fwmr_drake.outputs import json_ready
 from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
                                 GainStudy, MismatchStudy, RollerRun, RollerStudy,
-                                SamplingStudy, chunk_configs,
-                                run_study)
+                                SamplingStudy, chunk_configs, run_study)
 from fwmr_drake.cases import case_config
 from fwmr_drake.control_law import ControlGains, settling_time_bound
 from fwmr_drake.model import MecanumDynamics
@@ -43,7 +44,7 @@ def test_alpha_sweep_bounds_and_normalised_upsilon():
     # Upsilon(D, D) = (1 + 1) D^alpha with lambda_min = 1, so the ratio is D^(alpha - 1).
     assert sweep.upsilon_normalised.tolist() == pytest.approx([0.1 ** -0.25, 1.0])
     assert sweep.tv.shape == (2, 3)
-    assert sweep.to_json()["bound_T"][1] is None
+    assert json_ready(sweep.record())["bound_T"][1] is None
 
 
 def test_disturbances_are_seeded_and_inside_the_bound():
@@ -69,8 +70,8 @@ def test_corollary_fails_for_finite_time_along_the_weakest_axis():
     yaw = [case_config("case1", alpha=a, disturbance_torque=tuple(
         MecanumDynamics().wheel_torques((0.0, 0.0, study.upsilon(a))))) for a in study.alphas]
     finite, asymptotic = (run_study(_Fixed(tuple([c])), LOCAL)[0] for c in yaw)
-    assert finite["final_norm_z2"] == pytest.approx(0.1683, abs=1e-3)
-    assert asymptotic["final_norm_z2"] == pytest.approx(0.1, abs=1e-4)
+    assert finite.final_norm_z2 == pytest.approx(0.1683, abs=1e-3)
+    assert asymptotic.final_norm_z2 == pytest.approx(0.1, abs=1e-4)
 
 
 @dataclass(frozen=True)
@@ -119,8 +120,8 @@ def test_discretization_study_compares_the_laws_and_renders_its_findings(tmp_pat
     assert implicit["band_z2"] < 1e-14 < 1e-6 < explicit["band_z2"]
     bands = comparison.over_period["band_z2"][0, comparison.variant("explicit")]
     assert bands[1] > 4.0 * bands[0]     # ~ h^3
-    assert comparison.mismatch_case1["implicit"]["steady_band_z2"] < 1e-14
-    assert set(comparison.to_json()) >= {"over_alpha", "over_period", "disturbance"}
+    assert comparison.mismatch_case1["implicit"].metrics.steady_band_z2 < 1e-14
+    assert set(comparison.record()) >= {"over_alpha", "over_period", "disturbance"}
     figures = _study_figures("discretization", comparison)
     lines = "\n".join(_discretization_lines(comparison, {k: k for k in figures}))
     assert "case1: e and z2 to 1e-6 within T" in lines and "**reachable**" in lines
@@ -163,7 +164,7 @@ def _same(a, b):
 
 
 def _timeless(summaries):
-    return [{k: v for k, v in s.items() if k != "wall_time"} for s in summaries]
+    return [dataclasses.replace(s, wall_time=0.0) for s in summaries]
 
 
 def test_process_pool_gives_the_local_results():

@@ -1,4 +1,5 @@
-"""Inline displays for Jupyter: Drake diagrams as SVG and Meshcat scenes as HTML.
+"""Inline displays for Jupyter: Drake diagrams as SVG, Meshcat scenes as HTML, and the
+paper-versus-ours table of a case as Markdown.
 
 Needs IPython (the ``test`` extra brings it with ipykernel).
 """
@@ -7,9 +8,11 @@ from __future__ import annotations
 
 import html
 
-from IPython.display import HTML, SVG
+from IPython.display import HTML, SVG, Markdown
 from pydrake.geometry import Meshcat
 
+from fwmr_drake.cases import CASES
+from fwmr_drake.tables import PAPER_COMPARISON_HEADER, markdown_table, paper_comparison_rows
 from fwmr_drake.viz.diagram import diagram_svg
 
 
@@ -24,3 +27,11 @@ def meshcat_display(meshcat: Meshcat, height: int = 480) -> HTML:
     page = html.escape(meshcat.StaticHtml(), quote=True)
     return HTML(f'<div><iframe srcdoc="{page}" style="width: 100%; height: {height}px; '
                 f'border: none"></iframe></div>')
+
+
+def paper_comparison_display(finite, asymptotic) -> Markdown:
+    """A case's finite-time and asymptotic :class:`~fwmr_drake.results.Result` beside
+    the paper's table, as ``summary.md`` shows them, for ``display``."""
+    paper = CASES[finite.config.case].paper
+    rows = paper_comparison_rows(finite.metrics, asymptotic.metrics, paper)
+    return Markdown("\n".join(markdown_table(PAPER_COMPARISON_HEADER, rows)))
