@@ -472,7 +472,8 @@ def _roller_lines(effects, figures) -> list[str]:
              "handover). Final band: max |e_i| (x, y [m], theta [rad]) over the last 10% of "
              "the run. Breakaway: the smallest commanded body acceleration that moves the "
              "resting robot out of its detent, from the shape (quasi-static) and measured "
-             "(a slow ramp on the MultibodyPlant).", ""]
+             "(a slow ramp on the MultibodyPlant). Contact approximation: "
+             f"{study.contact_approximation}, 1 ms step.", ""]
     detent_rows = [[f"{n}", f"{100 * d['sideways_deficit']:.2f}%", f"{1e6 * d['ripple']:.1f}",
                     f"{d['breakaway_predicted'][1]:.3f} / {d['breakaway_measured'][0]:.3f}",
                     f"{d['breakaway_predicted'][2]:.3f} / {d['breakaway_measured'][1]:.3f}"]

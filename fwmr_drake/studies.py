@@ -670,13 +670,17 @@ class RollerStudy:
     """Finite time on real rollers: cases on the multibody plant's roller-carrier wheel
     and on wheels of N explicit rollers, both controllers, and each wheel's detent.
 
-    ``roller_counts`` lists N; the carrier wheel always runs as the reference.
+    ``roller_counts`` lists N; the carrier wheel always runs as the reference. Every
+    wheel runs with ``contact_approximation``, by default TAMSI, the multibody plant's
+    default. Its regularized friction is coarser than SAP's on the light rollers, which
+    shows in the yaw band on 24 rollers (the README gives both).
     """
 
     cases: tuple[str, ...] = ("case1", "case2", "case1-realisable")
     alphas: tuple[float, ...] = (0.75, 1.0)
     roller_counts: tuple[int, ...] = (12, 24)
     duration: float | None = None   # None: each case's own
+    contact_approximation: str = "tamsi"
 
     name = "rollers"
 
@@ -690,12 +694,16 @@ class RollerStudy:
             for n in self.roller_counts))
         if self.duration is not None:
             require_positive("duration", self.duration)
+        MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
 
     @property
     def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
         """The wheel of each column: the carrier, then N explicit rollers."""
-        return (MultibodyRobotPlant(), *(MultibodyRobotPlant(wheels="rollers", rollers=n)
-                                         for n in self.roller_counts))
+        approximation = self.contact_approximation
+        return (MultibodyRobotPlant(contact_approximation=approximation),
+                *(MultibodyRobotPlant(wheels="rollers", rollers=n,
+                                      contact_approximation=approximation)
+                  for n in self.roller_counts))
 
     def configs(self) -> list[SimulationConfig]:
         configs = []
@@ -706,7 +714,8 @@ class RollerStudy:
                     plant = config.plant if isinstance(config.plant,
                                                        MultibodyRobotPlant) else wheel
                     config = config.with_changes(plant=replace(
-                        plant, wheels=wheel.wheels, rollers=wheel.rollers))
+                        plant, wheels=wheel.wheels, rollers=wheel.rollers,
+                        contact_approximation=wheel.contact_approximation))
                     if self.duration is not None:
                         config = config.with_changes(duration=self.duration)
                     configs.append(config)
