@@ -6,6 +6,7 @@ import pytest
 
 from fwmr_drake.batch import simulate_batch
 from fwmr_drake.cases import case_config
+from fwmr_drake.config import MultibodyRobotPlant
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.metrics import steady_tail
 from fwmr_drake.model import MecanumDynamics
@@ -80,3 +81,20 @@ def test_with_velocity_noise_the_estimate_carries_noise_of_about_std_over_t_f():
     expected = gamma * sigma / period * np.sqrt(2.0 / (2.0 - gamma))
     measured = np.std(result.extra["d_hat"][100:], axis=0)
     np.testing.assert_allclose(measured, expected, rtol=0.15)
+
+
+def test_on_12_explicit_rollers_the_observer_shrinks_case_1s_band_over_100_times():
+    """The roller detent stalls the plain law in a band; the observer cancels the detent's
+    force. Case 1, alpha = 0.75, 8 s on the explicit-roller wheel with 12 rollers; the
+    band is max |e| over the last 2.5 s."""
+    config = case_config("case1", duration=8.0,
+                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
+    bands = {observer: _band(simulate(config.with_changes(observer=observer)), 2.5)
+             for observer in ("none", "dob")}
+    assert bands["none"] > 1e-3
+    assert bands["dob"] < 1e-5
+    assert bands["none"] / bands["dob"] > 100.0
+
+
+def _band(result, tail_seconds):
+    return float(np.max(np.abs(result.e[result.t >= result.t[-1] - tail_seconds])))
