@@ -16,9 +16,8 @@ from fwmr_drake.model import MecanumDynamics
 DISTURBANCE = np.array([0.1, -0.05, 0.2])
 DISTURBANCE_TORQUE = tuple(MecanumDynamics().wheel_torques(DISTURBANCE))
 BAND = 1e-6
-# The trapezoid's error on the drift, the observer's whole output on a matched model: the
-# largest |d_hat| component measured over Cases 1 and 2, both alphas, is 6e-5 m/s^2
-# (in the transient, where the speeds are highest).
+# The stated bound of the observer's output on a matched model [m/s^2, rad/s^2], where it
+# sees only the trapezoid's error on the drift (largest in the transient, at speed).
 MATCHED_ESTIMATE_BOUND = 1e-4
 
 
