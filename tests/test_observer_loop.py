@@ -25,12 +25,16 @@ def _tail_max(result, name):
     return float(np.max(np.abs(getattr(result, name)[steady_tail(len(result.t))])))
 
 
-def test_observer_cancels_a_constant_disturbance_where_the_plain_law_holds_a_neighbourhood():
-    """Case 1 under a 2 ms hold (fine enough that the explicit law's own limit cycle of
-    z2 stays far below the band): with the observer e and z2 reach the 1e-6 band and the
-    estimate converges to the disturbance; without it the errors stay in a neighbourhood
-    set by the disturbance."""
-    base = case_config("case1", period=0.002, duration=10.0,
+@pytest.mark.parametrize("period, discretization", [(0.002, "explicit"),
+                                                   (0.01, "implicit")])
+def test_observer_cancels_a_constant_disturbance_where_the_plain_law_holds_a_neighbourhood(
+        period, discretization):
+    """Case 1 under a 2 ms hold with the explicit law (fine enough that its own limit
+    cycle of z2 stays far below the band) and under the paper's 0.01 s hold with the
+    implicit law: with the observer e and z2 reach the 1e-6 band and the estimate
+    converges to the disturbance; without it the errors stay in a neighbourhood set by
+    the disturbance."""
+    base = case_config("case1", period=period, duration=10.0, discretization=discretization,
                        disturbance_torque=DISTURBANCE_TORQUE)
     plain = simulate(base)
     observed = simulate(base.with_changes(observer="dob"))
@@ -83,16 +87,18 @@ def test_with_velocity_noise_the_estimate_carries_noise_of_about_std_over_t_f():
 
 
 def test_on_12_explicit_rollers_the_observer_shrinks_case_1s_band_over_100_times():
-    """The roller detent stalls the plain law in a band; the observer cancels the detent's
-    force. Case 1, alpha = 0.75, 8 s on the explicit-roller wheel with 12 rollers; the
-    band is max |e| over the last 2.5 s."""
-    config = case_config("case1", duration=8.0,
-                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
-    bands = {observer: _band(simulate(config.with_changes(observer=observer)), 2.5)
-             for observer in ("none", "dob")}
-    assert bands["none"] > 1e-3
-    assert bands["dob"] < 1e-5
-    assert bands["none"] / bands["dob"] > 100.0
+    """The roller detent stalls the plain law in a band; the implicit law with the
+    observer cancels the detent's force. Case 1, alpha = 0.75, 8 s on the explicit-roller
+    wheel with 12 rollers; the band is max |e| over the last 2.5 s."""
+    plain = case_config("case1", duration=8.0,
+                        plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
+    bands = {name: _band(simulate(config), 2.5) for name, config in (
+        ("plain", plain),
+        ("implicit + observer", plain.with_changes(discretization="implicit",
+                                                   observer="dob")))}
+    assert bands["plain"] > 1e-3
+    assert bands["implicit + observer"] < 1e-5
+    assert bands["plain"] / bands["implicit + observer"] > 100.0
 
 
 def _band(result, tail_seconds):
