@@ -27,8 +27,8 @@ from fwmr_drake.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, REALIS
 from fwmr_drake.config import DEFAULT_PERIOD, PLANTS, SimulationConfig
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.execution import Execution
-from fwmr_drake.findings import (PAPER_RECOMMENDED_ALPHA, fine_periods, periods_text, v0,
-                                 v0_for_bound)
+from fwmr_drake.findings import (PAPER_RECOMMENDED_ALPHA, Finding, fine_periods,
+                                 periods_text, v0, v0_for_bound)
 from fwmr_drake.outputs import run_figures, write_json
 from fwmr_drake.results import Result, RunRecord
 from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DiscretizationStudy,
@@ -681,20 +681,6 @@ IMPLICIT_REFERENCE = {
 }
 
 
-@dataclass(frozen=True)
-class Finding:
-    """A claim of the paper or of issue 8 at the 0.01 s hold, whether our runs bear it
-    out (computed), and the measured figures behind the verdict."""
-
-    claim: str
-    holds: bool
-    measured: str
-    verdicts: tuple[str, str] = ("reachable", "out of reach")
-
-    def line(self) -> str:
-        return f"{self.claim}: **{self.verdicts[not self.holds]}** ({self.measured})"
-
-
 def _implicit_table(comparison) -> list[str]:
     """Issue 8's reference table, our runs beside its figures."""
     rows = []
@@ -738,8 +724,8 @@ def _implicit_findings(comparison) -> list[Finding]:
         chosen = next((v for v in best if reached[v]), ("implicit", "half-step"))
         run = best[chosen]
         findings.append(Finding(
-            f"{case}: e and z2 to 1e-6 within T = {run['bound_T']:.2f} s (paper "
-            f"{paper.settling_time_eta:g} s and {paper.settling_time_z2:g} s)",
+            f"{case}: e and z2 to 1e-6 within T = {run['bound_T']:.2f} s at 0.01 s (paper "
+            f"{paper.settling_time_eta:g} s and {paper.settling_time_z2:g} s) is reachable",
             reached[chosen],
             f"{chosen[0]}{', half-step prediction' if chosen[1] != 'none' else ''}: e "
             f"{_s(_nan_none(run['settling_eta']))}, z2 {_s(_nan_none(run['settling_z2']))}, "
@@ -764,7 +750,7 @@ def _implicit_findings(comparison) -> list[Finding]:
         tv = sweep["tv_total"][c]
         findings.append(Finding(
             f"the recommended alpha {PAPER_RECOMMENDED_ALPHA[0]:g} to "
-            f"{PAPER_RECOMMENDED_ALPHA[1]:g} usable at 0.01 s (Case 1, e and z2 to 1e-6 "
+            f"{PAPER_RECOMMENDED_ALPHA[1]:g} is usable at 0.01 s (Case 1, e and z2 to 1e-6 "
             "within T)", bool(np.all(implicit[recommended])),
             "implicit settles within T at alpha = "
             + (", ".join(f"{a:g}" for a in alphas[implicit]) or "none")
@@ -776,7 +762,7 @@ def _implicit_findings(comparison) -> list[Finding]:
         ft = comparison.at("alpha", "case1", "implicit", "none", FINITE_TIME_ALPHA)
         asym = comparison.at("alpha", "case1", "implicit", "none", ASYMPTOTIC_ALPHA)
         findings.append(Finding(
-            "finite time with less control effort than asymptotic (Case 1, paper "
+            "finite time needs less control effort than asymptotic (Case 1, paper "
             f"{sum(paper1.tv_tau_bar) / sum(paper1.asymptotic_tv_tau_bar):.2f}x)",
             ft["tv_total"] < asym["tv_total"],
             f"implicit TV {ft['tv_total']:.1f} against {asym['tv_total']:.1f} at alpha = 1 "
@@ -833,7 +819,7 @@ def _robustness_comparison(comparison) -> tuple[list[str], Finding]:
         "y = x - lambda s_lambda(x), nearer 0 than x; with mass and inertia "
         f"x{comparison.study.mismatch_case1:g} in Case 1 implicit converges (z2 "
         f"{case1['implicit'].metrics.steady_band_z2:.0e}) where explicit cycles "
-        f"({case1['explicit'].metrics.steady_band_z2:.1e})", ("holds", "does not hold"))
+        f"({case1['explicit'].metrics.steady_band_z2:.1e})")
     return table, finding
 
 
@@ -845,9 +831,9 @@ def _discretization_lines(comparison, figures) -> list[str]:
              "(predictor and corrector under the controller's model). Batch simulator "
              "(equal to the Drake diagram), planar model.", "",
              "Which of the claims become reachable at 0.01 s with the implicit law:", ""]
-    lines += [f"- {finding.line()}" for finding in _implicit_findings(comparison)]
+    lines += [f"- {finding.markdown()}" for finding in _implicit_findings(comparison)]
     table, robustness = _robustness_comparison(comparison)
-    lines += [f"- {robustness.line()}", ""]
+    lines += [f"- {robustness.markdown()}", ""]
     lines += ["Issue 8's reference table, from our runs (the TV ratio of a chattering "
               "explicit run grows with the run's length, as the chattering keeps adding "
               "to it after settling):", ""]

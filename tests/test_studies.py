@@ -124,7 +124,8 @@ def test_discretization_study_compares_the_laws_and_renders_its_findings(tmp_pat
     assert set(comparison.record()) >= {"over_alpha", "over_period", "disturbance"}
     figures = _study_figures("discretization", comparison)
     lines = "\n".join(_discretization_lines(comparison, {k: k for k in figures}))
-    assert "case1: e and z2 to 1e-6 within T" in lines and "**reachable**" in lines
+    assert "case1: e and z2 to 1e-6 within T" in lines
+    assert "is reachable: **holds**" in lines
     assert f"{implicit['settling_z2']:.2f} s" in lines
 
 
