@@ -72,6 +72,7 @@ def report_studies() -> dict:
     """The studies of the report, at their default sizes."""
     return {"gains": GainStudy(), "alpha": AlphaStudy(), "disturbance": DisturbanceStudy(),
             "disturbance_common": DisturbanceStudy(bound_alpha=1.0),
+            "disturbance_observer": DisturbanceStudy(observer="dob"),
             "mismatch": MismatchStudy(), "sampling": SamplingStudy(),
             "discretization": DiscretizationStudy()}
 
@@ -622,11 +623,17 @@ def _robustness_lines(studies, figures) -> list[str]:
         lines += [f"Constant tau_bar_d, {study.samples} per alpha, uniform in the ball "
                   f"({label}), seed {study.seed}, Case 1, N: ||e|| <= {study.delta_eta:g}, "
                   f"||z2|| <= {study.delta_z:g}:", ""]
-        lines += _table(["alpha", "Upsilon", "end inside N", "worst final ||e||",
-                         "worst final ||z2||"],
+        # the third column: the same disturbances, with the disturbance observer
+        observed = studies.get("disturbance_observer") if name == "disturbance" else None
+        lines += _table(["alpha", "Upsilon", "end inside N",
+                         *(["end inside N with the observer"] if observed else []),
+                         "worst final ||e||", "worst final ||z2||",
+                         *(["worst final ||e||, observer"] if observed else [])],
                         [[f"{a:g}", f"{rob.upsilon[i]:.3f}", f"{rob.fraction_inside[i]:.1%}",
+                          *([f"{observed.fraction_inside[i]:.1%}"] if observed else []),
                           f"{rob.final_norm_e[i].max():.4f}",
-                          f"{rob.final_norm_z2[i].max():.4f}"]
+                          f"{rob.final_norm_z2[i].max():.4f}",
+                          *([f"{observed.final_norm_e[i].max():.1e}"] if observed else [])]
                          for i, a in enumerate(study.alphas)])
         lines += ["", f"![{name}]({figures[name]})", ""]
     mismatch = studies["mismatch"]

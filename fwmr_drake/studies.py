@@ -42,6 +42,7 @@ from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                    rolling_radius_ripple,
                                                    sideways_speed_deficit)
 from fwmr_drake.results import Result
+from fwmr_drake.observer import OBSERVERS
 from fwmr_drake.validation import (require_alpha, require_choice, require_non_negative,
                                    require_positive)
 
@@ -367,6 +368,8 @@ class DisturbanceStudy:
     A disturbance tau_bar_d = B tau_d enters the plant as the wheel torque
     tau_d = J^T M_q tau_bar_d. A run "ends inside N" when ||e|| <= D_eta and
     ||z2|| <= D_z over the whole tail of the run (its last ``STEADY_TAIL_FRACTION``).
+    With ``observer="dob"`` the law cancels the disturbance observer's estimate
+    (:mod:`fwmr_drake.observer`, default options).
     """
 
     alphas: tuple[float, ...] = (0.75, 1.0)
@@ -379,6 +382,7 @@ class DisturbanceStudy:
     period: float = DEFAULT_PERIOD
     bound_alpha: float | None = None
     discretization: str = "explicit"
+    observer: str = "none"
 
     name = "disturbance"
 
@@ -392,6 +396,7 @@ class DisturbanceStudy:
         if self.bound_alpha is not None:
             require_alpha(self.bound_alpha)
         require_choice("discretization", self.discretization, DISCRETIZATIONS)
+        require_choice("observer", self.observer, OBSERVERS)
 
     def upsilon(self, alpha: float) -> float:
         """The radius of the disturbance ball the controller with ``alpha`` faces."""
@@ -413,7 +418,8 @@ class DisturbanceStudy:
         to_wheels = MecanumDynamics(base.robot).wheel_torques
         return [case_config(self.case, alpha=alpha, period=self.period,
                             disturbance_torque=tuple(to_wheels(tau_bar_d)),
-                            discretization=self.discretization)
+                            discretization=self.discretization,
+                            observer=self.observer)
                 for alpha, row in zip(self.alphas, self.disturbances()) for tau_bar_d in row]
 
     def assemble(self, summaries: list[RunSummary]) -> "DisturbanceRobustness":
@@ -452,7 +458,8 @@ class DisturbanceRobustness:
         return {
             "case": study.case, "alphas": list(study.alphas), "samples": study.samples,
             "seed": study.seed, "delta_eta": study.delta_eta, "delta_z": study.delta_z,
-            "scale": study.scale, "bound_alpha": study.bound_alpha, "upsilon": self.upsilon,
+            "scale": study.scale, "bound_alpha": study.bound_alpha,
+            "observer": study.observer, "upsilon": self.upsilon,
             "fraction_inside": self.fraction_inside,
             "worst_final_norm_e": self.final_norm_e.max(axis=1),
             "worst_final_norm_z2": self.final_norm_z2.max(axis=1),

@@ -35,6 +35,7 @@ SHORT_STUDIES = {
     "alpha": AlphaStudy(alphas=(0.6, 0.75, 1.0)),
     "disturbance": DisturbanceStudy(samples=4),
     "disturbance_common": DisturbanceStudy(samples=4, bound_alpha=1.0),
+    "disturbance_observer": DisturbanceStudy(samples=4, observer="dob"),
     "mismatch": MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0, 1.2)),
     "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
     "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,), roller_counts=(12,),
@@ -77,6 +78,7 @@ def test_report_puts_the_paper_numbers_beside_ours(reproduction, tmp_path):
     assert "limited motors, MultibodyPlant) does not slip" in text
     assert "## Finite time on real rollers" in text and "multibody-rollers12" in text
     assert "## Implicit discretization at the paper's 0.01 s (issue 8)" in text
+    assert "end inside N with the observer" in text
 
 
 def test_write_report_writes_the_report_and_the_studies(tmp_path, monkeypatch):
