@@ -88,6 +88,14 @@ class _Fixed:
         return summaries
 
 
+def test_the_observer_brings_the_disturbances_of_the_corollary_inside_n():
+    plain, observed = (run_study(DisturbanceStudy(samples=6, observer=observer), LOCAL)
+                       for observer in ("none", "dob"))
+    assert plain.fraction_inside[0] < 1.0       # some yaw-heavy disturbances leave N
+    assert np.all(observed.inside)
+    assert np.max(observed.final_norm_e) < 1e-5
+
+
 def test_mismatch_degrades_tracking():
     mismatch = run_study(MismatchStudy(mass_factors=(1.0, 1.2), inertia_factors=(1.0, 0.8),
                                        alphas=(0.75,)), LOCAL)
