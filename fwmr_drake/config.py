@@ -26,7 +26,21 @@ from fwmr_drake.validation import (require_choice, require_finite, require_flag,
 
 DEFAULT_PERIOD = 0.01   # [s] the paper's sampling time of the controller
 MOTOR_MODES = ("ideal", "limited")   # see fwmr_drake.systems.motor.DcMotorStage
-CONTACT_APPROXIMATIONS = ("tamsi", "sap", "similar", "lagged")
+# Drake's discrete contact approximations by their MultibodyPlantConfig names: the SAP
+# solver's three ("sap", "similar", "lagged") and TAMSI, which left Drake in 1.57; which
+# of them the installed Drake offers is the Drake side's business
+# (fwmr_drake.multibody.contact). The default is SAP's "lagged": on rolling wheels it
+# tracks Case 3 as "sap" does, and runs faster; on sliding wheels "sap" and "similar"
+# turn the sliding into a separating velocity and the robot lifts off the ground
+# (tests/test_multibody.py, test_wheel_slip_reads_the_slip_of_wheels_that_spin), which
+# "lagged", whose friction bound is the previous step's normal force, does not. (It is
+# also MultibodyPlantConfig's own default.)
+CONTACT_APPROXIMATIONS = ("sap", "similar", "lagged", "tamsi")
+DEFAULT_CONTACT_APPROXIMATION = "lagged"
+# [s] the MultibodyPlant's step: the longest that divides DEFAULT_PERIOD and keeps Case
+# 3's hump figures within 5% of those at 1 ms, tests (a) to (c) of
+# tests/test_multibody.py passing (benchmarks/bench_multibody.py applies the rule).
+DEFAULT_PLANT_STEP = 2.5e-3
 # The multibody robot's wheel models: roller-carrier wheels (a passive joint about the
 # contact roller's axis, reset every step) or N explicit rollers per wheel. More than
 # MAX_ROLLERS rollers of 10 g would carry more spin inertia than the whole wheel has.
@@ -133,16 +147,17 @@ class MultibodyRobotPlant(PlantSpec):
     Attributes:
         hump: a hump on the ground, or ``None`` for flat ground.
         contact_approximation: Drake's discrete contact approximation, one of
-            :data:`CONTACT_APPROXIMATIONS`.
-        time_step: the MultibodyPlant's discrete step [s], > 0.
+            :data:`CONTACT_APPROXIMATIONS` that the installed Drake offers.
+        time_step: the MultibodyPlant's discrete step [s], > 0; with a sampled
+            controller, the controller's period must be a whole number of steps.
         wheels: the wheel model, one of :data:`WHEEL_MODELS`.
         rollers: rollers per wheel of the explicit-roller wheel (``wheels="rollers"``),
             an integer in [``MIN_ROLLERS``, ``MAX_ROLLERS``].
     """
 
     hump: Hump | None = None
-    contact_approximation: str = "tamsi"
-    time_step: float = 1e-3
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+    time_step: float = DEFAULT_PLANT_STEP
     wheels: str = "carrier"
     rollers: int = DEFAULT_ROLLERS
 
@@ -169,6 +184,11 @@ class MultibodyRobotPlant(PlantSpec):
         super().check(config)
         if self.hump is not None:
             require_hump_below_axle(self.hump, config.robot.wheel_radius)
+        # The held command changes on a plant step, and the logs sample a plant state.
+        steps = config.period / self.time_step
+        if config.period > 0.0 and abs(steps - round(steps)) > 1e-9 * max(steps, 1.0):
+            raise ValueError(f"time_step must divide the controller period "
+                             f"{config.period:g} s, got {self.time_step:g} s")
 
 
 @dataclass(frozen=True)

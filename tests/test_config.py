@@ -20,7 +20,7 @@ def test_the_command_line_names_map_onto_specs_and_back():
 
 def test_the_multibody_spec_holds_its_options_with_todays_defaults():
     spec = MultibodyRobotPlant()
-    assert (spec.hump, spec.contact_approximation, spec.time_step) == (None, "tamsi", 1e-3)
+    assert (spec.hump, spec.contact_approximation, spec.time_step) == (None, "lagged", 2.5e-3)
     assert (spec.wheels, spec.name) == ("carrier", "multibody")
     assert MultibodyRobotPlant(wheels="rollers", rollers=24).name == "multibody-rollers24"
     assert CASES["case3"].plant == MultibodyRobotPlant(hump=Hump(0.025, 0.30, 1.5))
@@ -29,7 +29,8 @@ def test_the_multibody_spec_holds_its_options_with_todays_defaults():
 @pytest.mark.parametrize("kwargs, message", [
     ({"time_step": 0.0}, "time_step must be finite and > 0"),
     ({"time_step": float("nan")}, "time_step must be a finite number"),
-    ({"contact_approximation": "pgs"}, "contact_approximation must be one of tamsi, sap"),
+    ({"contact_approximation": "pgs"},
+     "contact_approximation must be one of sap, similar, lagged, tamsi"),
     ({"wheels": "omni"}, "wheels must be one of carrier, rollers"),
     ({"wheels": "rollers", "rollers": 2}, r"rollers must be an integer in \[3, 30\]"),
     ({"wheels": "rollers", "rollers": 12.5}, r"rollers must be an integer in \[3, 30\]"),

@@ -5,7 +5,7 @@ systems      the Drake LeafSystems and the MultibodyPlant robot (systems/, multi
 wiring       the closed-loop diagram (diagrams)
 batch        the numpy batch simulator
 application  execution, cache, files, studies, tables, outputs, findings, report, viz/,
-             animation, cli
+             animation, cli, __main__
 """
 
 import ast
@@ -29,7 +29,7 @@ LAYERS = {
     "batch": {"batch"},
     "application": {"execution", "cache", "files", "studies", "tables", "outputs",
                     "findings", "report", "viz", "animation", "scenario", "progress",
-                    "cli"},
+                    "cli", "__main__"},
 }
 # What each layer may import from the package: its own layer and those below it. The
 # two drivers (the Drake diagram and the batch) do not import each other.

@@ -7,6 +7,7 @@
     term, and not the model without it;
 (d) the explicit-roller wheel falls short of J rho' by its geometric limit, no more;
 (e) the wheel-slip monitor reads zero on rolling wheels and the slip of spinning ones.
+(a) to (c) run at the plant's default step.
 """
 
 from __future__ import annotations
@@ -24,22 +25,28 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.metrics import SLIP_SPEED_THRESHOLD, wheel_slip_speed
 from fwmr_drake.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                               wheel_jacobian_pinv)
-from fwmr_drake.config import Hump, MultibodyRobotPlant, PlanarPlant
+from fwmr_drake.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                               DEFAULT_PLANT_STEP, Hump, MultibodyRobotPlant, PlanarPlant)
 from fwmr_drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
-                                  advance_with_roller_reset)
+                                  advance_with_roller_reset, available_contact_approximations)
+from fwmr_drake.multibody.contact import drake_version
+from fwmr_drake.multibody.robot import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
 from fwmr_drake.multibody.explicit_rollers import (add_explicit_roller_robot,
                                                    sideways_speed_deficit)
 from fwmr_drake.multibody.slip import add_wheel_slip
 
 PARAMS = RobotParameters()
-SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, ten plant steps
+SERVO_GAIN = 0.05   # N m s/rad; wheel inertia / gain = 10 ms, several plant steps
 
 
-def _build(torque_source, contact_approximation="tamsi", servo_speeds=None, hump=None,
-           initial_pose=(0.0, 0.0, 0.0), add_robot=add_multibody_robot):
+def _build(torque_source, contact_approximation=DEFAULT_CONTACT_APPROXIMATION,
+           servo_speeds=None, hump=None,
+           initial_pose=(0.0, 0.0, 0.0), add_robot=add_multibody_robot,
+           time_step=DEFAULT_PLANT_STEP):
     """Robot driven by constant torques, or by a wheel-speed servo toward ``servo_speeds``."""
     builder = DiagramBuilder()
-    robot = add_robot(builder, PARAMS, hump=hump, contact_approximation=contact_approximation)
+    robot = add_robot(builder, PARAMS, hump=hump, contact_approximation=contact_approximation,
+                      time_step=time_step)
     if servo_speeds is None:
         source = builder.AddSystem(ConstantVectorSource(np.asarray(torque_source)))
         builder.Connect(source.get_output_port(), robot.wheel_torque_input_port())
@@ -69,7 +76,7 @@ def _run(duration, **kwargs):
 MOTIONS = {"body_x": [0.3, 0.0, 0.0], "body_y": [0.0, 0.3, 0.0], "rotation": [0.0, 0.0, 1.0]}
 
 
-@pytest.mark.parametrize("contact_approximation", ["tamsi", "sap"])
+@pytest.mark.parametrize("contact_approximation", available_contact_approximations())
 @pytest.mark.parametrize("motion", MOTIONS)
 def test_open_loop_body_velocity_follows_wheel_speeds(motion, contact_approximation):
     """(a) After the servo settles, nu is J rho' within 2%, with no cross-motion."""
@@ -136,9 +143,15 @@ def test_case3_crosses_the_hump_closed_loop_on_explicit_rollers():
 
 def test_wheel_slip_reads_the_slip_of_wheels_that_spin():
     """(e) Torques far beyond what mu = 1.5 transmits: the wheels spin, and their contacts
-    slide across the roller (where the friction acts), not along its free direction."""
+    slide across the roller (where the friction acts), not along its free direction.
+
+    On the "lagged" approximation: the convex friction of "sap" and "similar" turns
+    sliding into a separating normal velocity (of the order of mu times the sliding
+    speed), so wheels that spin this fast lift off and lose contact; "lagged" bounds
+    the friction by the previous step's normal force and keeps them on the ground."""
     torque = MecanumDynamics(PARAMS).wheel_torques([20.0, 0.0, 0.0])
-    times, state, speed, slip = _run(0.5, torque_source=torque)
+    times, state, speed, slip = _run(0.5, torque_source=torque,
+                                     contact_approximation="lagged")
     late = times > 0.2
     across, free = np.abs(slip[late, 4:]), np.abs(slip[late, :4])
     assert np.min(across) > 0.1
@@ -218,23 +231,37 @@ def _planar_run(dynamics, torque, times, rotating_frame_term):
     return np.array(out)
 
 
+def _rms(difference):
+    return np.sqrt(np.mean(np.sum(difference ** 2, axis=1)))
+
+
 def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     """(c) Constant torques that accelerate forward and in yaw at once.
 
     With the rotating-frame term the planar model predicts a sideways velocity
     v' = -(m / m_eff) omega u; without it, none. The MultibodyPlant must side with the
     complete model.
+
+    The comparison is made in the limit of a vanishing plant step. The SAP solver
+    regularizes friction (R_t = sigma w_i), so the wheels slip by a velocity proportional to the
+    step, and the run departs from the planar model by an amount proportional to the
+    step too: first order, which the run at half the step shows. The linear
+    extrapolation of the two runs to a zero step removes that error and leaves the
+    physics.
     """
     dynamics = MecanumDynamics(PARAMS)
     torque = dynamics.wheel_torques([0.5, 0.0, 2.0])
-    times, state, _, _ = _run(1.2, torque_source=torque)
-    nu = state[:, 3:]
+    runs = {}
+    for step in (DEFAULT_PLANT_STEP, 0.5 * DEFAULT_PLANT_STEP):
+        times, state, _, _ = _run(1.2, torque_source=torque, time_step=step)
+        runs[step] = state[:, 3:]
+    coarse, fine = runs[DEFAULT_PLANT_STEP], runs[0.5 * DEFAULT_PLANT_STEP]
     with_term = _planar_run(dynamics, torque, times, rotating_frame_term=True)
     without_term = _planar_run(dynamics, torque, times, rotating_frame_term=False)
-    assert nu[-1, 1] < -0.2                       # a large sideways velocity develops
-    error_with = np.sqrt(np.mean(np.sum((nu - with_term) ** 2, axis=1)))
-    error_without = np.sqrt(np.mean(np.sum((nu - without_term) ** 2, axis=1)))
-    assert error_with < 0.02 * error_without      # measured: 4e-4 against 0.12
+    assert fine[-1, 1] < -0.2                     # a large sideways velocity develops
+    assert _rms(coarse - with_term) / _rms(fine - with_term) == pytest.approx(2.0, rel=0.15)
+    limit = 2.0 * fine - coarse                   # first order: the step-zero limit
+    assert _rms(limit - with_term) < 0.02 * _rms(limit - without_term)
 
 
 @pytest.mark.parametrize("case, alpha, duration", [("case1", 0.75, None),
@@ -305,7 +332,8 @@ def test_model_matches_planar_parameters_and_rejects_others():
 @pytest.mark.parametrize("kwargs, message", [
     ({"hump": Hump(height=0.05)}, r"hump_height must lie in \(0, 0.05\)"),
     ({"time_step": -1e-3}, "time_step must be finite and > 0"),
-    ({"contact_approximation": "pgs"}, "contact_approximation must be one of"),
+    ({"contact_approximation": "pgs"}, "contact_approximation must be one of .*'pgs' is "
+                                        "unknown"),
 ])
 def test_builder_rejects_bad_input(kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -321,3 +349,48 @@ def test_builder_rejects_bad_input(kwargs, message):
 def test_hump_rejects_bad_sizes(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Hump(**kwargs)
+
+
+def test_contact_approximations_are_those_of_the_installed_drake():
+    """TAMSI was removed in Drake 1.57: selectable before, a clear error after."""
+    major, minor = (int(part) for part in drake_version().split(".")[:2])
+    available = available_contact_approximations()
+    assert available[0] == "sap"
+    assert ("tamsi" in available) == ((major, minor) < (1, 57))
+    for name in set(CONTACT_APPROXIMATIONS) - set(available):
+        with pytest.raises(ValueError, match=f"'{name}' is not available in Drake "
+                                             f"{drake_version()}"):
+            add_multibody_robot(DiagramBuilder(), PARAMS, contact_approximation=name)
+
+
+def _cleared_roller_angles(motion, duration):
+    """The largest roller angle that each reset cleared, in a servo run."""
+    simulator, robot, *_ = _build(
+        torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ MOTIONS[motion])
+    cleared = []
+    reset = robot.reset_rollers
+
+    def recording_reset(plant_context):
+        cleared.append(reset(plant_context))
+        return cleared[-1]
+
+    robot.reset_rollers = recording_reset
+    advance_with_roller_reset(simulator, robot, duration)
+    return np.array(cleared)
+
+
+def test_roller_reset_runs_only_as_often_as_the_roller_angle_needs():
+    """Sideways the rollers turn fast, and the resets keep their angle below the limit;
+    forward they hardly turn (nu = J rho' is pure spin), and the resets come at the
+    longest interval."""
+    sideways = _cleared_roller_angles("body_y", 1.0)
+    assert 0.25 * MAX_ROLLER_ANGLE < sideways.max() < MAX_ROLLER_ANGLE
+    forward = _cleared_roller_angles("body_x", 2.0)
+    assert forward.max() < MAX_ROLLER_ANGLE
+    assert len(forward) < 2.0 / MAX_RESET_INTERVAL + 10 < 2.0 / DEFAULT_PLANT_STEP / 4
+
+
+def test_the_plant_step_must_divide_the_controller_period():
+    with pytest.raises(ValueError, match="time_step must divide the controller period"):
+        case_config("case3", plant=MultibodyRobotPlant(time_step=3e-3))
+    assert case_config("case3", plant=MultibodyRobotPlant(time_step=2e-3), period=0.0)

@@ -58,7 +58,8 @@ from fwmr_drake.multibody.kinematics import roller_axes, rolling_joint_rates, sp
 from fwmr_drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
                                         add_plant_and_terrain, check_rigid_body_matches,
                                         finish_robot, make_parser)
-from fwmr_drake.config import DEFAULT_ROLLERS, Hump
+from fwmr_drake.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PLANT_STEP,
+                               DEFAULT_ROLLERS, Hump)
 from fwmr_drake.validation import require_positive
 
 ROLLER_MASS = 0.010   # kg, each
@@ -146,8 +147,9 @@ def roller_layout(wheel: int, params: RobotParameters, rollers_per_wheel: int,
 
 
 def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
-                              hump: Hump | None = None, time_step: float = 1e-3,
-                              contact_approximation: str = "tamsi",
+                              hump: Hump | None = None,
+                              time_step: float = DEFAULT_PLANT_STEP,
+                              contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
                               rollers_per_wheel: int = DEFAULT_ROLLERS,
                               roller_radius: float = DEFAULT_ROLLER_RADIUS) -> MultibodyRobot:
     """Add the explicit-roller robot on flat ground (and an optional hump) to ``builder``.

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from fwmr_drake.config import SimulationConfig
 from fwmr_drake.multibody.explicit_rollers import add_explicit_roller_robot
-from fwmr_drake.multibody.robot import add_multibody_robot, advance_with_roller_reset
+from fwmr_drake.multibody.robot import add_multibody_robot
 from fwmr_drake.multibody.slip import add_wheel_slip
 from fwmr_drake.systems.plant import PlantPorts
 
@@ -33,11 +33,9 @@ def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
     def set_initial_state(root_context, eta, nu):
         robot.set_state(robot.plant.GetMyMutableContextFromRoot(root_context), eta, nu)
 
-    def advance(simulator, t_final):
-        advance_with_roller_reset(simulator, robot, t_final)
-
     return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
-                      robot.wheel_torque_input_port(), None, set_initial_state, advance,
+                      robot.wheel_torque_input_port(), None, set_initial_state,
+                      robot.advance,
                       robot.scene_graph,
                       {"chassis_position": robot.chassis_position_output_port(),
                        "slip_velocity": add_wheel_slip(builder, robot)})

@@ -5,18 +5,20 @@
 MultibodyPlant and adds a :class:`MultibodyToPlanarAdapter`, whose ports look like those
 of the planar ``MecanumPlant``: the controller and the motor stage connect unchanged.
 
-Contact approximation. Drake's four discrete approximations all run this model at a
-1 ms step and hold it to nu = J rho' (``tests/test_multibody.py`` checks TAMSI and SAP).
-TAMSI is the default because it runs fastest here (``benchmarks/bench_multibody.py``
-measures each approximation). Its drawback, friction regularized below a stiction
-tolerance of 1e-4 m/s, does not matter for a robot that rolls. TAMSI is deprecated in
-Drake (removal announced for 2026-09-01; the project pins drake 1.51), so SAP stays
-selectable (:class:`fwmr_drake.config.MultibodyRobotPlant`) and tested. SAP runs with
+Contact approximation. The SAP solver's "lagged" approximation by default, "sap" and
+"similar" selectable (:data:`fwmr_drake.config.DEFAULT_CONTACT_APPROXIMATION` says why),
+and TAMSI only where the installed Drake still has it
+(:mod:`fwmr_drake.multibody.contact`). All of them hold the model to
+nu = J rho' (``tests/test_multibody.py``); ``benchmarks/bench_multibody.py`` compares
+their speed and Case 3's tracking at each plant step. SAP runs with
 ``sap_near_rigid_threshold = 0``: its near-rigid regularization is estimated from the
 diagonal of the Delassus operator, which the light roller degree of freedom makes
-large, and at the default threshold it shows as slip.
+large, and at the default threshold it shows as slip. Its friction regularization,
+R_t = sigma w_i with the same diagonal w_i, leaves a slip proportional to the plant
+step, which the choice of the default step (:data:`fwmr_drake.config.DEFAULT_PLANT_STEP`)
+takes into account.
 
-The roller-carrier wheel needs its passive roller angles reset every plant step
+The roller-carrier wheel needs its passive roller angles reset before they grow
 (:func:`advance_with_roller_reset`); a :class:`RollerResetGuard` in the diagram makes a
 plain ``AdvanceTo`` fail instead of silently giving wrong sideways motion.
 """
@@ -34,17 +36,37 @@ from pydrake.math import RigidTransform, RollPitchYaw
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
-from fwmr_drake.config import CONTACT_APPROXIMATIONS, Hump, require_hump_below_axle
+from fwmr_drake.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PLANT_STEP, Hump,
+                               require_hump_below_axle)
 from fwmr_drake.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_positions
+from fwmr_drake.multibody.contact import require_contact_approximation
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.multibody.terrain import add_hump
 from fwmr_drake.validation import require_positive
 
-MODELS_PACKAGE_XML = Path(__file__).resolve().parents[2] / "models" / "package.xml"
+
+
+def _models_dir() -> Path:
+    """The project's models: ``fwmr_drake/models`` in an installed wheel, where setuptools
+    maps the top-level ``models/`` (``pyproject.toml``), or ``models/`` beside the package
+    in a source tree, an editable install included."""
+    package = Path(__file__).resolve().parents[1]
+    installed = package / "models"
+    return installed if (installed / "package.xml").is_file() else package.parent / "models"
+
+
+MODELS_PACKAGE_XML = _models_dir() / "package.xml"
 ROBOT_URL = "package://fwmr_drake/mecanum_robot.sdf"
 GROUND_URL = "package://fwmr_drake/ground.sdf"
 WHEEL_PREFIXES = ("fl", "rl", "rr", "fr")   # paper order: 1 FL, 2 RL, 3 RR, 4 FR
-ROLLER_ANGLE_LIMIT = 0.2   # [rad] roller wind-up that shows the per-step reset is missing
+ROLLER_ANGLE_LIMIT = 0.2   # [rad] roller wind-up that shows the reset is missing
+#: The largest roller angle [rad] that :func:`advance_with_roller_reset` lets build up.
+#: A tilt phi of the spin axis about the roller axis scales the rolling constraint
+#: along the roller axis by cos(phi) (the sphere's contact point stays below its
+#: centre), so the kinematics stay within 1 - cos(0.05) = 0.125% of nu = J rho'.
+MAX_ROLLER_ANGLE = 0.05
+#: The longest interval between two resets [s], whatever the roller rates.
+MAX_RESET_INTERVAL = 0.02
 
 
 def make_parser(plant) -> Parser:
@@ -120,11 +142,11 @@ class RollerResetGuard(LeafSystem):
         - multibody_state
 
     The roller-carrier wheel is a mecanum wheel only while its roller angles stay near
-    zero, which :func:`advance_with_roller_reset` ensures by resetting them every plant
-    step: after a step each angle is then the one step's rotation, h times the roller
-    rate. A plain ``Simulator.AdvanceTo`` lets them wind up, and the sideways motion
-    goes silently wrong. This system's per-step publish event raises ``RuntimeError``
-    once any roller angle exceeds that one step's rotation by more than ``limit``.
+    zero, which :func:`advance_with_roller_reset` ensures by resetting them before they
+    exceed :data:`MAX_ROLLER_ANGLE`. A plain ``Simulator.AdvanceTo`` lets them wind up,
+    and the sideways motion goes silently wrong. This system's per-step publish event
+    raises ``RuntimeError`` once any roller angle exceeds one step's rotation (h times
+    the roller rate) by more than ``limit``.
     (It raises rather than returning ``EventStatus.Failed``, which crashes pydrake
     1.51.)
 
@@ -155,8 +177,8 @@ class RollerResetGuard(LeafSystem):
             raise RuntimeError(
                 f"RollerResetGuard: a roller angle wound up by {np.max(wind_up):.3f} rad "
                 f"(limit {self.limit:g} rad) at t = {context.get_time():g} s; simulate the "
-                "multibody robot with advance_with_roller_reset, which resets the rollers "
-                "every step, not with a plain AdvanceTo")
+                "multibody robot with advance_with_roller_reset, which resets the rollers, "
+                "not with a plain AdvanceTo")
 
 
 @dataclass
@@ -235,22 +257,33 @@ class MultibodyRobot:
             joint.set_angle(plant_context, 0.0)
             joint.set_angular_rate(plant_context, rate)
 
-    def reset_rollers(self, plant_context) -> None:
+    def advance(self, simulator, t_final: float,
+                max_interval: float = MAX_RESET_INTERVAL) -> None:
+        """Advance ``simulator`` to ``t_final`` with :func:`advance_with_roller_reset`."""
+        advance_with_roller_reset(simulator, self, t_final, max_interval)
+
+    def reset_rollers(self, plant_context) -> float:
         """Set the four passive roller angles to zero, keeping every rate.
 
         The roller angle tilts the spin axis out of the horizontal plane; the next
         roller in contact on a real wheel has its axis back at 45 degrees. The wheel's
         collision shape is a sphere about its centre, on the roller axis, so the reset
         changes no contact geometry and no velocity.
+
+        Returns:
+            the largest |roller angle| it cleared [rad].
         """
         q = self.plant.GetPositions(plant_context)
+        cleared = float(np.max(np.abs(q[self.roller_positions])))
         q[self.roller_positions] = 0.0
         self.plant.SetPositions(plant_context, q)
+        return cleared
 
 
 def add_multibody_robot(builder, params: RobotParameters | None = None,
-                        hump: Hump | None = None, time_step: float = 1e-3,
-                        contact_approximation: str = "tamsi") -> MultibodyRobot:
+                        hump: Hump | None = None, time_step: float = DEFAULT_PLANT_STEP,
+                        contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+                        ) -> MultibodyRobot:
     """Add the discrete multibody robot on flat ground (and an optional hump) to ``builder``.
 
     Args:
@@ -260,7 +293,8 @@ def add_multibody_robot(builder, params: RobotParameters | None = None,
             viscous damping D from ``params.wheel_viscous_friction``.
         hump: a :class:`Hump` on the ground, or None for flat ground.
         time_step: the plant's discrete step [s], > 0.
-        contact_approximation: one of ``CONTACT_APPROXIMATIONS``.
+        contact_approximation: one of
+            :func:`fwmr_drake.multibody.contact.available_contact_approximations`.
 
     Returns:
         the :class:`MultibodyRobot` handles. Simulate it with
@@ -286,9 +320,7 @@ def add_plant_and_terrain(builder, params: RobotParameters, hump: Hump | None,
         (plant, scene_graph), the plant not yet finalized.
     """
     require_positive("time_step", time_step)
-    if contact_approximation not in CONTACT_APPROXIMATIONS:
-        raise ValueError(f"contact_approximation must be one of "
-                         f"{', '.join(CONTACT_APPROXIMATIONS)}, got {contact_approximation!r}")
+    require_contact_approximation(contact_approximation)
     if hump is not None:
         require_hump_below_axle(hump, params.wheel_radius)
     # use_sampled_output_ports=False: with sampled ports the plant advances its state in
@@ -344,16 +376,27 @@ def add_wheel_speed_servo(builder, robot: MultibodyRobot, wheel_speeds, gain: fl
     builder.Connect(adder.get_output_port(), robot.wheel_torque_input_port())
 
 
-def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) -> None:
-    """Advance ``simulator`` to ``t_final``, resetting the roller angles every step.
+def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float,
+                              max_interval: float = MAX_RESET_INTERVAL) -> None:
+    """Advance ``simulator`` to ``t_final``, resetting the roller angles before any of
+    them exceeds :data:`MAX_ROLLER_ANGLE`.
 
     A stepping loop rather than a Simulator monitor: a monitor receives the context
     after a step as read-only (``const`` in C++), and changing state from it would
-    bypass the Simulator's bookkeeping. Here each ``AdvanceTo`` stops on a plant step
-    boundary, before the discrete update scheduled there, so the update always starts
-    from a reset roller angle. The cost is one Python round trip per step
-    (``benchmarks/bench_multibody.py`` measures it). A robot without roller-carrier
-    joints just advances.
+    bypass the Simulator's bookkeeping. Each ``AdvanceTo`` stops on a plant step
+    boundary, before the discrete update scheduled there, so the update starts from a
+    reset roller angle. A reset every step would cost one Python round trip per step;
+    instead the loop runs as many steps between resets as take the angle to half the
+    limit at the rate it grew by since the last reset, which leaves room for that rate
+    to double within the interval (and at most twice as many steps as the last time,
+    at most ``max_interval``). A robot without roller-carrier joints just advances.
+
+    Args:
+        simulator: the Simulator of a diagram that holds ``robot``.
+        robot: the multibody robot.
+        t_final: the time to advance to [s].
+        max_interval: the longest interval between two resets [s]; one plant step or
+            less resets every step.
     """
     if not robot.roller_carrier:
         simulator.AdvanceTo(t_final)
@@ -362,10 +405,16 @@ def advance_with_roller_reset(simulator, robot: MultibodyRobot, t_final: float) 
     plant_context = robot.plant.GetMyMutableContextFromRoot(context)
     step = robot.time_step
     n = int(np.floor((context.get_time() + 0.5 * step) / step))
-    while (n + 1) * step <= t_final + 1e-9 * step:
-        n += 1
+    n_final = int(np.floor(t_final / step + 1e-9))
+    max_stride = max(1, int(max_interval / step + 1e-9))
+    stride = 1
+    while n < n_final:
+        n = min(n + stride, n_final)
         simulator.AdvanceTo(n * step)
-        robot.reset_rollers(plant_context)
+        cleared = robot.reset_rollers(plant_context)
+        room = (max_stride if cleared == 0.0
+                else int(0.5 * stride * MAX_ROLLER_ANGLE / cleared))
+        stride = max(1, min(room, 2 * stride, max_stride))
     if simulator.get_context().get_time() < t_final:
         simulator.AdvanceTo(t_final)
 

@@ -14,10 +14,15 @@ tangent directions it reads:
   spin (inertia, for an explicit roller) cannot keep up.
 
 Each wheel's slip is the normal-force-weighted mean over its contacts (two explicit
-rollers touch at a handover), and zero when the wheel is off the ground. Drake's
-discrete friction allows a small regularization creep under load; the slip threshold of
-the metrics (:data:`fwmr_drake.metrics.SLIP_SPEED_THRESHOLD`) sits well above
-it.
+rollers touch at a handover), a sticking contact counting zero, and zero when the wheel
+is off the ground. A contact slides when its friction force has reached the Coulomb
+bound, ||f_t|| >= (1 - :data:`SLIDING_MARGIN`) mu f_n; below it, it sticks, even though
+Drake's discrete friction lets it creep: TAMSI below a stiction tolerance of 1e-4 m/s,
+SAP at R_t h ||f_t||, with h the plant step and R_t = sigma w_i the regularization of
+its friction, which grows with the contact's Delassus diagonal w_i (large here: the
+roller degree of freedom is light); it vanishes as the step goes to zero. That
+creep is the discretization's, not a slip of the wheel; the slip threshold of the
+metrics (:data:`fwmr_drake.metrics.SLIP_SPEED_THRESHOLD`) applies to sliding contacts.
 """
 
 from __future__ import annotations
@@ -26,11 +31,15 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.math import RigidTransform
 from pydrake.multibody.math import SpatialVelocity
-from pydrake.multibody.plant import ContactResults
+from pydrake.multibody.plant import CalcContactFrictionFromSurfaceProperties, ContactResults
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import NUM_WHEELS
 from fwmr_drake.multibody.robot import WHEEL_PREFIXES
+
+#: How close to the Coulomb bound mu f_n a contact's friction force must come for the
+#: contact to count as sliding.
+SLIDING_MARGIN = 0.01
 
 def wheel_contact_bodies(robot) -> list[tuple[int, object, object]]:
     """(wheel index, contact body, roller joint) for every body of ``robot`` that touches
@@ -73,8 +82,10 @@ class WheelSlip(LeafSystem):
     paper's equations: the paper assumes it zero (its rolling constraint ``rho dot``).
     """
 
-    def __init__(self, plant, contacts):
+    def __init__(self, plant, contacts, inspector):
         super().__init__()
+        self._inspector = inspector
+        self._friction = {}   # (GeometryId, GeometryId) -> the pair's dynamic mu
         self._wheel_of = {int(body.index()): wheel for wheel, body, _ in contacts}
         # Roller axis in the joint's child frame M, and M's pose in its body.
         self._axis = {}
@@ -115,6 +126,9 @@ class WheelSlip(LeafSystem):
             force = float(np.dot(info.contact_force(), n) * sign)
             if not force > 0.0:
                 continue
+            if not self._slides(info, n, force):
+                load[self._wheel_of[body]] += force
+                continue
             point = info.contact_point()
             velocity = (_point_velocity(poses[body], velocities[body], point)
                         - _point_velocity(poses[other], velocities[other], point))
@@ -132,6 +146,19 @@ class WheelSlip(LeafSystem):
         output.SetFromVector(np.concatenate([slip[:, 0], slip[:, 1]]))
 
 
+    def _slides(self, info, normal, normal_force: float) -> bool:
+        """Whether the contact's friction force has reached the Coulomb bound."""
+        pair = info.point_pair()
+        key = (pair.id_A, pair.id_B)
+        if key not in self._friction:
+            self._friction[key] = CalcContactFrictionFromSurfaceProperties(
+                *(self._inspector.GetProximityProperties(geometry).GetProperty(
+                    "material", "coulomb_friction") for geometry in key)).dynamic_friction()
+        force = info.contact_force()
+        tangential = np.linalg.norm(force - np.dot(force, normal) * normal)
+        return tangential >= (1.0 - SLIDING_MARGIN) * self._friction[key] * normal_force
+
+
 def _point_velocity(pose: RigidTransform, velocity: SpatialVelocity, point) -> np.ndarray:
     """Velocity in the world of the body's material point at world position ``point``."""
     return velocity.translational() + np.cross(velocity.rotational(),
@@ -142,7 +169,8 @@ def add_wheel_slip(builder, robot) -> object:
     """Add a :class:`WheelSlip` for ``robot`` (a :class:`MultibodyRobot`) to ``builder``
     and return its ``slip_velocity`` output port."""
     plant = robot.plant
-    slip = builder.AddNamedSystem("wheel_slip", WheelSlip(plant, wheel_contact_bodies(robot)))
+    slip = builder.AddNamedSystem("wheel_slip", WheelSlip(
+        plant, wheel_contact_bodies(robot), robot.scene_graph.model_inspector()))
     builder.Connect(plant.get_contact_results_output_port(),
                     slip.GetInputPort("contact_results"))
     builder.Connect(plant.get_body_poses_output_port(), slip.GetInputPort("body_poses"))
