@@ -21,14 +21,17 @@ from fwmr_drake import studies
 from fwmr_drake.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                   simulate_with_meshcat, write_html)
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2, case_config
-from fwmr_drake.config import (DEFAULT_PERIOD, DEFAULT_ROLLERS, MAX_ROLLERS, MIN_ROLLERS,
-                               MOTOR_MODES, PLANTS, WHEEL_MODELS, MultibodyRobotPlant,
-                               PlanarPlant, PlantSpec, SimulationConfig, plant_spec)
+from fwmr_drake.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                               DEFAULT_PERIOD, DEFAULT_PLANT_STEP, DEFAULT_ROLLERS,
+                               MAX_ROLLERS, MIN_ROLLERS, MOTOR_MODES, PLANTS, WHEEL_MODELS,
+                               MultibodyRobotPlant, PlanarPlant, PlantSpec, SimulationConfig,
+                               plant_spec)
 from fwmr_drake.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
 from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
                                  DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
 from fwmr_drake.feasibility import reference_demand
+from fwmr_drake.multibody.contact import require_contact_approximation
 from fwmr_drake.outputs import write_json, write_run, write_summary
 from fwmr_drake.progress import run_progress
 from fwmr_drake.results import RunRecord
@@ -36,6 +39,7 @@ from fwmr_drake.scenario import ScenarioError, load_scenario
 from fwmr_drake.tables import format_seconds
 from fwmr_drake.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                      LissajousReference, WaypointReference)
+from fwmr_drake.validation import require_positive
 
 RESULTS = Path("results")
 
@@ -123,6 +127,13 @@ def _add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: s
     parser.add_argument("--rollers", type=int, metavar="N",
                         help=f"with --wheels rollers, rollers per wheel, in [{MIN_ROLLERS}, "
                              f"{MAX_ROLLERS}] (default {DEFAULT_ROLLERS})")
+    parser.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
+                        help="multibody plant's discrete contact approximation: lagged, sap "
+                             "or similar (Drake's SAP solver), or tamsi on Drake before 1.57 "
+                             f"(default {DEFAULT_CONTACT_APPROXIMATION})")
+    parser.add_argument("--plant-step", type=float, metavar="SECONDS",
+                        help="multibody plant's discrete step [s], > 0, a whole number of "
+                             f"them in the controller period (default {DEFAULT_PLANT_STEP:g})")
     parser.set_defaults(default_plant=plant)
     hump = getattr(plant, "hump", None)
     if hump is not None:
@@ -385,6 +396,17 @@ def _plant_from_args(args):
             raise ValueError(f"--wheels needs plant 'multibody', got plant {args.plant!r}")
         spec = replace(spec, wheels=args.wheels,
                        rollers=DEFAULT_ROLLERS if args.rollers is None else args.rollers)
+    options = {}
+    if args.contact is not None:
+        options["contact_approximation"] = require_contact_approximation(args.contact,
+                                                                         "contact")
+    if args.plant_step is not None:
+        options["time_step"] = require_positive("plant_step", args.plant_step)
+    if options:
+        if not isinstance(spec, MultibodyRobotPlant):
+            raise ValueError(f"--contact and --plant-step need plant 'multibody', got plant "
+                             f"{args.plant!r}")
+        spec = replace(spec, **options)
     hump = getattr(args.default_plant, "hump", None)
     if hump is None:
         return spec

@@ -204,6 +204,9 @@ class RunRecord:
             "wall_time": self.wall_time,
             "real_time_factor": self.real_time_factor,
         }
+        if hasattr(config.plant, "contact_approximation"):   # the multibody plant
+            record["contact_approximation"] = config.plant.contact_approximation
+            record["plant_step"] = config.plant.time_step
         if self.hump is not None:
             record["hump"] = asdict(config.plant.hump)
             record.update(asdict(self.hump))

@@ -10,6 +10,9 @@ import pytest
 
 from fwmr_drake.cases import CASES
 from fwmr_drake.cli import main
+from fwmr_drake.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                               DEFAULT_PLANT_STEP)
+from fwmr_drake.multibody import available_contact_approximations
 
 ROOT = Path(__file__).resolve().parents[1]
 METRIC_KEYS = {"case", "alpha", "k_eta", "k_z", "bound_T", "settling_time_eta",
@@ -122,6 +125,17 @@ def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
     (["case1", "--observer", "dob", "--period", "0"], "needs a sampled controller"),
     (["case1", "--observer-time", "0.05"], "--observer-time needs --observer dob"),
     (["case1", "--velocity-noise", "inf"], "--velocity-noise must be a finite number"),
+    (["case1", "--contact", "pgs"], "invalid choice: 'pgs'"),
+    (["case1", "--contact", "lagged"], "--contact and --plant-step need plant 'multibody'"),
+    (["case1", "--plant-step", "0.002"], "--contact and --plant-step need plant 'multibody'"),
+    (["case1", "--plant", "multibody", "--plant-step", "-1e-3"],
+     "--plant-step must be finite and > 0"),
+    (["case1", "--plant", "multibody", "--plant-step", "0.003"],
+     "time_step must divide the controller period 0.01 s"),
+    *[(["case1", "--plant", "multibody", "--contact", name],
+       f"--contact must be one of {', '.join(available_contact_approximations())}; "
+       f"'{name}' is not available in Drake")
+      for name in CONTACT_APPROXIMATIONS if name not in available_contact_approximations()],
 ])
 def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path):
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), *args,
@@ -141,7 +155,7 @@ def test_help_documents_every_option():
     assert completed.returncode == 0
     for option in ("--alpha", "--k-eta", "--k-z", "--initial-error", "--initial-z2",
                    "--duration", "--period", "--motor", "--json", "--out", "--plant",
-                   "--wheels", "--rollers",
+                   "--wheels", "--rollers", "--contact", "--plant-step",
                    "--observer", "--observer-time", "--observer-gate", "--observer-limit",
                    "--velocity-noise", "--noise-seed", "--discretization", "--implicit-step",
                    "--prediction"):
@@ -219,3 +233,21 @@ def test_the_main_job_refuses_a_bad_duration_in_one_line():
     assert completed.returncode == 2
     assert completed.stderr.strip().splitlines() == [
         "run.py: error: --duration must be finite and > 0, got -1.0"]
+
+
+def test_contact_and_plant_step_reach_the_multibody_run_and_a_default_run_warns_of_nothing(
+        tmp_path):
+    """No deprecation warning, nor any other, on stderr of a default Case 3 run (TAMSI's
+    printed one on every multibody run of Drake 1.51)."""
+    default = subprocess.run([sys.executable, str(ROOT / "run.py"), "case3", "--duration",
+                              "0.5", "--no-animation", "--out", str(tmp_path / "default")],
+                             capture_output=True, text=True, cwd=tmp_path, timeout=300)
+    assert default.returncode == 0, default.stderr
+    assert default.stderr == ""
+    record = json.loads((tmp_path / "default" / "metrics.json").read_text())
+    assert record["contact_approximation"] == DEFAULT_CONTACT_APPROXIMATION
+    assert record["plant_step"] == DEFAULT_PLANT_STEP
+    assert main(["case3", "--duration", "0.5", "--contact", "sap", "--plant-step", "0.002",
+                 "--no-animation", "--out", str(tmp_path / "sap")]) == 0
+    record = json.loads((tmp_path / "sap" / "metrics.json").read_text())
+    assert (record["contact_approximation"], record["plant_step"]) == ("sap", 0.002)
