@@ -15,4 +15,5 @@ plant: !MultibodyRobotPlant
     length: 0.3
     x: 1.5
     width: 2.0
-  time_step: 0.001          # the MultibodyPlant's discrete step [s]
+  contact_approximation: lagged   # Drake's discrete contact approximation
+  time_step: 0.0025         # the MultibodyPlant's discrete step [s]
