@@ -7,7 +7,8 @@ functions as the Drake systems: :func:`fwmr_drake.control_law.control` (the
 :meth:`DcMotorParameters.delivered_torque` (the ``DcMotorStage``). Its integration:
 
 * zero-order-hold control (``period > 0``): the law is sampled at t_k = k * period and
-  held; the plant takes one fixed step of Drake's ``RungeKutta3Integrator`` per period,
+  held; the plant takes :func:`~fwmr_drake.config.plant_substeps` equal fixed steps of
+  Drake's ``RungeKutta3Integrator`` per period (one at 0.01 s),
   exactly as the Drake diagram (:func:`fwmr_drake.diagrams.simulate`) does;
 * continuous control (``period = 0``): the law is evaluated at every stage of fixed
   1 ms RK3 steps, and the run is logged every ``DEFAULT_PERIOD``. The Drake diagram
@@ -39,7 +40,7 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig
+from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig, plant_substeps
 from fwmr_drake.control_law import control, predicted_control
 from fwmr_drake.integration import rk3_step
 from fwmr_drake.measurement import run_velocity_noise
@@ -131,11 +132,12 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
         return plant.state_rate(state, applied(command, state) + disturbance)
 
     if first.period > 0.0:
-        step, steps_per_sample = first.period, 1
+        period, steps_per_sample = first.period, plant_substeps(first.period)
+        step = period / steps_per_sample
     else:
         step = CONTINUOUS_CONTROL_STEP
         steps_per_sample = int(round(DEFAULT_PERIOD / step))
-    period = step * steps_per_sample
+        period = step * steps_per_sample
     samples = int(np.floor(first.duration / period + 1e-9))
 
     observer = (DisturbanceFilter(model, first.period, first.observer_options)
@@ -169,9 +171,10 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
             break
         if first.period > 0.0:
             held, nu_held = command, measured[..., 3:]
-            x = rk3_step(lambda t, s: plant_rate(s, command[1]), t_k, x, step)
-        else:
-            for j in range(steps_per_sample):
+        for j in range(steps_per_sample):
+            if first.period > 0.0:
+                x = rk3_step(lambda t, s: plant_rate(s, command[1]), t_k + j * step, x, step)
+            else:
                 x = rk3_step(lambda t, s: plant_rate(s, law(t, s).wheel_torque),
                              t_k + j * step, x, step)
 

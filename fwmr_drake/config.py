@@ -47,6 +47,23 @@ DEFAULT_PLANT_STEP = 2.5e-3
 WHEEL_MODELS = ("carrier", "rollers")
 DEFAULT_ROLLERS = 12
 MIN_ROLLERS, MAX_ROLLERS = 3, 30
+# A sampled controller's period lies in [MIN_PERIOD, MAX_PERIOD]; 0 is continuous control.
+# Beyond half a second the loop no longer tracks anything; below 0.1 ms a run takes more
+# steps than the continuous-control integrator's smallest one would.
+MIN_PERIOD, MAX_PERIOD = 1e-4, 0.5
+# The plant's integration step between control samples is at most this [s]: a period of
+# P takes ceil(P / MAX_PLANT_STEP) equal substeps (see plant_substeps).
+MAX_PLANT_STEP = 0.01
+MAX_SAMPLES = 1_000_000   # logged samples per run: duration / (period or DEFAULT_PERIOD)
+
+
+def plant_substeps(period: float) -> int:
+    """The number of equal plant integration steps per control period: the fewest that
+    keep each at most :data:`MAX_PLANT_STEP`, so the paper's 0.01 s period takes one
+    (``tests/test_diagrams.py`` measures the error of the substeps at long periods)."""
+    if not period > 0.0:
+        raise ValueError(f"plant_substeps needs a period > 0, got {period!r}")
+    return max(1, int(np.ceil(period / MAX_PLANT_STEP - 1e-9)))
 
 
 # --------------------------------------------------------------------------- the hump
@@ -308,6 +325,15 @@ class SimulationConfig:
                            require_vector("disturbance_torque", self.disturbance_torque, 4))
         object.__setattr__(self, "duration", require_positive("duration", self.duration))
         object.__setattr__(self, "period", require_non_negative("period", self.period))
+        if self.period != 0.0 and not MIN_PERIOD <= self.period <= MAX_PERIOD:
+            raise ValueError(f"period must be 0 (continuous control) or lie in "
+                             f"[{MIN_PERIOD:g}, {MAX_PERIOD:g}] s, got {self.period!r}")
+        samples = self.duration / (self.period or DEFAULT_PERIOD)
+        if samples > MAX_SAMPLES:
+            raise ValueError(f"duration {self.duration:g} s at a period of "
+                             f"{self.period or DEFAULT_PERIOD:g} s makes {samples:.3g} "
+                             f"samples; at most {MAX_SAMPLES} are allowed (duration <= "
+                             f"{MAX_SAMPLES * (self.period or DEFAULT_PERIOD):g} s)")
         if not isinstance(self.plant, PlantSpec):
             raise ValueError(f"plant must be a plant spec, one of "
                              f"{', '.join(type(spec).__name__ for spec in PLANTS.values())}, "

@@ -36,7 +36,7 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOu
 from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
-                               PlanarPlant, SimulationConfig)
+                               PlanarPlant, SimulationConfig, plant_substeps)
 from fwmr_drake.control_law import control, predicted_control
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics
@@ -50,10 +50,10 @@ from fwmr_drake.systems.observer import DisturbanceObserver
 from fwmr_drake.systems.plant import PlantPorts, add_planar_plant
 from fwmr_drake.systems.reference import ReferenceSource
 
-# Sampled control: fixed-step RK3 at the control period. Between samples the torque is
-# held and the plant is smooth, so one third-order step per period costs three
-# derivative evaluations (tests/test_diagrams.py bounds its error against
-# error-controlled RK5).
+# Sampled control: fixed-step RK3, plant_substeps(period) equal steps per period (one at
+# the paper's 0.01 s). Between samples the torque is held and the plant is smooth, so one
+# third-order step costs three derivative evaluations (tests/test_diagrams.py bounds its
+# error against error-controlled RK5).
 # Continuous control (period 0): error-controlled RK3. The law is not Lipschitz at the
 # origin (its slope grows like |e|^(alpha - 1)), so any fixed step eventually goes
 # unstable near it; accuracy 1e-8 resolves z2 to about that level in Cases 1 and 2.
@@ -62,6 +62,12 @@ from fwmr_drake.systems.reference import ReferenceSource
 INTEGRATION_SCHEME = "runge_kutta3"
 CONTINUOUS_CONTROL_ACCURACY = 1e-8
 CONTINUOUS_CONTROL_MIN_STEP = 1e-4
+
+def plant_step(period: float) -> float:
+    """The integrator's (maximum) step: the period over its :func:`plant_substeps`, or
+    :data:`DEFAULT_PERIOD` for continuous control (whose steps error control picks)."""
+    return period / plant_substeps(period) if period > 0.0 else DEFAULT_PERIOD
+
 
 # Each plant spec's Drake half, beside its systems: f(builder, config) -> PlantPorts.
 PLANT_ADDERS: dict[type, Callable[[DiagramBuilder, SimulationConfig], PlantPorts]] = {
@@ -232,7 +238,7 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
     simulator = Simulator(loop.diagram)
     ApplySimulatorConfig(SimulatorConfig(
         integration_scheme=INTEGRATION_SCHEME,
-        max_step_size=config.period or DEFAULT_PERIOD,
+        max_step_size=plant_step(config.period),
         accuracy=CONTINUOUS_CONTROL_ACCURACY, use_error_control=config.period == 0.0,
         target_realtime_rate=realtime_rate), simulator)
     if config.period == 0.0:

@@ -22,6 +22,9 @@ EQUIVALENCE_RUNS = {
     "case2 finite-time": case_config("case2", alpha=0.75),
     "case2 asymptotic, disturbed, 0.02 s hold": case_config(
         "case2", alpha=1.0, period=0.02, disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
+    # (cut before the 0.05 s hold's chattering amplifies the rounding of the substeps)
+    "case2 finite-time, 0.05 s hold (5 plant substeps)": case_config(
+        "case2", alpha=0.75, period=0.05).with_changes(duration=8.0),
     "case1 continuous control": case_config("case1", alpha=0.75,
                                             period=0.0).with_changes(duration=3.0),
     "case1 asymptotic, limited motors": case_config("case1", alpha=1.0, motor="limited"),

@@ -2,11 +2,13 @@
 
 import numpy as np
 import pytest
+from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.primitives import ZeroOrderHold
 
 from fwmr_drake.cases import CASES, case_config
 from fwmr_drake.control_law import lyapunov, lyapunov_rate_bound
-from fwmr_drake.diagrams import build_closed_loop, simulate
+from fwmr_drake.config import plant_substeps
+from fwmr_drake.diagrams import build_closed_loop, plant_step, simulate
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics
 
 
@@ -137,6 +139,9 @@ def test_the_wiring_holds_the_sampled_law_in_a_drake_zero_order_hold():
     ({"initial_z2": (1.0, 2.0)}, "initial_z2 must be 3 finite numbers"),
     ({"alpha": 0.4}, r"alpha must lie in \(0.5, 1\]"),
     ({"plant": "planar"}, "plant must be a plant spec, one of PlanarPlant"),
+    ({"period": 1.0}, r"period must be 0 \(continuous control\) or lie in \[0.0001, 0.5\]"),
+    ({"period": 1e-9}, r"period must be 0 \(continuous control\) or lie in \[0.0001, 0.5\]"),
+    ({"duration": 1e5}, r"makes 1e\+07 samples; at most 1000000 are allowed"),
 ])
 def test_bad_configurations_are_rejected_with_the_range(overrides, match):
     with pytest.raises(ValueError, match=match):
@@ -146,3 +151,29 @@ def test_bad_configurations_are_rejected_with_the_range(overrides, match):
 def test_unknown_case_is_rejected():
     with pytest.raises(ValueError, match="case must be one of case1, case2"):
         case_config("case9")
+
+
+def _fine_step_run(config, step):
+    """``config`` with the plant integrated at a fixed ``step`` that divides the period."""
+    loop = build_closed_loop(config)
+    simulator = Simulator(loop.diagram)
+    ApplySimulatorConfig(SimulatorConfig(integration_scheme="runge_kutta3",
+                                         max_step_size=step, use_error_control=False),
+                         simulator)
+    loop.set_initial_state(simulator.get_mutable_context())
+    simulator.Initialize()
+    simulator.AdvanceTo(config.duration)
+    return loop.loggers["state"].FindLog(simulator.get_context()).data().T
+
+
+def test_a_long_period_integrates_the_plant_in_substeps_of_at_most_10_ms():
+    """At the longest period, 0.5 s, the plant takes 50 steps of 10 ms per period; its
+    path stays within 5 cm of one integrated at 0.25 ms (one 0.5 s step lost 0.7 m)."""
+    assert plant_substeps(0.01) == 1 and plant_step(0.01) == 0.01
+    assert plant_substeps(0.5) == 50 and plant_substeps(0.011) == 2
+    config = case_config("case2", period=0.5)
+    run = simulate(config)
+    reference = _fine_step_run(config, 2.5e-4)
+    assert np.abs(run.eta - reference[:, :3]).max() < 0.05
+    one_step = _fine_step_run(config, 0.5)
+    assert np.abs(one_step[:, :3] - reference[:, :3]).max() > 0.5
