@@ -16,6 +16,7 @@ from pydrake.geometry import Meshcat, MeshcatParams
 
 from fwmr_drake.config import SimulationConfig
 from fwmr_drake.diagrams import build_closed_loop, run_closed_loop
+from fwmr_drake.files import write_bytes_atomic
 from fwmr_drake.results import Result, initial_state
 from fwmr_drake.viz.meshcat import (FRAME_RATE, PlanarRobotView, add_multibody_visualizer,
                                     frame_camera, play_run)
@@ -96,9 +97,9 @@ def exposure_warning(host: str) -> str | None:
 
 def write_html(meshcat: Meshcat, path: Path) -> int:
     """Write ``meshcat``'s scene and published recording as a standalone HTML file that
-    plays offline; return its size in bytes."""
+    plays offline, atomically; return its size in bytes."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     data = meshcat.StaticHtml().encode("utf-8")
-    path.write_bytes(data)
+    write_bytes_atomic(path, data)
     return len(data)

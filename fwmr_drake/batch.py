@@ -42,6 +42,7 @@ import numpy as np
 
 from fwmr_drake.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig, plant_substeps
 from fwmr_drake.control_law import control, predicted_control
+from fwmr_drake.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.integration import rk3_step
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics
@@ -149,34 +150,41 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if predicting:   # the hold latches the law at the initial state, as the diagram's
         latched = predicted_law(0.0, x, np.zeros_like(x[..., :4]))
         held = (latched.tau_bar, latched.wheel_torque)   # (no observer with a prediction)
-    for k in range(samples + 1):
-        t_k = k * period
-        measured = x if noise is None else x + np.concatenate([np.zeros(3), noise[k]])
-        sampled = predicted_law(t_k, measured, held[1]) if predicting else law(t_k, measured)
-        command = (sampled.tau_bar, sampled.wheel_torque)
-        if observer is not None:
-            if held is not None:
-                d_hat = observer.update(d_hat, nu_held, measured[..., 3:], held[0])
-            command = compensate(sampled.tau_bar, d_hat, model)
-            estimates.append(d_hat)
-        times.append(t_k)
-        states.append(x)
-        laws.append(sampled if noise is None and not predicting else law(t_k, x))
-        commands.append(command)
-        measurements.append(measured)
-        # Drake publishes (logs) after integrating to t_k and before the discrete update
-        # at t_k, so the logged motor output uses the command held over the last period.
-        torques.append(applied((held or command)[1], x))
-        if k == samples:
-            break
-        if first.period > 0.0:
-            held, nu_held = command, measured[..., 3:]
-        for j in range(steps_per_sample):
+    limits = np.array([divergence_limit(config) for config in configs])
+    check_every = max(1, int(round(CHECK_INTERVAL / period)))
+    # Overflow and NaN are caught by _check_members, in one line, not as warnings.
+    with np.errstate(over="ignore", invalid="ignore"):
+        for k in range(samples + 1):
+            t_k = k * period
+            if k % check_every == 0:
+                _check_members(configs, limits, t_k, x, trajectory.evaluate(t_k)[0])
+            measured = x if noise is None else x + np.concatenate([np.zeros(3), noise[k]])
+            sampled = predicted_law(t_k, measured, held[1]) if predicting else law(t_k, measured)
+            command = (sampled.tau_bar, sampled.wheel_torque)
+            if observer is not None:
+                if held is not None:
+                    d_hat = observer.update(d_hat, nu_held, measured[..., 3:], held[0])
+                command = compensate(sampled.tau_bar, d_hat, model)
+                estimates.append(d_hat)
+            times.append(t_k)
+            states.append(x)
+            laws.append(sampled if noise is None and not predicting else law(t_k, x))
+            commands.append(command)
+            measurements.append(measured)
+            # Drake publishes (logs) after integrating to t_k and before the discrete update
+            # at t_k, so the logged motor output uses the command held over the last period.
+            torques.append(applied((held or command)[1], x))
+            if k == samples:
+                break
             if first.period > 0.0:
-                x = rk3_step(lambda t, s: plant_rate(s, command[1]), t_k + j * step, x, step)
-            else:
-                x = rk3_step(lambda t, s: plant_rate(s, law(t, s).wheel_torque),
-                             t_k + j * step, x, step)
+                held, nu_held = command, measured[..., 3:]
+            for j in range(steps_per_sample):
+                if first.period > 0.0:
+                    x = rk3_step(lambda t, s: plant_rate(s, command[1]),
+                                 t_k + j * step, x, step)
+                else:
+                    x = rk3_step(lambda t, s: plant_rate(s, law(t, s).wheel_torque),
+                                 t_k + j * step, x, step)
 
     wall_time = (time.perf_counter() - start) / len(configs)
     t = np.array(times)
@@ -203,6 +211,21 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
                    wheel_torque=applied_torque[i], wall_time=wall_time,
                    extra={name: values[i] for name, values in extra.items()})
             for i, config in enumerate(configs)]
+
+
+def _check_members(configs, limits, t: float, x: np.ndarray, eta_d) -> None:
+    """Raise :class:`DivergenceError` for the first member whose state is not finite or
+    beyond its :func:`divergence_limit` (with NaN the comparison fails: diverged)."""
+    state = np.atleast_2d(x)
+    norms = np.linalg.norm(np.concatenate([state[:, :3] - eta_d, state[:, 3:]], axis=1),
+                           axis=1)
+    for config, limit, norm in zip(configs, limits, norms):
+        if not norm <= limit:
+            gains = config.gains
+            raise divergence_error(config, t, float(norm), member=(
+                f" with alpha = {gains.alpha:g}, K_eta diagonal "
+                f"{np.diag(gains.k_eta_matrix).tolist()}, K_z diagonal "
+                f"{np.diag(gains.k_z_matrix).tolist()}" if len(configs) > 1 else ""))
 
 
 def _stack_gains(configs: Sequence[SimulationConfig]):

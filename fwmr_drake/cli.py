@@ -30,7 +30,9 @@ from fwmr_drake.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
 from fwmr_drake.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
                                  DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
 from fwmr_drake.diagrams import simulate
+from fwmr_drake.divergence import DivergenceError
 from fwmr_drake.feasibility import reference_demand
+from fwmr_drake.files import RunFolder, prepare_directory, prepare_file
 from fwmr_drake.multibody.contact import require_contact_approximation
 from fwmr_drake.outputs import write_json, write_run, write_summary
 from fwmr_drake.progress import run_progress
@@ -39,7 +41,7 @@ from fwmr_drake.scenario import ScenarioError, load_scenario
 from fwmr_drake.tables import format_seconds
 from fwmr_drake.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                      LissajousReference, WaypointReference)
-from fwmr_drake.validation import require_positive
+from fwmr_drake.validation import require_positive, require_whole
 
 RESULTS = Path("results")
 
@@ -60,6 +62,14 @@ class _Parser(argparse.ArgumentParser):
 
     def error(self, message):
         self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def _path(text: str) -> Path:
+    """A path option's value; an empty one (which would mean the current folder) is an
+    error."""
+    if not text:
+        raise argparse.ArgumentTypeError("must not be empty")
+    return Path(text)
 
 
 def _add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: str,
@@ -147,9 +157,9 @@ def _add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: s
 
 
 def _add_output_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--json", type=Path, metavar="PATH",
+    parser.add_argument("--json", type=_path, metavar="PATH",
                         help="also write metrics.json to PATH")
-    parser.add_argument("--out", type=Path, metavar="DIR",
+    parser.add_argument("--out", type=_path, metavar="DIR",
                         help="output folder (default results/<case>)")
     parser.add_argument("--meshcat", action="store_true",
                         help="open a live Meshcat, print its URL and play the run in it")
@@ -159,7 +169,7 @@ def _add_output_options(parser: argparse.ArgumentParser) -> None:
                              "sees the scene)")
     parser.add_argument("--realtime", action="store_true",
                         help="with --meshcat, play the run at real-time rate")
-    parser.add_argument("--html", type=Path, metavar="PATH",
+    parser.add_argument("--html", type=_path, metavar="PATH",
                         help="where to write the standalone animation "
                              "(default <out>/animation.html)")
     _add_no_animation(parser, default=argparse.SUPPRESS)
@@ -265,12 +275,12 @@ def _add_execution_options(parser: argparse.ArgumentParser) -> None:
                         help="run on the Dask scheduler at ADDRESS (tcp://host:8786); "
                              "needs the 'cluster' extra")
     cache = parser.add_mutually_exclusive_group()
-    cache.add_argument("--cache", type=Path, metavar="DIR",
+    cache.add_argument("--cache", type=_path, metavar="DIR",
                        help="the results cache, a private folder (default "
                             "$XDG_CACHE_HOME/fwmr-drake or ~/.cache/fwmr-drake)")
     cache.add_argument("--no-cache", action="store_true",
                        help="recompute every run instead of reusing the cache")
-    parser.add_argument("--out", type=Path, default=RESULTS, metavar="DIR",
+    parser.add_argument("--out", type=_path, default=RESULTS, metavar="DIR",
                         help="output folder (default %(default)s)")
 
 
@@ -353,10 +363,10 @@ def _listed(values) -> str:
 def _studies_from_args(args) -> dict:
     if args.study == "gains":
         low, high, count = args.lambdas
-        if count != int(count) or count < 0:
-            raise ValueError(f"the number of lambdas must be a whole number >= 0, "
-                             f"got {count:g}")
-        grid = tuple(float(x) for x in np.linspace(low, high, int(count)))
+        low, high = (require_positive(f"--lambdas {label}", value)
+                     for label, value in (("LOW", low), ("HIGH", high)))
+        count = require_whole("--lambdas N", count, 1, studies.MAX_GRID)
+        grid = tuple(float(x) for x in np.linspace(low, high, count))
         return {"gains": studies.GainStudy(grid, grid, alpha=args.alpha)}
     if args.study == "alpha":
         return {"alpha": studies.AlphaStudy(tuple(args.alphas))}
@@ -374,6 +384,7 @@ def _studies_from_args(args) -> dict:
 
 def _run_study(args) -> None:
     from fwmr_drake.report import write_study
+    prepare_directory(args.out, "--out")
     selected = _studies_from_args(args)
     execution = _execution(args)
     for name, study in selected.items():
@@ -382,6 +393,7 @@ def _run_study(args) -> None:
 
 def _run_paper(args) -> None:
     from fwmr_drake.report import write_report
+    prepare_directory(args.out, "--out")
     print(f"report: {write_report(args.out, _execution(args), rollers=args.rollers)}")
 
 
@@ -553,14 +565,22 @@ def _run_scenario(args) -> None:
 def _run_config(config: SimulationConfig, args) -> None:
     """Run ``config`` with the output options of ``args`` and write its folder."""
     _warn_if_unfollowable(config)
-    out = args.out or RESULTS / config.case
-    html = None if args.no_animation else args.html or out / "animation.html"
+    # Every output path is checked (and its folder made) before the run.
+    folder = RunFolder(args.out or RESULTS / config.case, "--out")
+    for option, path in (("--json", args.json), ("--html", args.html)):
+        if path is not None:
+            prepare_file(path, option)
+    html = None if args.no_animation else args.html or folder.path("animation.html")
     meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
-    result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
-    record = write_run(result, out)
+    try:
+        result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
+    except DivergenceError:
+        folder.discard()
+        raise
+    record = write_run(result, folder)
     if args.json:
         write_json(record.metrics_json(), args.json)
-    _print_run(record, out)
+    _print_run(record, folder.directory)
     if meshcat is not None and sys.stdin.isatty():
         input("The recording replays in the browser. Press Enter to quit. ")
 
@@ -573,14 +593,15 @@ def _run_all(args) -> None:
         if definition.paper is not None:   # Cases 1 and 2: also the implicit law
             runs.append(({"alpha": FINITE_TIME_ALPHA, "discretization": "implicit"},
                          f"{case}_implicit"))
-        for overrides, folder in runs:
+        for overrides, name in runs:
             config = case_config(case, **overrides)
             if args.main_duration is not None:
                 config = config.with_changes(duration=args.main_duration)
-            html = None if args.no_animation else RESULTS / folder / "animation.html"
-            record = write_run(_simulate(config, html), RESULTS / folder)
+            folder = RunFolder(RESULTS / name, "results/")
+            html = None if args.no_animation else folder.path("animation.html")
+            record = write_run(_simulate(config, html), folder)
             records.append(record)
-            _print_run(record, RESULTS / folder)
+            _print_run(record, folder.directory)
     write_summary(records, RESULTS / "summary.md")
     print(f"summary: {RESULTS / 'summary.md'}")
 
@@ -607,6 +628,11 @@ def main(argv: list[str] | None = None) -> int:
         parser.exit(2, f"{parser.prog}: error: {error}\n")
     except ValueError as error:
         parser.exit(2, f"{parser.prog}: error: {_name_option(str(error), parser)}\n")
+    except DivergenceError as error:
+        parser.exit(1, f"{parser.prog}: error: {error}\n")
+    except OSError as error:   # a write that failed after the checks: a full disk, say
+        parser.exit(1, f"{parser.prog}: error: cannot write "
+                       f"{error.filename or 'the outputs'}: {error.strerror or error}\n")
     return 0
 
 

@@ -38,6 +38,8 @@ from pydrake.trajectories import PiecewisePolynomial
 from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
                                PlanarPlant, SimulationConfig, plant_substeps)
 from fwmr_drake.control_law import control, predicted_control
+from fwmr_drake.divergence import (CHECK_INTERVAL, DivergenceError, check_state,
+                                   divergence_error, divergence_limit, state_norm)
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics
 from fwmr_drake.multibody.plant import add_multibody_plant
@@ -49,6 +51,7 @@ from fwmr_drake.systems.motor import DcMotorStage
 from fwmr_drake.systems.observer import DisturbanceObserver
 from fwmr_drake.systems.plant import PlantPorts, add_planar_plant
 from fwmr_drake.systems.reference import ReferenceSource
+from fwmr_drake.validation import NonFiniteSignal
 
 # Sampled control: fixed-step RK3, plant_substeps(period) equal steps per period (one at
 # the paper's 0.01 s). Between samples the torque is held and the plant is smooth, so one
@@ -211,15 +214,33 @@ def simulate(config: SimulationConfig,
     return run_closed_loop(build_closed_loop(config), progress=progress)
 
 
-class ProgressMonitor:
-    """A Simulator monitor that reports the simulated time after every step. It only
-    watches: the steps, and so the run, are those without it."""
+class _Watch:
+    """The simulator's monitor: it reports the simulated time to ``progress`` after
+    every step, and every :data:`~fwmr_drake.divergence.CHECK_INTERVAL` of simulated
+    time it checks the plant's state (:func:`~fwmr_drake.divergence.check_state` and the
+    plant's own :attr:`PlantPorts.check`). It only watches: the steps, and so the run,
+    are those without it."""
 
-    def __init__(self, report: Callable[[float], None]):
-        self.report = report
+    def __init__(self, loop: ClosedLoop, progress: Callable[[float], None] | None) -> None:
+        self.config, self.port, self.progress = loop.config, loop.plant.state, progress
+        self.plant_check = loop.plant.check
+        self.limit = divergence_limit(loop.config)
+        self.next_check = 0.0
+
+    def state(self, root_context) -> np.ndarray:
+        return self.port.Eval(self.port.get_system().GetMyContextFromRoot(root_context))
 
     def __call__(self, root_context) -> EventStatus:
-        self.report(root_context.get_time())
+        now = root_context.get_time()
+        if now >= self.next_check:
+            self.next_check = now + CHECK_INTERVAL
+            state = self.state(root_context)
+            check_state(self.config, self.limit, now, state[:3], state[3:],
+                        self.config.trajectory.evaluate(now)[0])
+            if self.plant_check is not None:
+                self.plant_check(root_context)
+        if self.progress is not None:
+            self.progress(now)
         return EventStatus.Succeeded()
 
 
@@ -233,6 +254,11 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         realtime_rate: the target multiple of real time; 0 runs as fast as it can.
         progress: ``progress(t)``, called with the simulated time after every step
             (a progress bar), or ``None``.
+
+    Raises:
+        DivergenceError: if the state grows beyond
+            :func:`~fwmr_drake.divergence.divergence_limit` or a signal stops being
+            finite; its message gives the time, the state norm and a likely cause.
     """
     config = loop.config
     simulator = Simulator(loop.diagram)
@@ -246,16 +272,25 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         integrator.set_requested_minimum_step_size(CONTINUOUS_CONTROL_MIN_STEP)
         integrator.set_throw_on_minimum_step_size_violation(False)
     context = simulator.get_mutable_context()
-    loop.set_initial_state(context)
-    if progress is not None:
-        simulator.set_monitor(ProgressMonitor(progress))
+    watch = _Watch(loop, progress)
+    simulator.set_monitor(watch)
     start = time.perf_counter()
-    simulator.Initialize()
     try:
-        if loop.plant.advance is None:
-            simulator.AdvanceTo(config.duration)
-        else:
-            loop.plant.advance(simulator, config.duration)
+        # Overflow becomes a NonFiniteSignal or a failed check, not a warning.
+        with np.errstate(over="ignore", invalid="ignore"):
+            loop.set_initial_state(context)
+            simulator.Initialize()
+            if loop.plant.advance is None:
+                simulator.AdvanceTo(config.duration)
+            else:
+                loop.plant.advance(simulator, config.duration)
+    except NonFiniteSignal:
+        state = watch.state(context)
+        raise divergence_error(config, context.get_time(), state_norm(
+            state[:3], state[3:], config.trajectory.evaluate(context.get_time())[0])
+        ) from None
+    except DivergenceError:
+        raise
     except RuntimeError as error:
         raise SimulationFailed(simulator.get_context().get_time(), str(error)) from error
     wall_time = time.perf_counter() - start

@@ -3,7 +3,9 @@ and into folders that only the current user can write."""
 
 from __future__ import annotations
 
+import json
 import os
+import shutil
 import stat
 import tempfile
 from contextlib import contextmanager
@@ -76,3 +78,126 @@ def private_directory(path: Path, option: str) -> Path:
                          f"{stat.S_IMODE(info.st_mode):04o}); use a private folder "
                          f"(mode 0700)")
     return path
+
+
+def prepare_directory(path, option: str) -> Path:
+    """Create the output folder ``path`` if needed and check that files can be written
+    in it, before any work is done.
+
+    Raises:
+        ValueError: naming ``option``, if ``path`` is empty, is not a folder, or cannot
+            be created or written (a read-only or full file system, say).
+    """
+    if path is None or str(path) == "":
+        raise ValueError(f"{option} must name a folder, got an empty path")
+    path = Path(path)
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except FileExistsError:
+        raise ValueError(f"{option} {str(path)!r} is not a folder") from None
+    except OSError as error:
+        raise ValueError(f"{option} {str(path)!r}: cannot create the folder "
+                         f"({error.strerror or error})") from None
+    if not path.is_dir():
+        raise ValueError(f"{option} {str(path)!r} is not a folder")
+    try:
+        with tempfile.NamedTemporaryFile(dir=path, prefix=".write-test."):
+            pass
+    except OSError as error:
+        raise ValueError(f"{option} {str(path)!r}: cannot write there "
+                         f"({error.strerror or error})") from None
+    return path
+
+
+def prepare_file(path, option: str) -> Path:
+    """Check that the output file ``path`` can be written (atomically, by a rename in its
+    folder, which is created if needed), before any work is done.
+
+    Raises:
+        ValueError: naming ``option``, if ``path`` is empty, ends in a separator, is an
+            existing folder or a special file (``/dev/null``: a rename would replace
+            the device), or its folder cannot be created or written.
+    """
+    if path is None or str(path) == "" or str(path).endswith(os.sep):
+        raise ValueError(f"{option} must name a file, got {str(path)!r}")
+    path = Path(path)
+    if path.exists() or path.is_symlink():
+        mode = path.lstat().st_mode
+        if stat.S_ISDIR(mode):
+            raise ValueError(f"{option} {str(path)!r} is a folder, not a file")
+        if not (stat.S_ISREG(mode) or stat.S_ISLNK(mode)):
+            raise ValueError(f"{option} {str(path)!r} is not a regular file")
+    prepare_directory(path.parent, option)
+    return path
+
+
+MANIFEST = ".fwmr-run.json"   # the files that the run in a folder wrote
+STAGING_PREFIX = ".staging-"  # the hidden folder a run's files wait in until it is done
+
+
+class RunFolder:
+    """One run's output folder, written as a unit.
+
+    The run writes its files (through :meth:`path`) into a hidden staging folder inside
+    the output folder; :meth:`finish` renames each into place, removes the files that
+    an earlier run wrote there (listed in its :data:`MANIFEST`) and this one did not,
+    and records this run's files. A run that fails calls :meth:`discard`, which leaves
+    the earlier run's files as they were and nothing of its own. Files the program did
+    not write are never touched.
+    """
+
+    def __init__(self, directory, option: str = "--out") -> None:
+        self.created = bool(str(directory)) and not Path(directory).exists()
+        self.directory = prepare_directory(directory, option)
+        self.written: list[str] = []
+        self._staging: Path | None = None
+
+    def path(self, name: str) -> Path:
+        """Where to write the file ``name`` of this run (in the staging folder)."""
+        if Path(name).name != name or name in ("", ".", "..", MANIFEST):
+            raise ValueError(f"a run's file must be a plain file name, got {name!r}")
+        if self._staging is None:
+            self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX,
+                                                  dir=self.directory))
+        if name not in self.written:
+            self.written.append(name)
+        return self._staging / name
+
+    def finish(self) -> None:
+        """Move this run's files into place, remove the earlier run's leftovers and
+        record this run's files."""
+        for name in self.written:
+            staged = self._staging / name
+            if staged.exists():
+                os.replace(staged, self.directory / name)
+        manifest = self.directory / MANIFEST
+        for name in _listed_files(manifest):
+            if name not in self.written:
+                (self.directory / name).unlink(missing_ok=True)
+        write_text_atomic(manifest, json.dumps(sorted(self.written)) + "\n")
+        self._remove_staging()
+
+    def discard(self) -> None:
+        """After a failed run: drop its staged files, and the folder too if this run
+        created it and nothing else is in it."""
+        self._remove_staging()
+        if self.created and not any(self.directory.iterdir()):
+            self.directory.rmdir()
+
+    def _remove_staging(self) -> None:
+        if self._staging is not None:
+            shutil.rmtree(self._staging, ignore_errors=True)
+            self._staging = None
+
+
+def _listed_files(manifest: Path) -> list[str]:
+    """The plain file names in a manifest (anything else in it is ignored, so that a
+    doctored manifest cannot make :meth:`RunFolder.finish` remove files elsewhere)."""
+    try:
+        names = json.loads(manifest.read_text())
+    except (OSError, ValueError):
+        return []
+    if not isinstance(names, list):
+        return []
+    return [name for name in names if isinstance(name, str) and name
+            and name == Path(name).name and name not in (".", "..", MANIFEST)]

@@ -13,6 +13,7 @@ import numpy as np
 from fwmr_drake.cases import CASES
 from fwmr_drake.hump_metrics import analyse_hump_run
 from fwmr_drake.results import Result, RunRecord, over_a_hump
+from fwmr_drake.files import RunFolder, atomic_file, write_text_atomic
 from fwmr_drake.scenario import SCENARIO_FILE, write_scenario
 from fwmr_drake.tables import (HUMP_COMPARISON_HEADER, PAPER_COMPARISON_HEADER,
                                hump_comparison_rows, markdown_table, paper_comparison_rows)
@@ -51,7 +52,7 @@ def write_json(value, path: Path) -> None:
     """Write ``value`` through :func:`json_ready` as indented JSON."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text(json.dumps(json_ready(value), indent=2, allow_nan=False) + "\n")
+    write_text_atomic(path, json.dumps(json_ready(value), indent=2, allow_nan=False) + "\n")
 
 
 def run_figures(result: Result, hump_analysis=None) -> dict:
@@ -63,19 +64,33 @@ def run_figures(result: Result, hump_analysis=None) -> dict:
     return figures
 
 
-def write_run(result: Result, directory: Path) -> RunRecord:
+def save_figure(figure, path: Path, dpi: int = 110) -> None:
+    """Save ``figure`` as a PNG at ``path``, atomically."""
+    with atomic_file(path) as handle:
+        figure.savefig(handle, format="png", dpi=dpi)
+
+
+def write_run(result: Result, directory: Path | RunFolder) -> RunRecord:
     """Write the scenario.yaml that reproduces a run, its metrics.json, timeseries.csv
-    and PNG plots; return its record."""
-    directory.mkdir(parents=True, exist_ok=True)
-    write_scenario(result.config, directory / SCENARIO_FILE)
-    hump_analysis = analyse_hump_run(result) if over_a_hump(result.config) else None
-    record = RunRecord.of(result, hump_analysis)
-    write_json(record.metrics_json(), directory / "metrics.json")
-    columns = result.timeseries()
-    np.savetxt(directory / "timeseries.csv", np.column_stack(list(columns.values())),
-               delimiter=",", header=",".join(columns), comments="", fmt="%.10g")
-    for stem, figure in run_figures(result, hump_analysis).items():
-        figure.savefig(directory / f"{stem}.png", dpi=110)
+    and PNG plots into ``directory`` (a :class:`~fwmr_drake.files.RunFolder`, or a path
+    to make one of) as one unit: all of them replace the earlier run's, or (on an
+    error) none; return its record."""
+    folder = directory if isinstance(directory, RunFolder) else RunFolder(directory)
+    try:
+        write_scenario(result.config, folder.path(SCENARIO_FILE))
+        hump_analysis = analyse_hump_run(result) if over_a_hump(result.config) else None
+        record = RunRecord.of(result, hump_analysis)
+        write_json(record.metrics_json(), folder.path("metrics.json"))
+        columns = result.timeseries()
+        with open(folder.path("timeseries.csv"), "w") as handle:
+            np.savetxt(handle, np.column_stack(list(columns.values())), delimiter=",",
+                       header=",".join(columns), comments="", fmt="%.10g")
+        for stem, figure in run_figures(result, hump_analysis).items():
+            save_figure(figure, folder.path(f"{stem}.png"))
+        folder.finish()
+    except BaseException:
+        folder.discard()
+        raise
     return record
 
 
@@ -143,4 +158,4 @@ def write_summary(records: list[RunRecord], path: Path) -> None:
         lines += markdown_table(header, rows)
         lines.append("")
     path.parent.mkdir(parents=True, exist_ok=True)
-    path.write_text("\n".join(lines))
+    write_text_atomic(path, "\n".join(lines))

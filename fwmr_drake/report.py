@@ -29,8 +29,9 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.execution import Execution
 from fwmr_drake.findings import (PAPER_RECOMMENDED_ALPHA, Finding, fine_periods,
                                  periods_text, v0, v0_for_bound)
-from fwmr_drake.outputs import run_figures, write_json
+from fwmr_drake.outputs import run_figures, save_figure, write_json
 from fwmr_drake.results import Result, RunRecord
+from fwmr_drake.files import RunFolder, write_text_atomic
 from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DiscretizationStudy,
                                 DisturbanceStudy, GainStudy, MismatchStudy, RollerStudy,
                                 SamplingStudy, run_study)
@@ -146,19 +147,23 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
     write_json({name: result.record() for name, result in reproduction.studies.items()},
                figures_dir / "studies.json")
     path = out / "report.md"
-    path.write_text("\n".join(render_report(reproduction, figures)) + "\n")
+    write_text_atomic(path, "\n".join(render_report(reproduction, figures)) + "\n")
     return path
 
 
 def write_study(name: str, study, out: Path, execution: Execution) -> Path:
     """Run one study and write its JSON and figures under ``out/studies/<name>``."""
-    result = run_study(study, execution)
-    directory = out / "studies" / name
-    directory.mkdir(parents=True, exist_ok=True)
-    write_json(result.record(), directory / f"{name}.json")
-    for stem, figure in _study_figures(name, result).items():
-        figure.savefig(directory / f"{stem}.png", dpi=110)
-    return directory
+    folder = RunFolder(out / "studies" / name)   # checked before the study runs
+    try:
+        result = run_study(study, execution)
+        write_json(result.record(), folder.path(f"{name}.json"))
+        for stem, figure in _study_figures(name, result).items():
+            save_figure(figure, folder.path(f"{stem}.png"))
+        folder.finish()
+    except BaseException:
+        folder.discard()
+        raise
+    return folder.directory
 
 
 # --------------------------------------------------------------------------- figures
@@ -193,7 +198,7 @@ def _write_figures(reproduction: Reproduction, directory: Path) -> dict:
 
     def save(key, figure):
         figures[key] = f"report/{key}.png"
-        figure.savefig(directory / f"{key}.png", dpi=100)
+        save_figure(figure, directory / f"{key}.png", dpi=100)
 
     for (case, plant, alpha), result in runs.items():
         kind = "ft" if alpha < 1.0 else "as"

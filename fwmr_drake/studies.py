@@ -21,6 +21,7 @@ dataclass of arrays whose ``record()`` holds what is written to JSON.
 
 from __future__ import annotations
 
+import sys
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Sequence
 
@@ -44,12 +45,17 @@ from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
 from fwmr_drake.results import Result
 from fwmr_drake.observer import OBSERVERS
 from fwmr_drake.validation import (require_alpha, require_choice, require_non_negative,
-                                   require_positive)
+                                   require_positive, require_whole)
 
 THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
 CHUNK_SIZE = 64                   # runs per task: one batch, and one cache entry
 DEFAULT_LAMBDAS = tuple(float(x) for x in np.linspace(0.5, 5.0, 15))
 DEFAULT_ALPHAS = tuple(float(x) for x in np.linspace(0.55, 1.0, 10))
+MAX_GRID = 100                    # values along one axis of a study's grid
+MAX_SAMPLES = 10_000              # disturbances per alpha
+MAX_SEED = 2**32 - 1              # numpy's default_rng takes any seed in [0, MAX_SEED]
+MAX_RUNS = 100_000                # runs in one study
+LONG_STUDY = 1_000                # runs from which a study says up front how many
 
 
 # --------------------------------------------------------------------------- runs
@@ -190,24 +196,36 @@ def run_configs(configs: Sequence[SimulationConfig], execution: Execution,
 
 def run_study(study, execution: Execution | None = None):
     """Run every configuration of ``study`` (or, for a study with ``tasks()`` of its
-    own, those tasks) and return its assembled result."""
+    own, those tasks) and return its assembled result.
+
+    Raises:
+        ValueError: if the study has more than :data:`MAX_RUNS` runs.
+    """
     execution = execution or Execution()
     if hasattr(study, "tasks"):
         return study.assemble(execution.map(study.tasks(), study.name))
-    return study.assemble(run_configs(study.configs(), execution, study.name))
+    configs = study.configs()
+    if len(configs) > MAX_RUNS:
+        raise ValueError(f"study {study.name} has {len(configs)} runs; at most {MAX_RUNS} "
+                         "are allowed")
+    if len(configs) >= LONG_STUDY and execution.progress:
+        print(f"study {study.name}: {len(configs)} runs in {len(chunk_configs(configs))} "
+              "tasks; the progress bar estimates the time", file=sys.stderr, flush=True)
+    return study.assemble(run_configs(configs, execution, study.name))
 
 
 def _require_grid(name: str, values, check=require_positive) -> tuple[float, ...]:
     """``values`` as a non-empty tuple of floats, each passed through
     ``check(name, value)`` (by default: finite and > 0)."""
     values = tuple(values)
-    if not values:
-        raise ValueError(f"{name} must not be empty")
+    if not 1 <= len(values) <= MAX_GRID:
+        raise ValueError(f"{name} must not be empty" if not values else
+                         f"{name} must hold 1 to {MAX_GRID} values, got {len(values)}")
     return tuple(check(name, value) for value in values)
 
 
 def _require_alphas(values) -> tuple[float, ...]:
-    return _require_grid("alphas", values, lambda _, alpha: require_alpha(alpha))
+    return _require_grid("alphas", values, lambda name, alpha: require_alpha(alpha, name))
 
 
 def _column(values, none=np.nan) -> np.ndarray:
@@ -388,8 +406,9 @@ class DisturbanceStudy:
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "alphas", _require_alphas(self.alphas))
-        if int(self.samples) != self.samples or self.samples < 1:
-            raise ValueError(f"samples must be a whole number >= 1, got {self.samples!r}")
+        object.__setattr__(self, "samples", require_whole("samples", self.samples, 1,
+                                                          MAX_SAMPLES))
+        object.__setattr__(self, "seed", require_whole("seed", self.seed, 0, MAX_SEED))
         for name in ("delta_eta", "delta_z", "scale"):
             require_positive(name, getattr(self, name))
         require_non_negative("period", self.period)

@@ -32,11 +32,11 @@ def require_non_negative(name: str, value: float) -> float:
     return value
 
 
-def require_alpha(alpha: float) -> float:
+def require_alpha(alpha: float, name: str = "alpha") -> float:
     """The finite-time exponent must lie in (1/2, 1]; 1 is the asymptotic law."""
-    value = _as_float("alpha", alpha)
+    value = _as_float(name, alpha)
     if not 0.5 < value <= 1.0:
-        raise ValueError(f"alpha must lie in (0.5, 1], got {value!r}")
+        raise ValueError(f"{name} must lie in (0.5, 1], got {value!r}")
     return value
 
 
@@ -85,6 +85,20 @@ def require_spd(name: str, value) -> tuple[tuple[float, ...], ...]:
     return tuple(tuple(float(x) for x in row) for row in array)
 
 
+def require_whole(name: str, value, low: int, high: int) -> int:
+    """Return ``value`` as an int if it is a whole number in [low, high]."""
+    if isinstance(value, (str, bytes, bool, np.bool_)):
+        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+    try:
+        whole = int(value)
+        exact = whole == value
+    except (TypeError, ValueError, OverflowError):
+        exact = False
+    if not exact or not low <= whole <= high:
+        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+    return whole
+
+
 def require_instance(name: str, value, kind: type, allow_none: bool = False):
     """Return ``value`` if it is a ``kind`` (or ``None`` when ``allow_none``)."""
     if (value is None and allow_none) or isinstance(value, kind):
@@ -120,10 +134,15 @@ def _as_float(name: str, value) -> float:
     return value
 
 
+class NonFiniteSignal(RuntimeError):
+    """A non-finite value reached a system's input (or a law's output)."""
+
+
 def require_finite_signal(system: str, port: str, value, time: float) -> None:
-    """Raise ``RuntimeError`` if a signal entering ``system`` at ``port`` is not finite,
-    so that no NaN or inf propagates out of a system. (A sum of the values is finite
-    exactly when they all are, barring overflow, and is the cheapest test.)"""
+    """Raise :class:`NonFiniteSignal` (a ``RuntimeError``) if a signal entering
+    ``system`` at ``port`` is not finite, so that no NaN or inf propagates out of a
+    system. (A sum of the values is finite exactly when they all are, barring overflow,
+    and is the cheapest test.)"""
     if not math.isfinite(sum(np.asarray(value, dtype=float).tolist())):
-        raise RuntimeError(f"{system}: non-finite {port} at t = {time}: "
-                           f"{np.asarray(value).tolist()}")
+        raise NonFiniteSignal(f"{system}: non-finite {port} at t = {time}: "
+                              f"{np.asarray(value).tolist()}")

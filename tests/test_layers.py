@@ -22,7 +22,7 @@ from fwmr_drake.cases import case_config
 PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
 LAYERS = {
     "core": {"components", "validation", "integration", "model", "control_law", "law_reference",
-             "trajectories", "observer", "measurement", "feasibility",
+             "trajectories", "observer", "measurement", "feasibility", "divergence",
              "config", "cases", "metrics", "hump_metrics", "results"},
     "systems": {"systems", "multibody"},
     "wiring": {"diagrams"},

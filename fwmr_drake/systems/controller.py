@@ -10,7 +10,8 @@ from fwmr_drake.control_law import (EXPLICIT, PREDICTIONS, ControlGains, Discret
                                     control, predicted_control)
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.observer import compensate
-from fwmr_drake.validation import require_choice, require_instance, require_non_negative
+from fwmr_drake.validation import (NonFiniteSignal, require_choice, require_instance,
+                                   require_non_negative)
 
 
 class FiniteTimeController(LeafSystem):
@@ -41,7 +42,8 @@ class FiniteTimeController(LeafSystem):
     The law is evaluated continuously: both outputs depend on every input and share one
     cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after
     ``wheel_torque_command``, as :func:`fwmr_drake.diagrams.build_closed_loop` does for a
-    period > 0. A non-finite command raises ``RuntimeError``.
+    period > 0. A non-finite command raises
+    :class:`~fwmr_drake.validation.NonFiniteSignal`.
 
     For a sampled controller (``period > 0``) the law can be discretized implicitly
     (``discretization``: s_lambda replaces K sig in both layers) and evaluated half a
@@ -65,7 +67,8 @@ class FiniteTimeController(LeafSystem):
                  discretization: Discretization = EXPLICIT, prediction: str = "none",
                  period: float = 0.0):
         super().__init__()
-        self.gains = gains or ControlGains()
+        self.gains = require_instance("gains", gains, ControlGains, allow_none=True) \
+            or ControlGains()
         self.dynamics = MecanumDynamics(params or RobotParameters())
         require_instance("discretization", discretization, Discretization)
         require_choice("prediction", prediction, PREDICTIONS)
@@ -107,7 +110,7 @@ class FiniteTimeController(LeafSystem):
                                                self.dynamics)
         command = np.concatenate([tau_bar, wheel_torque])
         if not np.all(np.isfinite(command)):
-            raise RuntimeError(
+            raise NonFiniteSignal(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "
                 f"from state {state.tolist()}")
         value.set_value(command)

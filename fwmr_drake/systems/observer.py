@@ -10,6 +10,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.observer import DisturbanceFilter, ObserverOptions
+from fwmr_drake.validation import NonFiniteSignal
 
 
 class DisturbanceObserver(LeafSystem):
@@ -67,8 +68,8 @@ class DisturbanceObserver(LeafSystem):
             memory[3:6], memory[:3], nu, self.tau_bar_input.Eval(context).tolist(),
             time - memory[6])
         if not math.isfinite(sum(d_hat)):   # from a non-finite input
-            raise RuntimeError(f"DisturbanceObserver: non-finite estimate at t = {time} "
-                               f"from nu {nu}")
+            raise NonFiniteSignal(f"DisturbanceObserver: non-finite estimate at t = {time} "
+                                 f"from nu {nu}")
         output.SetFromVector(d_hat)
 
     def _initialize(self, context, discrete_state) -> None:

@@ -12,7 +12,7 @@ from pydrake.systems.scalar_conversion import TemplateSystem
 
 from fwmr_drake.config import SimulationConfig
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
-from fwmr_drake.validation import require_finite_signal
+from fwmr_drake.validation import require_finite_signal, require_vector
 
 
 @TemplateSystem.define("MecanumPlant_")
@@ -44,7 +44,7 @@ def MecanumPlant_(T):
         rear-left, rear-right, front-right. ``state`` is the 6-vector above and
         ``wheel_speed`` is rho' = J+ nu [rad/s]. Neither output depends on an input, so
         the plant closes loops freely. A non-finite input torque raises
-        ``RuntimeError`` rather than entering the state.
+        :class:`~fwmr_drake.validation.NonFiniteSignal` rather than entering the state.
 
         Args:
             params: the robot's parameters; the Nexus defaults by default.
@@ -66,8 +66,10 @@ def MecanumPlant_(T):
             Impl._construct(self, other.dynamics.params, converter=converter)
 
         def set_state(self, context, eta, nu) -> None:
-            """Set the pose ``eta`` and the body velocity ``nu`` in this plant's context."""
-            context.SetContinuousState(np.concatenate([eta, nu]))
+            """Set the pose ``eta`` and the body velocity ``nu`` in this plant's context
+            (ValueError unless each is 3 finite numbers)."""
+            context.SetContinuousState(np.concatenate([require_vector("eta", eta, 3),
+                                                       require_vector("nu", nu, 3)]))
 
         def DoCalcTimeDerivatives(self, context, derivatives):
             x = context.get_continuous_state_vector().CopyToVector()
@@ -105,6 +107,10 @@ class PlantPorts:
             or ``None`` for a plant without geometry.
         extra_outputs: further output ports of the plant to log, by name; they appear
             in :attr:`Result.extra` (the multibody robot's ``chassis_position``).
+        check: ``f(root_context)``, called with the state checks of
+            :func:`fwmr_drake.diagrams.run_closed_loop`, that raises
+            ``DivergenceError`` when the plant has left its valid range (the multibody
+            robot off its ground); ``None`` for none.
     """
 
     state: object
@@ -115,6 +121,7 @@ class PlantPorts:
     advance: Callable | None = None
     scene_graph: object | None = None
     extra_outputs: dict = field(default_factory=dict)
+    check: Callable | None = None
 
 
 def add_planar_plant(builder: DiagramBuilder, config: SimulationConfig) -> PlantPorts:
