@@ -178,8 +178,6 @@ class MultibodyRobotPlant(PlantSpec):
     wheels: str = "carrier"
     rollers: int = DEFAULT_ROLLERS
 
-    has_disturbance_input = False
-
     def __post_init__(self) -> None:
         require_instance("hump", self.hump, Hump, allow_none=True)
         require_choice("contact_approximation", self.contact_approximation,

@@ -45,10 +45,11 @@ def test_a_run_checks_its_plant_against_the_rest_of_the_config():
         case_config("case3", robot=RobotParameters(wheel_radius=0.02))
     with pytest.raises(ValueError, match="needs a sampled controller"):
         case_config("case1", plant=GazeboPlant(), period=0.0)
-    for spec in (GazeboPlant(), MultibodyRobotPlant()):
-        with pytest.raises(ValueError, match="has no wheel-torque disturbance input"):
-            case_config("case1", plant=spec, disturbance_torque=(0.1, 0.0, 0.0, 0.0))
-    assert case_config("case1", disturbance_torque=(0.1, 0, 0, 0)).plant == PlanarPlant()
+    with pytest.raises(ValueError, match="has no wheel-torque disturbance input"):
+        case_config("case1", plant=GazeboPlant(), disturbance_torque=(0.1, 0.0, 0.0, 0.0))
+    for spec in (PlanarPlant(), MultibodyRobotPlant()):   # both take tau_d at the wheels
+        assert case_config("case1", plant=spec,
+                           disturbance_torque=(0.1, 0, 0, 0)).plant == spec
 
 
 def test_a_plant_is_a_spec_not_a_name():

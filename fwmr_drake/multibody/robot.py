@@ -42,7 +42,7 @@ from fwmr_drake.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_pos
 from fwmr_drake.multibody.contact import require_contact_approximation
 from fwmr_drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.multibody.terrain import add_hump
-from fwmr_drake.validation import require_positive
+from fwmr_drake.validation import require_finite_signal, require_positive, require_vector
 
 
 
@@ -120,16 +120,22 @@ class MultibodyToPlanarAdapter(LeafSystem):
         self.DeclareVectorOutputPort("chassis_position", 3, self._calc_chassis_position,
                                      prerequisites_of_calc=prerequisite)
 
-    def _calc_state(self, context, output: BasicVector):
+    def _multibody_state(self, context) -> np.ndarray:
         x = self.multibody_state_input.Eval(context)
+        require_finite_signal("MultibodyToPlanarAdapter", "multibody_state", x,
+                              context.get_time())
+        return x
+
+    def _calc_state(self, context, output: BasicVector):
+        x = self._multibody_state(context)
         output.SetFromVector(planar_state(x[self._quaternion], x[self._position],
                                           x[self._angular_velocity], x[self._velocity]))
 
     def _calc_wheel_speed(self, context, output: BasicVector):
-        output.SetFromVector(self.multibody_state_input.Eval(context)[self._spin])
+        output.SetFromVector(self._multibody_state(context)[self._spin])
 
     def _calc_chassis_position(self, context, output: BasicVector):
-        output.SetFromVector(self.multibody_state_input.Eval(context)[self._position])
+        output.SetFromVector(self._multibody_state(context)[self._position])
 
 
 class RollerResetGuard(LeafSystem):
@@ -171,6 +177,7 @@ class RollerResetGuard(LeafSystem):
 
     def _check_roller_angles(self, context):
         x = self.multibody_state_input.Eval(context)
+        require_finite_signal("RollerResetGuard", "multibody_state", x, context.get_time())
         wind_up = (np.abs(x[self.roller_positions])
                    - self.time_step * np.abs(x[self.roller_velocities]))
         if wind_up.size and np.max(wind_up) > self.limit:
@@ -240,8 +247,8 @@ class MultibodyRobot:
         of a millimetre. (The explicit-roller robot's ``set_state`` spins its rollers
         too.)
         """
-        eta = np.asarray(eta, dtype=float)
-        nu = np.asarray(nu, dtype=float)
+        eta = np.array(require_vector("eta", eta, 3))
+        nu = np.array(require_vector("nu", nu, 3))
         plant, chassis = self.plant, self.plant.GetBodyByName("chassis", self.model_instance)
         pose = RigidTransform(RollPitchYaw(0.0, 0.0, eta[2]),
                               [eta[0], eta[1], self.params.wheel_radius])

@@ -36,6 +36,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.model import NUM_WHEELS
 from fwmr_drake.multibody.robot import WHEEL_PREFIXES
+from fwmr_drake.validation import require_finite_signal
 
 #: How close to the Coulomb bound mu f_n a contact's friction force must come for the
 #: contact to count as sliding.
@@ -143,7 +144,10 @@ class WheelSlip(LeafSystem):
             load[wheel] += force
         slip = np.divide(weighted, load[:, None], out=np.zeros_like(weighted),
                          where=load[:, None] > 0.0)
-        output.SetFromVector(np.concatenate([slip[:, 0], slip[:, 1]]))
+        slip_velocity = np.concatenate([slip[:, 0], slip[:, 1]])
+        require_finite_signal("WheelSlip", "slip_velocity", slip_velocity,
+                              context.get_time())
+        output.SetFromVector(slip_velocity)
 
 
     def _slides(self, info, normal, normal_force: float) -> bool:

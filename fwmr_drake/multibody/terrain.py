@@ -1,8 +1,9 @@
 """The hump of Case 3 in the MultibodyPlant: a shallow circular segment lying across the
 path. Its data is :class:`fwmr_drake.config.Hump`.
 
-The ground itself is ``models/ground.sdf``. The hump's size and position are run-time
-parameters, so its geometry is registered here, on the world body, with the ground's
+The ground itself is ``models/ground.sdf``, a box whose top face is the plane z = 0;
+:func:`require_path_on_ground` refuses, before a run, a reference that leaves it. The
+hump's size and position are run-time parameters, so its geometry is registered here, on the world body, with the ground's
 own contact properties (read back from SceneGraph, so the numbers live in one place).
 
 The hump is the part above the ground of a cylinder whose axis is parallel to the world
@@ -42,3 +43,35 @@ def add_hump(plant, scene_graph, ground_geometry, hump: Hump) -> None:
     world = plant.world_body()
     plant.RegisterCollisionGeometry(world, pose, shape, "hump", proximity)
     plant.RegisterVisualGeometry(world, pose, shape, "hump_visual", HUMP_COLOR)
+
+
+PATH_MARGIN = 1.0   # [m] kept between the reference path and the ground's edge
+PATH_SAMPLE = 0.05  # [s] between the samples of the reference path that are checked
+
+
+def ground_extent(scene_graph, ground_geometry) -> tuple[np.ndarray, np.ndarray]:
+    """The (centre, half size) in x and y of the ground box's top face [m]."""
+    inspector = scene_graph.model_inspector()
+    box = inspector.GetShape(ground_geometry)
+    centre = inspector.GetPoseInFrame(ground_geometry).translation()[:2]
+    return np.array(centre), np.array([box.width(), box.depth()]) / 2.0
+
+
+def require_path_on_ground(scene_graph, ground_geometry, config) -> None:
+    """Raise ValueError, before the run, if the robot's reference path (shifted by the
+    initial error) comes within :data:`PATH_MARGIN` of the ground's edge during the run;
+    the message names the ground's extent and the longest duration that fits."""
+    centre, half = ground_extent(scene_graph, ground_geometry)
+    samples = max(2, int(np.ceil(config.duration / PATH_SAMPLE)) + 1)
+    t = np.linspace(0.0, config.duration, samples)
+    path = np.asarray(config.trajectory.evaluate(t)[0])[:, :2]
+    reach = np.abs(path - centre) + np.abs(np.array(config.initial_error[:2])) + PATH_MARGIN
+    outside = np.nonzero(np.any(reach > half, axis=1))[0]
+    if outside.size:
+        first = outside[0]
+        x, y = path[first]
+        raise ValueError(
+            f"duration {config.duration:g} s takes the robot off the multibody ground "
+            f"(|x - {centre[0]:g}| <= {half[0]:g} m, |y - {centre[1]:g}| <= {half[1]:g} m): "
+            f"its reference reaches ({x:.1f}, {y:.1f}) m at t = {t[first]:.1f} s; use a "
+            f"duration of at most {t[max(first - 1, 0)]:.1f} s")

@@ -35,8 +35,8 @@ from fwmr_drake.config import GazeboPlant, SimulationConfig
 from fwmr_drake.model import (NUM_WHEELS, MecanumDynamics, RobotParameters, to_body,
                               to_inertial)
 from fwmr_drake.systems.plant import PlantPorts
-from fwmr_drake.validation import (require_flag, require_non_negative, require_positive,
-                                   set_checked)
+from fwmr_drake.validation import (require_finite_signal, require_flag, require_non_negative,
+                                   require_positive, require_vector, set_checked)
 
 
 @dataclass(frozen=True)
@@ -149,16 +149,20 @@ class VelocityCommandConverter(LeafSystem):
             prerequisites_of_calc={self.xd_ticket(), self.torque_input.ticket()})
 
     def _sample(self, context, discrete_state):
-        discrete_state.get_mutable_vector().SetFromVector(self.state_input.Eval(context)[3:])
+        state = self.state_input.Eval(context)
+        require_finite_signal("VelocityCommandConverter", "state", state, context.get_time())
+        discrete_state.get_mutable_vector().SetFromVector(state[3:])
 
     def _integrate(self, context, discrete_state):
         discrete_state.get_mutable_vector().SetFromVector(
             self.get_output_port().Eval(context))
 
     def _calc_command(self, context, output: BasicVector):
+        torque = self.torque_input.Eval(context)
+        require_finite_signal("VelocityCommandConverter", "wheel_torque", torque,
+                              context.get_time())
         output.SetFromVector(euler_velocity_command(
-            context.get_discrete_state(self._base_index).value(),
-            self.torque_input.Eval(context), self.dynamics,
+            context.get_discrete_state(self._base_index).value(), torque, self.dynamics,
             self.period))
 
 
@@ -201,7 +205,8 @@ class ForceBasedMoveBody(LeafSystem):
 
     def set_state(self, context, eta, nu) -> None:
         """Set the pose ``eta`` and the body velocity ``nu`` in this body's context."""
-        eta = np.asarray(eta, dtype=float)
+        eta = np.array(require_vector("eta", eta, 3))
+        nu = np.array(require_vector("nu", nu, 3))
         context.SetDiscreteState(self._state_index,
                                  np.concatenate([eta, to_inertial(eta[2], nu)]))
 
@@ -211,8 +216,11 @@ class ForceBasedMoveBody(LeafSystem):
 
     def _step(self, context, discrete_state):
         x = context.get_discrete_state(self._state_index).value()
-        pose, velocity = force_based_move_step(x[:3], x[3:], self.command_input.Eval(context),
-                                               self.params, self.plugin)
+        command = self.command_input.Eval(context)
+        require_finite_signal("ForceBasedMoveBody", "velocity_command", command,
+                              context.get_time())
+        pose, velocity = force_based_move_step(x[:3], x[3:], command, self.params,
+                                               self.plugin)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             np.concatenate([pose, velocity]))
 

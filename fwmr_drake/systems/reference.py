@@ -11,7 +11,7 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.trajectories import Trajectory
-from fwmr_drake.validation import require_non_negative
+from fwmr_drake.validation import require_finite_signal, require_instance, require_non_negative
 
 
 class ReferenceSource(LeafSystem):
@@ -26,7 +26,8 @@ class ReferenceSource(LeafSystem):
         - eta_d_ddot
 
     Each output is a 3-vector (x, y, theta) in the inertial frame, at time t + lead.
-    The three share one cache entry that depends on time only.
+    The three share one cache entry that depends on time only. A trajectory that
+    evaluates to a non-finite value raises :class:`~fwmr_drake.validation.NonFiniteSignal`.
 
     Args:
         trajectory: any :class:`fwmr_drake.trajectories.Trajectory`.
@@ -36,7 +37,7 @@ class ReferenceSource(LeafSystem):
 
     def __init__(self, trajectory: Trajectory, lead: float = 0.0):
         super().__init__()
-        self.trajectory = trajectory
+        self.trajectory = require_instance("trajectory", trajectory, Trajectory)
         self.lead = require_non_negative("lead", lead)
         self._reference = self.DeclareCacheEntry(
             "reference", ValueProducer(allocate=Value[object]().Clone,
@@ -51,7 +52,11 @@ class ReferenceSource(LeafSystem):
                                      prerequisites_of_calc=prerequisites)
 
     def _calc_reference(self, context, value):
-        value.set_value(np.array(self.trajectory.evaluate(context.get_time() + self.lead)))
+        reference = np.array(self.trajectory.evaluate(context.get_time() + self.lead),
+                             dtype=float)
+        require_finite_signal("ReferenceSource", "reference", reference.ravel(),
+                              context.get_time())
+        value.set_value(reference)
 
     def _calc_eta_d(self, context, output: BasicVector):
         output.SetFromVector(self._reference.Eval(context)[0])
