@@ -187,10 +187,10 @@ def test_study_command_writes_its_results(tmp_path):
 
 
 @pytest.mark.parametrize("arguments, message", [
-    (["study", "gains", "--lambdas", "0.5", "5", "0"], "must not be empty"),
+    (["study", "gains", "--lambdas", "0.5", "5", "0"], "--lambdas N must be a whole number"),
     (["study", "gains", "--alpha", "0.5"], "alpha must lie in (0.5, 1]"),
     (["study", "alpha", "--alphas"], "alphas must not be empty"),
-    (["study", "sampling", "--alphas", "1.5"], "alpha must lie in (0.5, 1]"),
+    (["study", "sampling", "--alphas", "1.5"], "--alphas must lie in (0.5, 1]"),
     (["study", "robustness", "--samples", "0"], "samples"),
     (["study", "discretization", "--periods", "0"], "periods"),
     (["study", "discretization", "--alphas", "0.4"], "alpha must lie in (0.5, 1]"),
