@@ -64,12 +64,14 @@ class DisturbanceObserver(LeafSystem):
         memory = context.get_discrete_state(self._memory).get_value().tolist()
         nu = self.state_input.Eval(context)[3:].tolist()
         time = context.get_time()
-        d_hat = self.filter.update_components(
-            memory[3:6], memory[:3], nu, self.tau_bar_input.Eval(context).tolist(),
-            time - memory[6])
-        if not math.isfinite(sum(d_hat)):   # from a non-finite input
-            raise NonFiniteSignal(f"DisturbanceObserver: non-finite estimate at t = {time} "
-                                 f"from nu {nu}")
+        tau_bar = self.tau_bar_input.Eval(context).tolist()
+        d_hat = self.filter.update_components(memory[3:6], memory[:3], nu, tau_bar,
+                                              time - memory[6])
+        # A non-finite nu shows in d_hat; tau_bar is checked too, as the clip of d_hat
+        # would hide an infinite one.
+        if not math.isfinite(sum(d_hat) + sum(tau_bar)):
+            raise NonFiniteSignal(f"DisturbanceObserver: non-finite estimate or tau_bar at "
+                                  f"t = {time}: nu {nu}, tau_bar {tau_bar}")
         output.SetFromVector(d_hat)
 
     def _initialize(self, context, discrete_state) -> None:
