@@ -193,7 +193,7 @@ def test_study_command_writes_its_results(tmp_path):
     (["study", "sampling", "--alphas", "1.5"], "--alphas must lie in (0.5, 1]"),
     (["study", "robustness", "--samples", "0"], "samples"),
     (["study", "discretization", "--periods", "0"], "periods"),
-    (["study", "discretization", "--alphas", "0.4"], "alpha must lie in (0.5, 1]"),
+    (["study", "discretization", "--alphas", "0.4"], "--alphas must lie in (0.5, 1]"),
     (["study", "nonsense"], "invalid choice"),
 ])
 def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
