@@ -23,6 +23,8 @@ METRICS_KEYS = [
     "settling_time_z2_components", "tv_tau_bar", "max_abs_tau_bar", "max_abs_wheel_torque", "settled_within_bound",
     "final_abs_eta_error", "steady_band_eta", "steady_band_z2", "upsilon",
     "upsilon_neighbourhood", "wall_time", "real_time_factor"]
+# A multibody run also records its contact approximation and plant step.
+MULTIBODY_KEYS = ["contact_approximation", "plant_step"]
 HUMP_KEYS = ["hump", "peak_abs_eta_error_hump", "rms_position_error", "max_chassis_rise",
              "estimated_disturbance_peak"]
 
@@ -52,6 +54,6 @@ def test_a_multibody_run_over_the_hump_adds_its_slip_and_the_hump_s_keys():
     record = RunRecord.of(simulate(case_config("case3", duration=0.5)))
     slip = [field.name for field in dataclasses.fields(SlipMetrics)]
     assert list(record.metrics_json()) == (METRICS_KEYS[:-2] + slip + METRICS_KEYS[-2:]
-                                           + HUMP_KEYS)
+                                           + MULTIBODY_KEYS + HUMP_KEYS)
     assert record.metrics_json()["hump"] == {"height": 0.025, "length": 0.3, "x": 1.5,
                                              "width": 2.0}
