@@ -143,7 +143,8 @@ class RunFolder:
     an earlier run wrote there (listed in its :data:`MANIFEST`) and this one did not,
     and records this run's files. A run that fails calls :meth:`discard`, which leaves
     the earlier run's files as they were and nothing of its own. Files the program did
-    not write are never touched.
+    not write are never touched. As a context manager it finishes on success and
+    discards on any exception.
     """
 
     def __init__(self, directory, option: str = "--out") -> None:
@@ -151,6 +152,15 @@ class RunFolder:
         self.directory = prepare_directory(directory, option)
         self.written: list[str] = []
         self._staging: Path | None = None
+
+    def __enter__(self) -> "RunFolder":
+        return self
+
+    def __exit__(self, exc_type, exc, traceback) -> None:
+        if exc_type is None:
+            self.finish()
+        else:
+            self.discard()
 
     def path(self, name: str) -> Path:
         """Where to write the file ``name`` of this run (in the staging folder)."""

@@ -76,7 +76,7 @@ def write_run(result: Result, directory: Path | RunFolder) -> RunRecord:
     to make one of) as one unit: all of them replace the earlier run's, or (on an
     error) none; return its record."""
     folder = directory if isinstance(directory, RunFolder) else RunFolder(directory)
-    try:
+    with folder:
         write_scenario(result.config, folder.path(SCENARIO_FILE))
         hump_analysis = analyse_hump_run(result) if over_a_hump(result.config) else None
         record = RunRecord.of(result, hump_analysis)
@@ -87,10 +87,6 @@ def write_run(result: Result, directory: Path | RunFolder) -> RunRecord:
                        header=",".join(columns), comments="", fmt="%.10g")
         for stem, figure in run_figures(result, hump_analysis).items():
             save_figure(figure, folder.path(f"{stem}.png"))
-        folder.finish()
-    except BaseException:
-        folder.discard()
-        raise
     return record
 
 

@@ -154,15 +154,11 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
 def write_study(name: str, study, out: Path, execution: Execution) -> Path:
     """Run one study and write its JSON and figures under ``out/studies/<name>``."""
     folder = RunFolder(out / "studies" / name)   # checked before the study runs
-    try:
+    with folder:
         result = run_study(study, execution)
         write_json(result.record(), folder.path(f"{name}.json"))
         for stem, figure in _study_figures(name, result).items():
             save_figure(figure, folder.path(f"{stem}.png"))
-        folder.finish()
-    except BaseException:
-        folder.discard()
-        raise
     return folder.directory
 
 
