@@ -56,23 +56,32 @@ def test_a_config_survives_its_scenario_file(name):
     assert dump_scenario(again) == dump_scenario(config)
 
 
+def _each_class_once(start, neighbours):
+    """Every class reachable from ``start`` through ``neighbours(cls)``, each once."""
+    pending, seen = [start], set()
+    while pending:
+        cls = pending.pop()
+        if cls not in seen:
+            seen.add(cls)
+            pending += neighbours(cls)
+            yield cls
+
+
 def test_the_schema_is_the_config_dataclasses_themselves():
     """Every field of every config dataclass is a key of its schema twin, so a field
     that someone adds to a config shows up in scenario files with no second copy."""
-    pending, seen = [SimulationConfig], set()
-    while pending:
-        cls = pending.pop()
-        if cls in seen:
-            continue
-        seen.add(cls)
+    def nested_configs(cls):
+        defaults = schema_of(cls)()
+        return [type(value).config_type for value in
+                (getattr(defaults, field.name) for field in dataclasses.fields(defaults))
+                if dataclasses.is_dataclass(value)]
+
+    seen = set(_each_class_once(SimulationConfig, nested_configs))
+    for cls in seen:
         twin = schema_of(cls)
         assert twin.__name__ == cls.__name__ and twin.config_type is cls
         assert [f.name for f in dataclasses.fields(twin)] == \
             [f.name for f in dataclasses.fields(cls)]
-        defaults = twin()
-        pending += [type(value).config_type for value in
-                    (getattr(defaults, field.name) for field in dataclasses.fields(twin))
-                    if dataclasses.is_dataclass(value)]
     assert {"SimulationConfig", "ControlGains", "RobotParameters", "PlanarPlant"} <= \
         {cls.__name__ for cls in seen}
 
@@ -80,22 +89,21 @@ def test_the_schema_is_the_config_dataclasses_themselves():
 def test_every_optional_field_of_the_configs_defaults_to_none():
     """Drake's dump leaves out a field that is None; inside a key, the loader then gives
     it the class's default, which must be None too for the file to reproduce the run."""
-    pending, seen = [SimulationConfig], set()
-    while pending:
-        cls = pending.pop()
-        if cls in seen:
-            continue
-        seen.add(cls)
-        pending += cls.__subclasses__()
-        if not dataclasses.is_dataclass(cls):
-            continue
+    def subclasses_and_field_types(cls):
+        found = cls.__subclasses__()
+        if dataclasses.is_dataclass(cls):
+            hints = typing.get_type_hints(cls)
+            for field in dataclasses.fields(cls):
+                found += [arg for arg in (hints[field.name], *typing.get_args(hints[field.name]))
+                          if isinstance(arg, type) and arg.__module__.startswith("fwmr_drake")]
+        return found
+
+    seen = set(_each_class_once(SimulationConfig, subclasses_and_field_types))
+    for cls in filter(dataclasses.is_dataclass, seen):
         hints = typing.get_type_hints(cls)
         for field in dataclasses.fields(cls):
-            args = typing.get_args(hints[field.name])
-            if type(None) in args:
+            if type(None) in typing.get_args(hints[field.name]):
                 assert field.default is None, f"{cls.__name__}.{field.name}"
-            pending += [arg for arg in (hints[field.name], *args)
-                        if isinstance(arg, type) and arg.__module__.startswith("fwmr_drake")]
     assert {"Hump", "ObserverOptions", "MultibodyRobotPlant", "WaypointReference"} <= \
         {cls.__name__ for cls in seen}
 
