@@ -205,11 +205,12 @@ def _sig_rate(alpha, x0, x1, x2, d0, d1, d2):
 
 def _unit_form_sig_rate(alpha, x0, x1, x2, d0, d1, d2):
     """d/dt sig(x) = ||x||^(alpha-1) (x' + (alpha-1) (xhat.x') xhat) on the unit vector
-    xhat = x / ||x||: finite and exact to rounding for ||x|| down to 1e-300."""
+    xhat = x / ||x||: finite and exact to rounding for ||x|| down to the smallest
+    subnormal. (xhat is a quotient: 1 / ||x|| overflows for a subnormal ||x||.)"""
     norm = norm3(x0, x1, x2)
     tangential = power_or_zero(norm, alpha - 1.0)
-    inverse_norm = power_or_zero(norm, -1.0)
-    h0, h1, h2 = x0 * inverse_norm, x1 * inverse_norm, x2 * inverse_norm
+    divisor = norm if isinstance(norm, float) else np.where(norm > 0.0, norm, 1.0)
+    h0, h1, h2 = x0 / divisor, x1 / divisor, x2 / divisor
     radial = (alpha - 1.0) * (h0 * d0 + h1 * d1 + h2 * d2)
     return (tangential * (d0 + radial * h0), tangential * (d1 + radial * h1),
             tangential * (d2 + radial * h2))

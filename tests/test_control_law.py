@@ -146,6 +146,19 @@ def test_sig_rate_is_homogeneous_down_to_1e_300(alpha):
         np.testing.assert_allclose(batched, expected, rtol=1e-12)
 
 
+@pytest.mark.parametrize("scale", [1e-310, 5e-324])
+def test_sig_rate_is_finite_at_subnormal_errors(scale):
+    """Below about 1e-308, 1 / ||x|| overflows; the unit vector is a quotient, so
+    d/dt sig(x) = ||x||^(alpha-1) (x' + (alpha-1) (xhat.x') xhat) stays finite and exact,
+    in single states and in batches (hypothesis drew such an e(0) in the closed-loop
+    property tests, and the scalar path raised OverflowError)."""
+    alpha, x, x_dot = 0.55, np.array([scale, 0.0, 0.0]), np.array([0.0, 4.0, 0.0])
+    expected = x_dot * scale ** (alpha - 1.0)
+    np.testing.assert_allclose(sig_rate(x, x_dot, alpha), expected, rtol=1e-12)
+    batch = sig_rate(np.array([x, np.zeros(3)]), np.array([x_dot, x_dot]), alpha)
+    np.testing.assert_allclose(batch, [expected, np.zeros(3)], rtol=1e-12)
+
+
 def test_law_batches_like_single_states():
     rng = np.random.default_rng(3)
     gains = ControlGains(alpha=0.7)
