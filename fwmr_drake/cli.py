@@ -291,14 +291,16 @@ def _add_study_commands(commands) -> None:
         "controllers on every plant, every study, and results/report.md with its PNGs.")
     _add_execution_options(paper)
     paper.add_argument("--rollers", action="store_true",
-                       help="also run the explicit-roller study: Cases 1, 2 and the "
-                            "realisable Case 1 on wheels of 12 and 24 rollers (minutes)")
+                       help="also run the explicit-roller studies: Cases 1, 2 and the "
+                            "realisable Case 1 on wheels of 12 and 24 rollers, and the "
+                            "real-wheel study of the disturbance observer (minutes)")
     paper.set_defaults(handler=_run_paper)
     study = commands.add_parser("study", help="run one study",
                                 description="Run one study and write its JSON and "
                                             "figures under results/studies/NAME.")
     names = study.add_subparsers(dest="study", parser_class=_Parser, required=True,
-                                 metavar="{gains,alpha,robustness,sampling,discretization}")
+                                 metavar="{gains,alpha,robustness,sampling,discretization,"
+                                         "real-wheels,observer-noise}")
     gains = names.add_parser("gains", help="gain surface (fig:3dmesh, tradeoff)")
     lambdas = studies.DEFAULT_LAMBDAS
     gains.add_argument("--lambdas", type=float, nargs=3,
@@ -344,7 +346,32 @@ def _add_study_commands(commands) -> None:
                                      f"{_listed(defaults.periods)})")
     discretization.add_argument("--samples", type=int, default=defaults.disturbance_samples,
                                 help="disturbances per alpha (default %(default)s)")
-    for subparser in (gains, alpha, robustness, sampling, discretization):
+    wheels = names.add_parser("real-wheels", help="the paper's law against the implicit "
+                              "law and the disturbance observer on the carrier wheel and "
+                              "on explicit rollers (issue 14; minutes)")
+    real = studies.RealWheelStudy()
+    wheels.add_argument("--rollers", type=int, nargs="+", default=real.roller_counts,
+                        metavar="N", help="rollers per wheel of the explicit-roller wheels, "
+                        f"the carrier wheel always runs too (default {_listed(real.roller_counts)})")
+    wheels.add_argument("--duration", type=float, default=real.duration,
+                        help="simulated time per run [s], > the 2.5 s tail (default "
+                             "%(default)s)")
+    wheels.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
+                        default=real.contact_approximation,
+                        help="Drake's discrete contact approximation (default %(default)s)")
+    noise = names.add_parser("observer-noise", help="the observer's T_f against "
+                             "velocity-measurement noise (issue 14)")
+    trade = studies.ObserverNoiseStudy()
+    noise.add_argument("--noise-levels", type=float, nargs="+", default=trade.noise_levels,
+                       metavar="STD", help="standard deviations of the velocity noise, > 0 "
+                       f"[m/s, rad/s] (default {_listed(trade.noise_levels)})")
+    noise.add_argument("--time-constants", type=float, nargs="+",
+                       default=trade.time_constants, metavar="N",
+                       help="the observer's T_f in sampling periods, >= 1 (default "
+                            f"{_listed(trade.time_constants)})")
+    noise.add_argument("--seed", type=int, default=trade.seed,
+                       help="seed of the noise (default %(default)s)")
+    for subparser in (gains, alpha, robustness, sampling, discretization, wheels, noise):
         _add_execution_options(subparser)
         subparser.set_defaults(handler=_run_study)
 
@@ -375,10 +402,19 @@ def _studies_from_args(args) -> dict:
         return {"disturbance": studies.DisturbanceStudy(alphas, args.samples, seed=args.seed),
                 "disturbance_common": studies.DisturbanceStudy(
                     alphas, args.samples, seed=args.seed, bound_alpha=1.0),
+                "disturbance_observer": studies.DisturbanceStudy(
+                    alphas, args.samples, seed=args.seed, observer="dob"),
                 "mismatch": studies.MismatchStudy(alphas=alphas)}
     if args.study == "discretization":
         return {"discretization": studies.DiscretizationStudy(
             tuple(args.alphas), tuple(args.periods), disturbance_samples=args.samples)}
+    if args.study == "real-wheels":
+        return {"real_wheels": studies.RealWheelStudy(
+            roller_counts=tuple(args.rollers), duration=args.duration,
+            contact_approximation=args.contact)}
+    if args.study == "observer-noise":
+        return {"observer_noise": studies.ObserverNoiseStudy(
+            tuple(args.noise_levels), tuple(args.time_constants), seed=args.seed)}
     return {"sampling": studies.SamplingStudy(tuple(args.periods), tuple(args.alphas))}
 
 

@@ -17,6 +17,7 @@ import numpy as np
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.metrics import SETTLING_THRESHOLD
+from fwmr_drake.studies import REAL_WHEEL_THRESHOLDS, band
 from fwmr_drake.tables import format_seconds
 
 if TYPE_CHECKING:
@@ -379,3 +380,275 @@ def evaluate(rep: "Reproduction", predicates) -> list[Finding]:
     """The findings of ``predicates`` that the reproduction has the data for."""
     return [finding for finding in (predicate(rep) for predicate in predicates)
             if finding is not None]
+
+
+# --------------------------------------------------------------------------- issue 14
+
+PLAIN_LAW = ("explicit", "none")             # the paper's law
+IMPLICIT_LAW = ("implicit", "none")          # its implicit discretization alone
+OBSERVER_LAW = ("implicit", "dob")           # the implicit law cancelling the observer
+DETENT_CANCELLED = 100.0   # "cancels the detent": Case 1's band this many times narrower
+SAME_SETTLING = 0.05       # the observer "leaves the settling" within this fraction
+SAME_PEAK_TORQUE = 0.05    # ... and the peak wheel torque within this fraction
+PROTOTYPE_TV_RISE = 4.0    # the prototype's TV rose 2 to 4 times on roller wheels
+CASE2_YAW_FLOOR = 1e-4     # the prototype's Case 2 floor on 12 rollers is 3e-4 rad
+SETTLING_BANDS = (1e-3, 1e-4)   # the settling times the observer should leave alone
+
+
+def _real_wheels(rep: "Reproduction", *laws):
+    """The real-wheel study, if it ran with every law of ``laws``."""
+    effects = rep.studies.get("real_wheels")
+    if effects is None or any(law not in effects.study.laws for law in laws):
+        return None
+    return effects
+
+
+def _wheel_label(effects, wheel: int) -> str:
+    return "ideal wheel" if wheel == 0 else f"{effects.study.roller_counts[wheel - 1]} rollers"
+
+
+def _settling(run: dict, threshold: float):
+    """A real-wheel run's settling time into ``threshold`` (None: never or failed)."""
+    if run["failed_at"] is not None:
+        return None
+    return run["settling_eta_bands"][REAL_WHEEL_THRESHOLDS.index(threshold)]
+
+
+def observer_cancels_the_detent(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, PLAIN_LAW, OBSERVER_LAW)
+    if effects is None or "case1" not in effects.study.cases or not effects.study.roller_counts:
+        return None
+    ratios, parts = [], []
+    for wheel in range(1, len(effects.study.wheels)):
+        plain, observed = (band(effects.run("case1", wheel, law))
+                           for law in (PLAIN_LAW, OBSERVER_LAW))
+        ratio = plain / observed if observed > 0.0 else np.inf
+        ratios.append(ratio)
+        parts.append(f"{_wheel_label(effects, wheel)}: {plain:.1e} against {observed:.1e} "
+                     f"({ratio:.1e}x)")
+    return Finding(f"On explicit rollers the implicit law with the observer ends Case 1 in "
+                   f"a band at least {DETENT_CANCELLED:g} times narrower than the paper's "
+                   "law", bool(np.all(np.array(ratios) >= DETENT_CANCELLED)),
+                   "Max |e_i| over the last "
+                   f"{effects.study.tail_seconds:g} s: " + "; ".join(parts) + ".")
+
+
+def paper_law_stalls_in_the_detent(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, PLAIN_LAW)
+    if effects is None or "case1" not in effects.study.cases or not effects.study.roller_counts:
+        return None
+    holds, parts = True, []
+    for wheel in range(1, len(effects.study.wheels)):
+        run = effects.run("case1", wheel, PLAIN_LAW)
+        detent = effects.detents[wheel - 1]
+        if run["failed_at"] is not None:
+            holds = False
+            parts.append(f"{_wheel_label(effects, wheel)}: the run failed")
+            continue
+        limit = (detent["breakaway_measured"][0],) * 2 + (detent["breakaway_measured"][1],)
+        below = all(run["tail_max_abs_tau_bar"][i] < limit[i] for i in range(3))
+        stalled = _settling(run, 1e-4) is None
+        holds &= below and stalled
+        parts.append(f"{_wheel_label(effects, wheel)}: e to 1e-4 "
+                     f"{format_seconds(_settling(run, 1e-4))}, tail commands (x, y, theta) "
+                     + ", ".join(f"{v:.2g}" for v in run["tail_max_abs_tau_bar"])
+                     + f" against a measured breakaway of {limit[1]:.2g} m/s^2 and "
+                     f"{limit[2]:.2g} rad/s^2")
+    return Finding("On explicit rollers the paper's law stalls in the detent in Case 1: e "
+                   "never stays within 1e-4, and its commands over the tail stay below the "
+                   "acceleration that breaks the robot away", holds, "; ".join(parts) + ".")
+
+
+def observer_leaves_the_ideal_wheel_alone(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, IMPLICIT_LAW, OBSERVER_LAW)
+    if effects is None:
+        return None
+    worst, parts = 0.0, []
+    for case in effects.study.cases:
+        without, observed = (effects.run(case, 0, law) for law in (IMPLICIT_LAW,
+                                                                   OBSERVER_LAW))
+        for threshold in SETTLING_BANDS:
+            a, b = _settling(without, threshold), _settling(observed, threshold)
+            change = np.inf if a is None or b is None else abs(b - a) / a
+            worst = max(worst, change)
+            parts.append(f"{case} to {threshold:g}: {format_seconds(b)} against "
+                         f"{format_seconds(a)}")
+    return Finding("On the ideal (carrier) wheel the observer leaves the implicit law's "
+                   f"settling times to {' and '.join(f'{t:g}' for t in SETTLING_BANDS)} "
+                   f"within {SAME_SETTLING:.0%} (the prototype: within 1 to 4%)",
+                   bool(worst <= SAME_SETTLING),
+                   "With the observer against without: " + "; ".join(parts)
+                   + f" (largest change {worst:.1%}).")
+
+
+def observer_keeps_the_peak_torque(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, IMPLICIT_LAW, OBSERVER_LAW)
+    if effects is None:
+        return None
+    changes = []
+    for case in effects.study.cases:
+        for wheel in range(len(effects.study.wheels)):
+            without, observed = (effects.run(case, wheel, law)
+                                 for law in (IMPLICIT_LAW, OBSERVER_LAW))
+            if without["failed_at"] is None and observed["failed_at"] is None:
+                changes.append(observed["max_abs_wheel_torque"]
+                               / without["max_abs_wheel_torque"] - 1.0)
+    worst = max(np.abs(changes)) if changes else np.inf
+    return Finding(f"The observer leaves the peak wheel torque within {SAME_PEAK_TORQUE:.0%} "
+                   "on every wheel (the prototype: unchanged)", bool(worst <= SAME_PEAK_TORQUE),
+                   f"Its change against the implicit law alone: {min(changes):+.1%} to "
+                   f"{max(changes):+.1%} over {len(changes)} pairs of runs.")
+
+
+def observer_effort_on_rollers(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, PLAIN_LAW, OBSERVER_LAW)
+    if effects is None or not effects.study.roller_counts:
+        return None
+    ratios, parts = [], []
+    for case in effects.study.cases:
+        for wheel in range(1, len(effects.study.wheels)):
+            plain, observed = (effects.run(case, wheel, law) for law in (PLAIN_LAW,
+                                                                       OBSERVER_LAW))
+            if plain["failed_at"] is not None or observed["failed_at"] is not None:
+                continue
+            ratio = sum(observed["tv_tau_bar"]) / sum(plain["tv_tau_bar"])
+            ratios.append(ratio)
+            parts.append(f"{case}, {_wheel_label(effects, wheel)}: {ratio:.2f}x")
+    if not ratios:
+        return None
+    return Finding(f"On roller wheels the observer costs at most {PROTOTYPE_TV_RISE:g} times "
+                   "the paper's law's control effort (TV of tau_bar, summed; the prototype: "
+                   "2 to 4 times)", bool(max(ratios) <= PROTOTYPE_TV_RISE),
+                   "; ".join(parts) + ".")
+
+
+def case2_keeps_a_floor_on_12_rollers(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, *_present_laws(rep))
+    if (effects is None or "case2" not in effects.study.cases
+            or 12 not in effects.study.roller_counts):
+        return None
+    wheel = effects.study.roller_counts.index(12) + 1
+    yaw = {law: effects.run("case2", wheel, law)["band_e"][2]
+           for law in effects.study.laws
+           if effects.run("case2", wheel, law)["failed_at"] is None}
+    return Finding(f"Case 2 on 12 rollers keeps a yaw floor above {CASE2_YAW_FLOOR:g} rad "
+                   "under every law (the prototype: about 3e-4 rad, the roller frequency "
+                   "near the loop's Nyquist rate)",
+                   bool(yaw) and min(yaw.values()) > CASE2_YAW_FLOOR,
+                   "Max |e_theta| over the tail: " + "; ".join(
+                       f"{' + '.join(law)}: {value:.1e} rad" for law, value in yaw.items())
+                   + ".")
+
+
+def _present_laws(rep: "Reproduction") -> tuple:
+    effects = rep.studies.get("real_wheels")
+    return () if effects is None else effects.study.laws
+
+
+def more_rollers_drag_in_case2(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep, PLAIN_LAW)
+    if effects is None or "case2" not in effects.study.cases or len(
+            effects.study.roller_counts) < 2:
+        return None
+    counts = effects.study.roller_counts
+    order = np.argsort(counts)
+    bands = [band(effects.run("case2", int(k) + 1, PLAIN_LAW)) for k in order]
+    evidence = "Max |e_i| over the tail: " + ", ".join(
+        f"{counts[k]} rollers {b:.1e}" for k, b in zip(order, bands)) + "."
+    if OBSERVER_LAW in effects.study.laws:
+        estimates = [effects.run("case2", int(k) + 1, OBSERVER_LAW)["tail_mean_d_hat"]
+                     for k in order]
+        evidence += (" The observer's mean estimate of the yaw disturbance over the tail, "
+                     "which the paper's law balances with a yaw error: " + ", ".join(
+                         f"{counts[k]} rollers {d[2]:+.3f} rad/s^2"
+                         for k, d in zip(order, estimates) if d is not None) + ".")
+    return Finding("In Case 2, which keeps moving, the paper's law ends in a narrower band "
+                   "on the wheel with more rollers (smaller ripple), as in Case 1",
+                   _strictly_increasing(-np.array(bands)), evidence)
+
+
+REAL_WHEELS = (observer_cancels_the_detent, paper_law_stalls_in_the_detent,
+               observer_leaves_the_ideal_wheel_alone, observer_keeps_the_peak_torque,
+               observer_effort_on_rollers, case2_keeps_a_floor_on_12_rollers,
+               more_rollers_drag_in_case2)
+
+
+NOISE_FLOOR_RATIO = 1.5      # the observer "recovers the noise floor": band within 1.5x
+ESTIMATE_NOISE_TOLERANCE = 0.15
+ADDED_TV_TOLERANCE = 0.2     # the added-TV rule holds within 20% ...
+ADDED_TV_FROM = 5.0          # ... for T_f of at least 5 sampling periods
+
+
+def estimate_noise(gamma, sigma: float, period: float):
+    """The standard deviation of each component of d_hat under white velocity noise of
+    ``sigma`` per sample, for the filter gain gamma = h / T_f: the noise differenced over
+    a step, sqrt(2) sigma / h, through the first-order filter,
+    gamma sigma / h sqrt(2 / (2 - gamma))."""
+    gamma = np.asarray(gamma, dtype=float)
+    return gamma * sigma / period * np.sqrt(2.0 / (2.0 - gamma))
+
+
+def added_tv(samples: int, sigma: float, time_constant):
+    """The TV the observer adds to tau_bar over ``samples`` samples, for T_f >> h: each
+    sample moves each of the 3 components of d_hat by gamma times the differenced noise,
+    whose mean magnitude is sqrt(2 / pi) sqrt(2) sigma / h, so the sum is
+    (6 / sqrt(pi)) samples sigma / T_f."""
+    return 6.0 / np.sqrt(np.pi) * samples * sigma / np.asarray(time_constant, dtype=float)
+
+
+def _noise(rep: "Reproduction"):
+    return rep.studies.get("observer_noise")
+
+
+def observer_recovers_the_noise_floor(rep: "Reproduction") -> Finding | None:
+    trade = _noise(rep)
+    if trade is None:
+        return None
+    observed, plain = trade.band_ratio[..., 2:], trade.band_ratio[..., 1]
+    return Finding("Under velocity noise and a constant disturbance, the observer ends e "
+                   f"within {NOISE_FLOOR_RATIO:g} times the band of the noise alone, at "
+                   "every T_f", bool(np.all(observed <= NOISE_FLOOR_RATIO)),
+                   f"Its band max ||e|| is {observed.min():.2f} to {observed.max():.2f} "
+                   f"times the noise floor's, against {plain.min():.0f} to "
+                   f"{plain.max():.0f} times without the observer.")
+
+
+def estimate_noise_follows_the_filter(rep: "Reproduction") -> Finding | None:
+    trade = _noise(rep)
+    if trade is None:
+        return None
+    study = trade.study
+    gamma = 1.0 / np.array(study.time_constants)
+    predicted = np.array([estimate_noise(gamma, sigma, study.period)
+                          for sigma in study.noise_levels])[:, None, :, None]
+    error = trade.estimate_noise / predicted - 1.0
+    return Finding("The estimate's noise is the velocity noise differenced over a step and "
+                   "filtered: gamma sigma / h sqrt(2 / (2 - gamma)) per component, within "
+                   f"{ESTIMATE_NOISE_TOLERANCE:.0%}",
+                   bool(np.all(np.abs(error) <= ESTIMATE_NOISE_TOLERANCE)),
+                   f"Measured over predicted: {1 + error.min():.2f} to {1 + error.max():.2f} "
+                   f"over {error.size} components and runs.")
+
+
+def observer_tv_follows_the_rule(rep: "Reproduction") -> Finding | None:
+    trade = _noise(rep)
+    if trade is None:
+        return None
+    study = trade.study
+    times = np.array(study.time_constants)
+    long = times >= ADDED_TV_FROM
+    if not long.any():
+        return None
+    samples = int(round(CASES[study.case].duration / study.period))
+    measured = (trade.tv_total[..., 2:] - trade.tv_total[..., :1])[..., long]
+    predicted = np.array([added_tv(samples, sigma, times[long] * study.period)
+                          for sigma in study.noise_levels])[:, None, :]
+    ratio = measured / predicted
+    return Finding("The TV the observer adds to the noise floor's is (6 / sqrt(pi)) N sigma "
+                   f"/ T_f (N samples) within {ADDED_TV_TOLERANCE:.0%}, for T_f >= "
+                   f"{ADDED_TV_FROM:g} h", bool(np.all(np.abs(ratio - 1.0) <= ADDED_TV_TOLERANCE)),
+                   f"Measured over predicted: {ratio.min():.2f} to {ratio.max():.2f}.")
+
+
+OBSERVER_NOISE = (observer_recovers_the_noise_floor, estimate_noise_follows_the_filter,
+                  observer_tv_follows_the_rule)

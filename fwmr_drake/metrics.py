@@ -65,6 +65,14 @@ def steady_tail(num_samples: int, tail_fraction: float = STEADY_TAIL_FRACTION) -
     return slice(-max(1, int(round(tail_fraction * num_samples))), None)
 
 
+def final_seconds(t, seconds: float) -> slice:
+    """The slice of the samples at times ``t`` (increasing) within ``seconds`` of the
+    last one (at least one sample): a tail of fixed length."""
+    t = np.asarray(t, dtype=float)
+    start = t[-1] - seconds - 1e-9 * max(1.0, abs(t[-1]))   # a sample at the edge is in
+    return slice(min(int(np.searchsorted(t, start)), len(t) - 1), None)
+
+
 def steady_band(signal, tail_fraction: float = STEADY_TAIL_FRACTION) -> float:
     """The largest |component| over the last ``tail_fraction`` of the samples: the
     residual band a sampled finite-time law chatters in at the end of a run."""

@@ -32,9 +32,10 @@ from fwmr_drake.findings import (PAPER_RECOMMENDED_ALPHA, Finding, fine_periods,
 from fwmr_drake.outputs import run_figures, save_figure, write_json
 from fwmr_drake.results import Result, RunRecord
 from fwmr_drake.files import RunFolder, write_text_atomic
-from fwmr_drake.studies import (THRESHOLDS, AlphaStudy, DiscretizationStudy,
-                                DisturbanceStudy, GainStudy, MismatchStudy, RollerStudy,
-                                SamplingStudy, run_study)
+from fwmr_drake.studies import (OBSERVER_TV_ALLOWANCE, THRESHOLDS, AlphaStudy,
+                                DiscretizationStudy, DisturbanceStudy, GainStudy,
+                                MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
+                                RollerStudy, SamplingStudy, run_study)
 from fwmr_drake.systems.gazebo import GazeboParameters
 from fwmr_drake.tables import format_seconds as _s
 from fwmr_drake.tables import markdown_table as _table
@@ -75,7 +76,8 @@ def report_studies() -> dict:
             "disturbance_common": DisturbanceStudy(bound_alpha=1.0),
             "disturbance_observer": DisturbanceStudy(observer="dob"),
             "mismatch": MismatchStudy(), "sampling": SamplingStudy(),
-            "discretization": DiscretizationStudy()}
+            "discretization": DiscretizationStudy(),
+            "observer_noise": ObserverNoiseStudy()}
 
 
 def case_configs() -> list:
@@ -117,8 +119,9 @@ class Reproduction:
 
 def reproduce(execution: Execution | None = None, rollers: bool = False) -> Reproduction:
     """The runner: every case run of :func:`case_configs` and every study of
-    :func:`report_studies` (with ``rollers`` also the explicit-roller study,
-    :class:`RollerStudy`, minutes of MultibodyPlant runs), through ``execution``."""
+    :func:`report_studies` (with ``rollers`` also the explicit-roller studies,
+    :class:`RollerStudy` and :class:`RealWheelStudy`, minutes of MultibodyPlant runs),
+    through ``execution``."""
     execution = execution or Execution()
     start = time.perf_counter()
     configs = case_configs()
@@ -129,6 +132,7 @@ def reproduce(execution: Execution | None = None, rollers: bool = False) -> Repr
     chosen = report_studies()
     if rollers:
         chosen.setdefault("rollers", RollerStudy())
+        chosen.setdefault("real_wheels", RealWheelStudy())
     for name, study in chosen.items():
         began = time.perf_counter()
         studies[name] = run_study(study, execution)
@@ -178,6 +182,10 @@ def _study_figures(name: str, result) -> dict:
         return {"mismatch": plots.mismatch_figure(result)}
     if name == "rollers":
         return {"roller_bands": plots.roller_band_figure(result)}
+    if name == "real_wheels":
+        return {"real_wheels": plots.real_wheel_figure(result)}
+    if name == "observer_noise":
+        return {"observer_noise": plots.observer_noise_figure(result)}
     if name == "discretization":
         return {"discretization_bands": plots.discretization_band_figure(result),
                 "discretization_tv": plots.discretization_tv_figure(result)}
@@ -382,6 +390,15 @@ def render_report(reproduction: Reproduction, figures: dict) -> list[str]:
                "rollers per wheel, against the roller-carrier wheel).", ""])
     if "discretization" in studies:
         lines += _discretization_lines(studies["discretization"], figures)
+    lines += (_real_wheel_lines(studies["real_wheels"], figures) if "real_wheels" in studies
+              else ["## Finite time on real wheels: the roller detent and the disturbance "
+                    "observer (issue 14)", "",
+                    "Not run in this report: `python run.py paper --rollers` adds the "
+                    "paper's law against the implicit law with the disturbance observer on "
+                    "the carrier wheel and on 12 and 24 explicit rollers, Cases 1 and 2 "
+                    "(or `python run.py study real-wheels`).", ""])
+    if "observer_noise" in studies:
+        lines += _observer_noise_lines(studies["observer_noise"], figures)
     return lines
 
 
@@ -850,4 +867,210 @@ def _discretization_lines(comparison, figures) -> list[str]:
               "the run):", ""] + table + [""]
     lines += [f"![tail bands against h]({figures['discretization_bands']})",
               f"![TV against alpha]({figures['discretization_tv']})", ""]
+    return lines
+
+
+# --------------------------------------------------------------------------- issue 14
+
+# Issue 14's prototype, in a second physics engine (12- and 24-roller wheels, 0.01 s
+# hold, ideal motors, mu = 1.5, 15 s runs, band = max |e| over the last 2.5 s): by
+# (case, rollers (0: the ideal wheel), law) the band, the time to 1e-3 and the time to
+# 1e-4 (None: never; Case 2's cells give the band only).
+PROTOTYPE_LAWS = {("explicit", "none"): "plain (today's law)",
+                  ("implicit", "dob"): "implicit law + speed-gated disturbance observer"}
+PROTOTYPE = {
+    ("case1", 0, ("explicit", "none")): (9e-8, 3.5, 3.8),
+    ("case1", 12, ("explicit", "none")): (1e-2, None, None),
+    ("case1", 24, ("explicit", "none")): (5e-3, None, None),
+    ("case1", 0, ("implicit", "dob")): (1e-16, 3.6, 3.9),
+    ("case1", 12, ("implicit", "dob")): (8e-8, 3.5, 4.5),
+    ("case1", 24, ("implicit", "dob")): (5e-9, 3.5, 5.5),
+    ("case2", 0, ("explicit", "none")): (1e-6,),
+    ("case2", 12, ("explicit", "none")): (1e-3,),
+    ("case2", 24, ("explicit", "none")): (1e-4,),
+    ("case2", 0, ("implicit", "dob")): (2e-6,),
+    ("case2", 12, ("implicit", "dob")): (3e-4,),
+    ("case2", 24, ("implicit", "dob")): (1e-4,),
+}
+# The prototype's detent with 12 rollers: the breakaway body acceleration in translation
+# [m/s^2] and in yaw [rad/s^2].
+PROTOTYPE_DETENT_12 = (0.07, 0.43)
+LAW_LABELS = {("explicit", "none"): "plain (the paper's law)",
+              ("implicit", "none"): "implicit law",
+              ("implicit", "dob"): "implicit law + observer"}
+
+
+def _law_label(law) -> str:
+    return LAW_LABELS.get(tuple(law), " + ".join(law))
+
+
+def _time(value) -> str:
+    return "-" if value is None else f"{value:.2f}"
+
+
+def _real_wheel_cell(run: dict) -> str:
+    if run["failed_at"] is not None:
+        return f"failed at {run['failed_at']:.2f} s"
+    return ", ".join([f"{max(run['band_e']):.1e}",
+                      *(_time(t) for t in run["settling_eta_bands"][:2])])
+
+
+def _prototype_cell(figures) -> str:
+    return ", ".join([f"{figures[0]:.0e}", *(_time(t) for t in figures[1:])])
+
+
+def _real_wheel_lines(effects, figures) -> list[str]:
+    """The real-wheel section: each law on the carrier wheel and on explicit rollers,
+    beside issue 14's prototype, with the detent and the findings."""
+    from fwmr_drake.model import RobotParameters
+    from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
+                                                       breakaway_acceleration,
+                                                       rolling_radius_ripple)
+    study = effects.study
+    wheels = ["ideal"] + [str(n) for n in study.roller_counts]
+    lines = ["## Finite time on real wheels: the roller detent and the disturbance observer "
+             "(issue 14)", "",
+             f"Cases {' and '.join(c[-1] for c in study.cases)} at alpha = {study.alpha:g} on "
+             "the MultibodyPlant robot, on the roller-carrier wheel (\"ideal\": its rolling "
+             "radius does not ripple) and on wheels of N explicit rollers; sampled every "
+             "0.01 s, ideal motors, mu = 1.5, "
+             f"{study.duration:g} s runs, contact approximation "
+             f"{study.contact_approximation} at a {1e3 * study.wheels[0].time_step:g} ms "
+             "step. Each cell: the band (max |e_i| over the last "
+             f"{study.tail_seconds:g} s), the time to 1e-3, the time to 1e-4 [s]; \"-\" is "
+             "never. The observer runs with its defaults (T_f = 5 h, s_c = 1 m/s, "
+             "d_max = (0.5, 0.5, 2)). Issue 14's prototype (a second physics engine, the "
+             "same set-up) beside ours; it did not run the implicit law alone, and its PI "
+             "and super-twisting rows are not implemented here.", ""]
+    header = ["law"] + [f"{CASES[case].title}, alpha {study.alpha:g}: "
+                        + " / ".join(wheels) for case in study.cases]
+    rows = []
+    for law in study.laws:
+        rows.append([f"{_law_label(law)}, ours"] + [
+            " / ".join(_real_wheel_cell(effects.run(case, w, law))
+                       for w in range(len(study.wheels))) for case in study.cases])
+        if tuple(law) in PROTOTYPE_LAWS:
+            rows.append([f"{PROTOTYPE_LAWS[tuple(law)]}, prototype"] + [
+                " / ".join(_prototype_cell(PROTOTYPE[(case, n, tuple(law))])
+                           if (case, n, tuple(law)) in PROTOTYPE else "?"
+                           for n in (0, *study.roller_counts)) for case in study.cases])
+    lines += _table(header, rows) + [""]
+    lines += ["Control effort and torque: TV of tau_bar (summed over its components), peak "
+              "|wheel torque| [N m], max |tau_bar_i| over the tail (x, y [m/s^2], theta "
+              "[rad/s^2]) and the wheels' largest slip speed [m/s]:", ""]
+    rows = []
+    for case in study.cases:
+        for w, wheel in enumerate(study.wheels):
+            for law in study.laws:
+                run = effects.run(case, w, law)
+                if run["failed_at"] is not None:
+                    rows.append([case, wheel.name, _law_label(law)] + ["-"] * 4)
+                    continue
+                rows.append([case, wheel.name, _law_label(law), f"{sum(run['tv_tau_bar']):.1f}",
+                             f"{run['max_abs_wheel_torque']:.3f}",
+                             ", ".join(f"{v:.2g}" for v in run["tail_max_abs_tau_bar"]),
+                             _g(run["max_slip_speed"], 2)])
+    lines += _table(["case", "wheel", "law", "TV", "peak |tau|", "tail max |tau_bar|",
+                     "max slip"], rows) + [""]
+    params = RobotParameters()
+    rows = []
+    for n, detent in zip(study.roller_counts, effects.detents):
+        rows.append([f"{n}", f"{1e6 * detent['ripple']:.1f}",
+                     f"{detent['breakaway_predicted'][1]:.3f} / "
+                     f"{detent['breakaway_measured'][0]:.3f}",
+                     f"{detent['breakaway_predicted'][2]:.3f} / "
+                     f"{detent['breakaway_measured'][1]:.3f}",
+                     "0.07 / 0.43" if n == 12 else "-"])
+    lines += ["The detent (the wheels' rolling radius dips at each roller handover): the "
+              "ripple and the body acceleration that breaks the resting robot away, "
+              "predicted from the shape (quasi-static) / measured on the MultibodyPlant "
+              "(a slow ramp), beside the prototype's:", ""]
+    lines += _table(["rollers", "ripple [um]", "breakaway sideways [m/s^2]",
+                     "breakaway yaw [rad/s^2]", "prototype (translation / yaw)"], rows) + [""]
+    lines += ["Where ours differ from the prototype's, and why:", ""]
+    if 12 in study.roller_counts:
+        ours = effects.detents[study.roller_counts.index(12)]
+        fattest = 0.5 * params.wheel_radius
+        fat = breakaway_acceleration(params, 12, fattest)
+        lines.append(f"- The detent: with 12 rollers ours breaks away at "
+                     f"{ours['breakaway_measured'][0]:.2f} m/s^2 and "
+                     f"{ours['breakaway_measured'][1]:.2f} rad/s^2 ({1e6 * ours['ripple']:.0f}"
+                     f" um of ripple, rollers of radius {1e3 * DEFAULT_ROLLER_RADIUS:g} mm), "
+                     f"the prototype at {PROTOTYPE_DETENT_12[0]:g} and "
+                     f"{PROTOTYPE_DETENT_12[1]:g}. Even the fattest rollers of our shape "
+                     f"(radius r / 2 = {1e3 * fattest:g} mm) would break away at {fat[0]:.3f} "
+                     f"m/s^2 and {fat[2]:.2f} rad/s^2 "
+                     f"({1e6 * rolling_radius_ripple(params, 12, fattest):.0f} um of "
+                     "ripple): the prototype's rollers are fatter than ours, its detent "
+                     "shallower. Where the paper's law stalls depends on how the robot comes "
+                     "into the detent, not only on its depth, so the bands differ in both "
+                     "directions.")
+    lines.append(f"- The contact solver: ours is Drake's {study.contact_approximation} "
+                 "approximation (SAP's), a regularized friction whose creep at rest differs "
+                 "from the prototype engine's; the friction coefficient is the same "
+                 "(mu = 1.5). The bands of the rolling Case 2 depend on the solver (README: "
+                 "`python benchmarks/bench_roller_solvers.py`).")
+    lines.append("- The band is max |e_i| (the largest component), settling is every "
+                 "component inside the threshold and staying there for 1 s to the end of "
+                 "the run (`metrics.settling_time`).")
+    lines += [""] + _finding_lines(findings.evaluate(_with(effects), findings.REAL_WHEELS))
+    if "real_wheels" in figures:
+        lines += ["", f"![real wheels]({figures['real_wheels']})"]
+    return lines + [""]
+
+
+def _with(result, name: str = "real_wheels") -> Reproduction:
+    """A reproduction holding only one study's result, for its findings."""
+    return Reproduction(runs={}, studies={name: result}, case_seconds=0.0, study_seconds={},
+                        total_seconds=0.0)
+
+
+def _observer_noise_lines(trade, figures) -> list[str]:
+    """The observer's T_f against velocity-measurement noise, its findings, and the T_f
+    the data recommend."""
+    study = trade.study
+    samples = int(round(CASES[study.case].duration / study.period))
+    lines = ["## The disturbance observer under velocity-measurement noise (issue 14)", "",
+             f"{CASES[study.case].title} on the planar plant (batch simulator), a constant "
+             f"disturbance d = {tuple(study.disturbance)} (a body acceleration), Gaussian "
+             "noise on the measured nu (one draw per sample, seed "
+             f"{study.seed}, the same at every T_f). Band: max ||e|| over the last 10% of "
+             "the run; TV of tau_bar summed over its components; the noise floor is the "
+             "same law under the same noise without the disturbance and without the "
+             "observer. d_hat's noise: the mean of its components' standard deviations over "
+             "the tail.", ""]
+    rows = []
+    for i, sigma in enumerate(study.noise_levels):
+        for j, method in enumerate(study.discretizations):
+            for k, column in enumerate(study.columns):
+                noise = (f"{np.mean(trade.estimate_noise[i, j, k - 2]):.1e}" if k >= 2
+                         else "-")
+                rows.append([f"{sigma:g}", method, column, f"{trade.band_e[i, j, k]:.1e}",
+                             f"{trade.band_z2[i, j, k]:.1e}", f"{trade.tv_total[i, j, k]:.1f}",
+                             f"{trade.tv_ratio[i, j, k]:.2f}", noise])
+    lines += _table(["noise [m/s]", "law", "run", "band ||e||", "band ||z2||", "TV",
+                     "TV / noise floor's", "d_hat noise"], rows) + [""]
+    recommended = trade.recommended_time_constant()
+    parts = []
+    for i, sigma in enumerate(study.noise_levels):
+        for j, method in enumerate(study.discretizations):
+            rule = findings.added_tv(samples, sigma, 1.0) / (
+                OBSERVER_TV_ALLOWANCE * trade.tv_total[i, j, 0]) / study.period
+            choice = recommended[i][j]
+            parts.append(f"{method} law at {sigma:g} m/s: "
+                         + (f"{choice:g} h" if choice is not None else "none on the grid")
+                         + f" (the rule: {rule:.1f} h)")
+    lines += _finding_lines(findings.evaluate(_with(trade, "observer_noise"),
+                                              findings.OBSERVER_NOISE))
+    lines += ["", f"Recommended T_f: the shortest on the grid whose TV stays within "
+              f"{OBSERVER_TV_ALLOWANCE:.0%} of the noise floor's: " + "; ".join(parts)
+              + ". As a rule, T_f >= (6 / sqrt(pi)) N sigma / (a TV_floor) with "
+              f"a = {OBSERVER_TV_ALLOWANCE:g}, N the run's samples and TV_floor the TV of "
+              "the law under the noise alone: the T_f at which the TV the observer adds "
+              "(finding above) is the fraction a of the floor's. The band "
+              "does not set T_f on a constant disturbance (it stays near the noise floor at "
+              "every T_f); on roller wheels a long T_f lets the breakaway show in the "
+              "settling time (issue 14: keep T_f within 3 h to 10 h).", ""]
+    if "observer_noise" in figures:
+        lines += [f"![observer noise]({figures['observer_noise']})", ""]
     return lines

@@ -30,12 +30,14 @@ import numpy as np
 from fwmr_drake.batch import MIN_BATCH, batch_key, simulate_batch
 from fwmr_drake.cache import require_plain_numbers
 from fwmr_drake.cases import case_config
-from fwmr_drake.config import DEFAULT_PERIOD, MultibodyRobotPlant, PlanarPlant, SimulationConfig
+from fwmr_drake.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIOD,
+                               MultibodyRobotPlant, PlanarPlant, SimulationConfig)
 from fwmr_drake.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
                                     disturbance_bound)
 from fwmr_drake.diagrams import SimulationFailed, simulate
 from fwmr_drake.execution import Execution
-from fwmr_drake.metrics import NEIGHBOURHOOD_SIZE, TrackingMetrics, settling_time, steady_tail
+from fwmr_drake.metrics import (NEIGHBOURHOOD_SIZE, TrackingMetrics, final_seconds,
+                                settling_time, steady_tail, wheel_slip_speed)
 from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                    breakaway_acceleration,
@@ -43,9 +45,9 @@ from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                    rolling_radius_ripple,
                                                    sideways_speed_deficit)
 from fwmr_drake.results import Result
-from fwmr_drake.observer import OBSERVERS
+from fwmr_drake.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.validation import (require_alpha, require_choice, require_non_negative,
-                                   require_positive, require_whole)
+                                   require_positive, require_vector, require_whole)
 
 THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
 CHUNK_SIZE = 64                   # runs per task: one batch, and one cache entry
@@ -102,6 +104,9 @@ class RunSummary:
             run (its last ``STEADY_TAIL_FRACTION``).
         tail_rms_norm_e: the RMS of ||e|| over the tail.
         wall_time: the run's wall time [s].
+        tail_std_d_hat: the standard deviation of each component of the observer's
+            estimate d_hat over the tail (the estimate's noise), ``None`` for a run
+            without the observer.
     """
 
     metrics: TrackingMetrics
@@ -113,6 +118,7 @@ class RunSummary:
     tail_max_norm_z2: float
     tail_rms_norm_e: float
     wall_time: float
+    tail_std_d_hat: tuple | None = None
 
     @classmethod
     def of(cls, result: Result) -> "RunSummary":
@@ -128,7 +134,9 @@ class RunSummary:
             tail_max_norm_e=float(norm_e[tail].max()),
             tail_max_norm_z2=float(norm_z2[tail].max()),
             tail_rms_norm_e=float(np.sqrt(np.mean(norm_e[tail] ** 2))),
-            wall_time=result.wall_time)
+            wall_time=result.wall_time,
+            tail_std_d_hat=(tuple(np.std(result.extra["d_hat"][tail], axis=0).tolist())
+                            if "d_hat" in result.extra else None))
 
     def to_data(self) -> dict:
         """Plain data for the cache: the metrics' fields beside the others."""
@@ -144,13 +152,13 @@ class RunSummary:
         for key, value in data.items():
             require_plain_numbers(key, value)
         metrics = TrackingMetrics(**{name: data[name] for name in metric_fields})
-        return cls(metrics, **{name: tuple(data[name]) if name.endswith("_bands")
+        return cls(metrics, **{name: tuple(data[name]) if isinstance(data[name], list)
                                else data[name] for name in _SUMMARY_FIELDS})
 
 
 _SUMMARY_FIELDS = ("settling_eta_bands", "settling_z2_bands", "final_norm_e",
                    "final_norm_z2", "tail_max_norm_e", "tail_max_norm_z2",
-                   "tail_rms_norm_e", "wall_time")
+                   "tail_rms_norm_e", "wall_time", "tail_std_d_hat")
 
 
 @dataclass(frozen=True)
@@ -614,32 +622,210 @@ class SamplingEffects:
 
 
 
+# --------------------------------------------------------------------------- observer
+
+# The observer-noise study recommends the shortest T_f whose command TV stays within this
+# fraction above the noise floor's (the same law under the same noise, without the
+# disturbance and without the observer).
+OBSERVER_TV_ALLOWANCE = 0.25
+
+
+@dataclass(frozen=True)
+class ObserverNoiseStudy:
+    """The disturbance observer's filter time T_f against velocity-measurement noise
+    (issue 14), on the planar plant (the batch simulator).
+
+    For each noise level (the standard deviation of the noise on the measured nu [m/s,
+    m/s, rad/s], one draw per sample; seeded, so every run at a level sees the same
+    sequence) and each law discretization, three kinds of run of ``case``:
+
+    * the noise floor: the law under the noise alone (no disturbance, no observer);
+    * the law under a constant disturbance ``disturbance`` (a body acceleration d
+      [m/s^2, m/s^2, rad/s^2], entering as the wheel torque J^T M_q d), without the
+      observer;
+    * the same with the observer, at each T_f of ``time_constants`` (in sampling
+      periods, >= 1), its other options the defaults.
+    """
+
+    noise_levels: tuple[float, ...] = (1e-4, 1e-3)
+    time_constants: tuple[float, ...] = (2.0, 3.0, 5.0, 7.0, 10.0, 15.0, 20.0)
+    discretizations: tuple[str, ...] = DISCRETIZATIONS
+    disturbance: tuple[float, float, float] = (0.1, -0.05, 0.2)
+    case: str = "case1"
+    seed: int = 0
+    period: float = DEFAULT_PERIOD
+
+    name = "observer_noise"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "noise_levels",
+                           _require_grid("noise_levels", self.noise_levels))
+        object.__setattr__(self, "time_constants", _require_grid(
+            "time_constants", self.time_constants, _require_at_least_one))
+        object.__setattr__(self, "discretizations", tuple(self.discretizations))
+        if not self.discretizations:
+            raise ValueError("discretizations must not be empty")
+        for method in self.discretizations:
+            require_choice("discretizations", method, DISCRETIZATIONS)
+        object.__setattr__(self, "disturbance",
+                           require_vector("disturbance", self.disturbance, 3))
+        object.__setattr__(self, "seed", require_whole("seed", self.seed, 0, MAX_SEED))
+        require_positive("period", self.period)
+        case_config(self.case)   # a known case, or ValueError
+
+    @property
+    def columns(self) -> list[str]:
+        """The label of each run at a noise level and discretization."""
+        return ["noise floor", "no observer",
+                *(f"T_f = {n:g} h" for n in self.time_constants)]
+
+    def _config(self, sigma: float, method: str, disturbed: bool,
+                time_constant: float | None) -> SimulationConfig:
+        base = case_config(self.case, period=self.period)
+        torque = MecanumDynamics(base.robot).wheel_torques(np.array(self.disturbance))
+        return base.with_changes(
+            velocity_noise=sigma, noise_seed=self.seed, discretization=method,
+            disturbance_torque=tuple(torque) if disturbed else (0.0,) * 4,
+            observer="none" if time_constant is None else "dob",
+            observer_options=ObserverOptions(
+                None if time_constant is None else time_constant * self.period))
+
+    def configs(self) -> list[SimulationConfig]:
+        return [config for sigma in self.noise_levels for method in self.discretizations
+                for config in (self._config(sigma, method, False, None),
+                               self._config(sigma, method, True, None),
+                               *(self._config(sigma, method, True, n)
+                                 for n in self.time_constants))]
+
+    def assemble(self, summaries: list[RunSummary]) -> "ObserverNoiseTradeoff":
+        shape = (len(self.noise_levels), len(self.discretizations), len(self.columns))
+
+        def grid(values):
+            return _column(values).reshape(shape)
+
+        observed = np.array([s.tail_std_d_hat for s in summaries
+                             if s.tail_std_d_hat is not None], dtype=float)
+        return ObserverNoiseTradeoff(
+            study=self, band_e=grid(s.tail_max_norm_e for s in summaries),
+            band_z2=grid(s.tail_max_norm_z2 for s in summaries),
+            tv_total=grid(sum(s.metrics.tv_tau_bar) for s in summaries),
+            settling_eta_1e2=grid(s.settling_eta_bands[2] for s in summaries),
+            estimate_noise=observed.reshape(*shape[:2], len(self.time_constants), 3))
+
+
+def _require_at_least_one(name: str, value) -> float:
+    value = require_positive(name, value)
+    if value < 1.0:
+        raise ValueError(f"{name} must be >= 1 sampling period, got {value!r}")
+    return value
+
+
+@dataclass
+class ObserverNoiseTradeoff:
+    """Arrays of shape (noise levels, discretizations, columns), the columns those of
+    ``study.columns`` (noise floor, no observer, then each T_f): ``band_e``,
+    ``band_z2`` (max ||e||, ||z2|| over the tail of the run), ``tv_total`` (the TV of
+    tau_bar, summed over its components), ``settling_eta_1e2`` (e's settling into 1e-2,
+    NaN: never); ``estimate_noise`` (noise levels, discretizations, T_f, 3): the standard
+    deviation of d_hat over the tail."""
+
+    study: ObserverNoiseStudy
+    band_e: np.ndarray
+    band_z2: np.ndarray
+    tv_total: np.ndarray
+    settling_eta_1e2: np.ndarray
+    estimate_noise: np.ndarray
+
+    @property
+    def tv_ratio(self) -> np.ndarray:
+        """Each column's TV over the noise floor's, (levels, discretizations, columns)."""
+        return self.tv_total / self.tv_total[..., :1]
+
+    @property
+    def band_ratio(self) -> np.ndarray:
+        """Each column's band max ||e|| over the noise floor's."""
+        return self.band_e / self.band_e[..., :1]
+
+    def recommended_time_constant(self, allowance: float = OBSERVER_TV_ALLOWANCE
+                                  ) -> list[list[float | None]]:
+        """By noise level and discretization: the shortest T_f [sampling periods] of the
+        grid whose TV stays within ``1 + allowance`` of the noise floor's, or ``None``
+        if none does."""
+        times = np.array(self.study.time_constants)
+        choices = []
+        for row in self.tv_ratio[..., 2:]:
+            choices.append([float(times[ratio <= 1.0 + allowance].min())
+                            if np.any(ratio <= 1.0 + allowance) else None
+                            for ratio in row])
+        return choices
+
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
+        study = self.study
+        return {"case": study.case, "noise_levels": list(study.noise_levels),
+                "discretizations": list(study.discretizations),
+                "time_constants_periods": list(study.time_constants),
+                "disturbance": list(study.disturbance), "seed": study.seed,
+                "period": study.period, "columns": study.columns, "band_e": self.band_e,
+                "band_z2": self.band_z2, "tv_total": self.tv_total,
+                "tv_ratio": self.tv_ratio, "settling_eta_1e2": self.settling_eta_1e2,
+                "estimate_noise": self.estimate_noise,
+                "tv_allowance": OBSERVER_TV_ALLOWANCE,
+                "recommended_time_constant_periods": self.recommended_time_constant()}
+
+
 # --------------------------------------------------------------------------- rollers
 
 
 @dataclass(frozen=True)
 class RollerRun:
     """A task: one closed-loop run on the multibody plant, summarised for the roller
-    study; a run that Drake cannot finish is kept as the time it failed at."""
+    studies; a run that Drake cannot finish is kept as the time it failed at.
+
+    The summary's bands (max |e_i|, max |z2_i|, max |tau_bar_i| per component) are taken
+    over the run's tail: its last ``tail_seconds``, or with ``None`` its last
+    ``STEADY_TAIL_FRACTION``; ``settling_eta_bands`` are e's settling times into each
+    band of ``thresholds`` (``None``: never); ``tail_mean_d_hat`` is the observer's mean
+    estimate over the tail (``None`` without the observer), ``tail_mean_slip_speed`` the
+    wheels' mean sliding speed over the tail (their creep, [m/s]).
+    """
 
     config: SimulationConfig
+    thresholds: tuple[float, ...] = THRESHOLDS
+    tail_seconds: float | None = None
+
+    KEYS = ("failed_at", "band_e", "band_z2", "tail_max_abs_tau_bar", "settling_eta_bands",
+            "tv_tau_bar", "max_abs_wheel_torque", "tail_mean_d_hat", "max_slip_speed",
+            "max_slip_speed_across", "slip_fraction", "tail_mean_slip_speed", "wall_time")
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "thresholds", _require_grid("thresholds", self.thresholds))
+        if self.tail_seconds is not None:
+            require_positive("tail_seconds", self.tail_seconds)
 
     def run(self) -> dict:
         try:
             result = simulate(self.config)
         except SimulationFailed as failure:
             return {"failed_at": failure.time}
-        tail = steady_tail(len(result.t))
+        tail = (steady_tail(len(result.t)) if self.tail_seconds is None
+                else final_seconds(result.t, self.tail_seconds))
         return {"failed_at": None,
                 "band_e": np.max(np.abs(result.e[tail]), axis=0).tolist(),
                 "band_z2": np.max(np.abs(result.z2[tail]), axis=0).tolist(),
                 "tail_max_abs_tau_bar": np.max(np.abs(result.tau_bar[tail]),
                                                axis=0).tolist(),
                 "settling_eta_bands": [settling_time(result.t, result.e, band)
-                                       for band in THRESHOLDS],
+                                       for band in self.thresholds],
+                "tv_tau_bar": result.metrics.tv_tau_bar,
+                "max_abs_wheel_torque": result.metrics.max_abs_wheel_torque,
+                "tail_mean_d_hat": (np.mean(result.extra["d_hat"][tail], axis=0).tolist()
+                                    if "d_hat" in result.extra else None),
                 "max_slip_speed": result.slip.max_slip_speed,
                 "max_slip_speed_across": result.slip.max_slip_speed_across,
                 "slip_fraction": result.slip.slip_fraction,
+                "tail_mean_slip_speed": float(np.mean(wheel_slip_speed(
+                    result.extra["slip_velocity"][tail]))),
                 "wall_time": result.wall_time}
 
     def encode_result(self, summary: dict) -> dict:
@@ -648,9 +834,7 @@ class RollerRun:
     def decode_result(self, data) -> dict:
         """``data`` if it is a summary of :meth:`run`, else ``ValueError``."""
         keys = ({"failed_at"} if isinstance(data, dict) and data.get("failed_at") is not None
-                else {"failed_at", "band_e", "band_z2", "tail_max_abs_tau_bar",
-                      "settling_eta_bands", "max_slip_speed", "max_slip_speed_across",
-                      "slip_fraction", "wall_time"})
+                else set(self.KEYS))
         if not isinstance(data, dict) or set(data) != keys:
             raise ValueError("a roller-run summary has the wrong keys")
         for key, value in data.items():
@@ -658,14 +842,22 @@ class RollerRun:
         return data
 
 
+def band(run: dict) -> float:
+    """A :class:`RollerRun` summary's band: max |e_i| over the tail and the components
+    (NaN for a failed run)."""
+    return float("nan") if run["failed_at"] is not None else max(run["band_e"])
+
+
 @dataclass(frozen=True)
 class DetentTask:
     """A task: the detent of a wheel of N explicit rollers, from its shape and measured
-    on the MultibodyPlant (:mod:`fwmr_drake.multibody.explicit_rollers`):
-    ``breakaway_predicted`` forward, sideways, yaw; ``breakaway_measured`` sideways, yaw
-    (forward and sideways share the prediction)."""
+    on the MultibodyPlant with ``contact_approximation``
+    (:mod:`fwmr_drake.multibody.explicit_rollers`): ``breakaway_predicted`` forward,
+    sideways, yaw; ``breakaway_measured`` sideways, yaw (forward and sideways share the
+    prediction)."""
 
     rollers: int
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
 
     def run(self) -> dict:
         params = RobotParameters()
@@ -674,9 +866,9 @@ class DetentTask:
                 "sideways_deficit": sideways_speed_deficit(self.rollers),
                 "breakaway_predicted": breakaway_acceleration(params, self.rollers,
                                                               b).tolist(),
-                "breakaway_measured": [measure_breakaway_acceleration(axis, params,
-                                                                      self.rollers, b)
-                                       for axis in (1, 2)]}
+                "breakaway_measured": [measure_breakaway_acceleration(
+                    axis, params, self.rollers, b, self.contact_approximation)
+                    for axis in (1, 2)]}
 
     def encode_result(self, summary: dict) -> dict:
         return summary
@@ -691,22 +883,44 @@ class DetentTask:
         return data
 
 
+def roller_wheels(roller_counts: Sequence[int], contact_approximation: str
+                  ) -> tuple[MultibodyRobotPlant, ...]:
+    """The wheels the roller studies compare: the roller-carrier wheel (the ideal,
+    ripple-free wheel), then N explicit rollers for each of ``roller_counts``, all with
+    ``contact_approximation`` and the multibody plant's default step."""
+    return (MultibodyRobotPlant(contact_approximation=contact_approximation),
+            *(MultibodyRobotPlant(wheels="rollers", rollers=n,
+                                  contact_approximation=contact_approximation)
+              for n in roller_counts))
+
+
+def _roller_counts(values) -> tuple[int, ...]:
+    """Roller counts as a tuple of ints, each checked by the plant spec."""
+    return tuple(MultibodyRobotPlant(wheels="rollers", rollers=n).rollers for n in values)
+
+
+def _split_detents(summaries: list, roller_counts) -> tuple[list, list]:
+    """The run summaries and the detent summaries of a roller study's tasks (the
+    :class:`DetentTask` of each roller count comes last)."""
+    runs = len(summaries) - len(roller_counts)
+    return list(summaries[:runs]), list(summaries[runs:])
+
+
 @dataclass(frozen=True)
 class RollerStudy:
     """Finite time on real rollers: cases on the multibody plant's roller-carrier wheel
     and on wheels of N explicit rollers, both controllers, and each wheel's detent.
 
     ``roller_counts`` lists N; the carrier wheel always runs as the reference. Every
-    wheel runs with ``contact_approximation``, by default TAMSI, the multibody plant's
-    default. Its regularized friction is coarser than SAP's on the light rollers, which
-    shows in the yaw band on 24 rollers (the README gives both).
+    wheel runs with ``contact_approximation``, by default the multibody plant's (SAP's
+    lagged approximation, which every supported Drake has).
     """
 
     cases: tuple[str, ...] = ("case1", "case2", "case1-realisable")
     alphas: tuple[float, ...] = (0.75, 1.0)
     roller_counts: tuple[int, ...] = (12, 24)
     duration: float | None = None   # None: each case's own
-    contact_approximation: str = "tamsi"
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
 
     name = "rollers"
 
@@ -715,9 +929,7 @@ class RollerStudy:
             case_config(case)   # a ValueError names an unknown case
         object.__setattr__(self, "cases", tuple(self.cases))
         object.__setattr__(self, "alphas", _require_alphas(self.alphas))
-        object.__setattr__(self, "roller_counts", tuple(
-            MultibodyRobotPlant(wheels="rollers", rollers=n).rollers
-            for n in self.roller_counts))
+        object.__setattr__(self, "roller_counts", _roller_counts(self.roller_counts))
         if self.duration is not None:
             require_positive("duration", self.duration)
         MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
@@ -725,11 +937,7 @@ class RollerStudy:
     @property
     def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
         """The wheel of each column: the carrier, then N explicit rollers."""
-        approximation = self.contact_approximation
-        return (MultibodyRobotPlant(contact_approximation=approximation),
-                *(MultibodyRobotPlant(wheels="rollers", rollers=n,
-                                      contact_approximation=approximation)
-                  for n in self.roller_counts))
+        return roller_wheels(self.roller_counts, self.contact_approximation)
 
     def configs(self) -> list[SimulationConfig]:
         configs = []
@@ -749,14 +957,13 @@ class RollerStudy:
 
     def tasks(self) -> list:
         return ([RollerRun(config) for config in self.configs()]
-                + [DetentTask(n) for n in self.roller_counts])
+                + [DetentTask(n, self.contact_approximation) for n in self.roller_counts])
 
     def assemble(self, summaries: list) -> "RollerEffects":
-        runs = summaries[:len(summaries) - len(self.roller_counts)]
-        detents = summaries[len(runs):]
+        runs, detents = _split_detents(summaries, self.roller_counts)
         shape = (len(self.cases), len(self.alphas), len(self.wheels))
         return RollerEffects(study=self, runs=np.array(runs, dtype=object).reshape(shape),
-                             detents=list(detents))
+                             detents=detents)
 
 
 @dataclass
@@ -778,9 +985,116 @@ class RollerEffects:
         study = self.study
         return {"cases": list(study.cases), "alphas": list(study.alphas),
                 "wheels": [w.name for w in study.wheels],
+                "contact_approximation": study.contact_approximation,
                 "thresholds": list(THRESHOLDS), "runs": self.runs.tolist(),
                 "detents": dict(zip((str(n) for n in study.roller_counts), self.detents))}
 
+
+# The laws the real-wheel study compares, as (discretization, observer): the paper's law,
+# its implicit discretization alone, and the implicit law cancelling the observer's
+# estimate (issue 14's design).
+REAL_WHEEL_LAWS = (("explicit", "none"), ("implicit", "none"), ("implicit", "dob"))
+REAL_WHEEL_THRESHOLDS = (1e-3, 1e-4, 1e-6)   # e's settling bands the real-wheel study reports
+
+
+@dataclass(frozen=True)
+class RealWheelStudy:
+    """Finite time on real wheels (issue 14): each law of ``laws`` on the multibody
+    plant's roller-carrier wheel (ideal) and on wheels of N explicit rollers, Cases 1 and
+    2 at ``alpha``, sampled at the case's 0.01 s with ideal motors, ``duration`` seconds
+    per run, the band taken over the last ``tail_seconds``; and each wheel's detent.
+
+    ``laws`` holds (discretization, observer) pairs (:data:`REAL_WHEEL_LAWS`); the
+    observer runs with its default options (:class:`fwmr_drake.observer.ObserverOptions`).
+    """
+
+    cases: tuple[str, ...] = ("case1", "case2")
+    roller_counts: tuple[int, ...] = (12, 24)
+    laws: tuple[tuple[str, str], ...] = REAL_WHEEL_LAWS
+    alpha: float = 0.75
+    duration: float = 15.0
+    tail_seconds: float = 2.5
+    contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
+
+    name = "real_wheels"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "cases", tuple(self.cases))
+        if not self.cases:
+            raise ValueError("cases must not be empty")
+        for case in self.cases:
+            require_choice("case", case, ("case1", "case2"))
+        object.__setattr__(self, "roller_counts", _roller_counts(self.roller_counts))
+        object.__setattr__(self, "laws", tuple(tuple(law) for law in self.laws))
+        if not self.laws:
+            raise ValueError("laws must not be empty")
+        for discretization, observer in self.laws:
+            require_choice("discretization", discretization, DISCRETIZATIONS)
+            require_choice("observer", observer, OBSERVERS)
+        object.__setattr__(self, "alpha", require_alpha(self.alpha))
+        require_positive("duration", self.duration)
+        require_positive("tail_seconds", self.tail_seconds)
+        if not self.duration > self.tail_seconds:
+            raise ValueError(f"duration must be longer than the tail of "
+                             f"{self.tail_seconds:g} s the band is taken over, got "
+                             f"{self.duration!r}")
+        MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
+
+    @property
+    def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
+        """The wheel of each column: the carrier, then N explicit rollers."""
+        return roller_wheels(self.roller_counts, self.contact_approximation)
+
+    def configs(self) -> list[SimulationConfig]:
+        return [case_config(case, alpha=self.alpha, duration=self.duration, plant=wheel,
+                            discretization=discretization, observer=observer)
+                for case in self.cases for wheel in self.wheels
+                for discretization, observer in self.laws]
+
+    def tasks(self) -> list:
+        return ([RollerRun(config, REAL_WHEEL_THRESHOLDS, self.tail_seconds)
+                 for config in self.configs()]
+                + [DetentTask(n, self.contact_approximation) for n in self.roller_counts])
+
+    def assemble(self, summaries: list) -> "RealWheelEffects":
+        runs, detents = _split_detents(summaries, self.roller_counts)
+        shape = (len(self.cases), len(self.wheels), len(self.laws))
+        return RealWheelEffects(study=self,
+                                runs=np.array(runs, dtype=object).reshape(shape),
+                                detents=detents)
+
+
+@dataclass
+class RealWheelEffects:
+    """``runs[case, wheel, law]``: the :class:`RollerRun` summary (wheel 0 the carrier,
+    then ``study.roller_counts``; laws as ``study.laws``); ``detents[k]``: the
+    :class:`DetentTask` summary of ``study.roller_counts[k]``."""
+
+    study: RealWheelStudy
+    runs: np.ndarray
+    detents: list
+
+    def run(self, case: str, wheel: int, law: tuple[str, str]) -> dict:
+        """The summary of ``case`` on wheel column ``wheel`` under ``law``."""
+        study = self.study
+        return self.runs[study.cases.index(case), wheel, study.laws.index(tuple(law))]
+
+    def bands(self) -> np.ndarray:
+        """The band (:func:`band`) of every run, shape (cases, wheels, laws)."""
+        return np.vectorize(band, otypes=[float])(self.runs)
+
+    def record(self) -> dict:
+        """The fields written to JSON (``outputs.json_ready`` encodes them)."""
+        study = self.study
+        return {"cases": list(study.cases), "alpha": study.alpha,
+                "duration": study.duration, "tail_seconds": study.tail_seconds,
+                "wheels": [w.name for w in study.wheels],
+                "laws": [list(law) for law in study.laws],
+                "contact_approximation": study.contact_approximation,
+                "time_step": study.wheels[0].time_step,
+                "thresholds": list(REAL_WHEEL_THRESHOLDS), "bands": self.bands(),
+                "runs": self.runs.tolist(),
+                "detents": dict(zip((str(n) for n in study.roller_counts), self.detents))}
 
 
 # --------------------------------------------------------------------------- discretization

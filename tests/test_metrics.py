@@ -3,8 +3,8 @@
 import numpy as np
 import pytest
 
-from fwmr_drake.metrics import (component_settling_times, settling_time,
-                                         steady_band, total_variation)
+from fwmr_drake.metrics import (component_settling_times, final_seconds, settling_time,
+                                steady_band, total_variation)
 
 T = np.linspace(0.0, 10.0, 1001)
 
@@ -33,3 +33,11 @@ def test_total_variation_sums_absolute_steps_per_component():
 def test_steady_band_is_the_largest_magnitude_over_the_tail():
     signal = np.concatenate([np.full(90, 5.0), np.array([0.1, -0.3] * 5)])
     assert steady_band(signal) == pytest.approx(0.3)
+
+
+def test_final_seconds_is_the_tail_of_a_fixed_length():
+    tail = final_seconds(T, 2.5)   # T samples every 0.01 s up to 10 s
+    assert T[tail][0] == pytest.approx(7.5) and T[tail][-1] == 10.0
+    assert len(T[tail]) == 251      # the sample at the edge is in
+    assert len(T[final_seconds(T, 0.0)]) == 1
+    assert len(T[final_seconds(T, 100.0)]) == len(T)

@@ -13,7 +13,9 @@ import pytest
 from fwmr_drake import findings, report
 from fwmr_drake.execution import Execution
 from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
-                                GainStudy, MismatchStudy, RollerStudy, SamplingStudy)
+                                GainStudy, MismatchStudy, ObserverNoiseStudy,
+                                RealWheelEffects, RealWheelStudy, RollerRun, RollerStudy,
+                                SamplingStudy)
 from fwmr_drake.cases import case_config
 from fwmr_drake.config import PLANTS
 from fwmr_drake.cli import main
@@ -40,6 +42,11 @@ SHORT_STUDIES = {
     "sampling": SamplingStudy(periods=(0.0, 0.01), alphas=(0.75,), duration=6.0),
     "rollers": RollerStudy(cases=("case1-realisable",), alphas=(0.75,), roller_counts=(12,),
                            duration=3.0),
+    "real_wheels": RealWheelStudy(cases=("case1",), roller_counts=(12,),
+                                  laws=(("explicit", "none"), ("implicit", "dob")),
+                                  duration=3.0, tail_seconds=1.0),
+    "observer_noise": ObserverNoiseStudy(noise_levels=(1e-3,), time_constants=(5.0,),
+                                         discretizations=("implicit",)),
     "discretization": DiscretizationStudy(
         alphas=(0.75, 1.0), periods=(0.01,), cases=("case1",), period_duration=4.0,
         disturbance_samples=1, mass_factors=(1.2,), inertia_factors=(1.0,))}
@@ -79,6 +86,11 @@ def test_report_puts_the_paper_numbers_beside_ours(reproduction, tmp_path):
     assert "## Finite time on real rollers" in text and "multibody-rollers12" in text
     assert "## Implicit discretization at the paper's 0.01 s (issue 8)" in text
     assert "end inside N with the observer" in text
+    # Issue 14: the real-wheel table beside the prototype's, and the observer under noise.
+    assert "## Finite time on real wheels" in text
+    assert "plain (today's law), prototype | 9e-08, 3.50, 3.80 / 1e-02, -, - |" in text
+    assert "## The disturbance observer under velocity-measurement noise" in text
+    assert "Recommended T_f" in text
 
 
 def test_write_report_writes_the_report_and_the_studies(tmp_path, monkeypatch):
@@ -195,6 +207,14 @@ def test_study_command_writes_its_results(tmp_path):
     (["study", "discretization", "--periods", "0"], "periods"),
     (["study", "discretization", "--alphas", "0.4"], "--alphas must lie in (0.5, 1]"),
     (["study", "nonsense"], "invalid choice"),
+    (["study", "real-wheels", "--rollers", "2"], "--rollers must be an integer in [3, 30]"),
+    (["study", "real-wheels", "--duration", "2"],
+     "--duration must be longer than the tail of 2.5 s"),
+    (["study", "real-wheels", "--contact", "bullet"], "invalid choice"),
+    (["study", "observer-noise", "--time-constants", "0.5"],
+     "--time-constants must be >= 1 sampling period"),
+    (["study", "observer-noise", "--noise-levels", "-1"], "--noise-levels must be finite and > 0"),
+    (["study", "observer-noise", "--seed", "-1"], "--seed must be a whole number"),
 ])
 def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
     completed = subprocess.run([sys.executable, "run.py", *arguments, "--out", str(tmp_path)]
@@ -204,3 +224,73 @@ def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
     assert completed.returncode == 2
     error = completed.stderr.strip().splitlines()
     assert len(error) == 1 and message in error[0]
+
+
+def _real_wheel_effects(bands, tv=(10.0, 10.0, 10.0), peak=0.5):
+    """Real-wheel effects with made-up summaries: Case 1 on the ideal wheel and on 12
+    rollers, each law's band max |e_i| from ``bands[wheel][law]``."""
+    study = RealWheelStudy(cases=("case1",), roller_counts=(12,))
+    keys = RollerRun.KEYS
+    runs = np.empty((1, 2, len(study.laws)), dtype=object)
+    for w in range(2):
+        for k, law in enumerate(study.laws):
+            b = bands[w][k]
+            runs[0, w, k] = dict.fromkeys(keys) | {
+                "failed_at": None, "band_e": [b / 10, b / 10, b], "band_z2": [b] * 3,
+                "tail_max_abs_tau_bar": [0.01, 0.01, 0.01],
+                "settling_eta_bands": [3.5 if b < 1e-3 else None,
+                                       3.8 if b < 1e-4 else None, None],
+                "tv_tau_bar": list(tv), "max_abs_wheel_torque": peak,
+                "tail_mean_d_hat": [0.0, 0.0, 0.1] if law[1] == "dob" else None}
+    detent = {"ripple": 8e-5, "sideways_deficit": 0.01,
+              "breakaway_predicted": [0.2, 0.2, 1.4], "breakaway_measured": [0.2, 1.4]}
+    return RealWheelEffects(study, runs, [detent])
+
+
+def test_the_real_wheel_findings_are_the_data_s_verdicts(reproduction):
+    ideal = [1e-7, 1e-12, 1e-9]
+    cancelled = dataclasses.replace(reproduction, studies={
+        "real_wheels": _real_wheel_effects([ideal, [2e-3, 1e-2, 6e-8]])})
+    kept = dataclasses.replace(reproduction, studies={
+        "real_wheels": _real_wheel_effects([ideal, [2e-3, 1e-2, 1e-4]])})
+    assert findings.observer_cancels_the_detent(cancelled).holds
+    assert not findings.observer_cancels_the_detent(kept).holds
+    assert "12 rollers: 2.0e-03 against 1.0e-04" in findings.observer_cancels_the_detent(
+        kept).evidence
+    assert findings.paper_law_stalls_in_the_detent(cancelled).holds
+    settled = dataclasses.replace(reproduction, studies={
+        "real_wheels": _real_wheel_effects([ideal, [1e-5, 1e-2, 6e-8]])})
+    assert not findings.paper_law_stalls_in_the_detent(settled).holds
+    assert findings.observer_leaves_the_ideal_wheel_alone(cancelled).holds
+    assert findings.observer_keeps_the_peak_torque(cancelled).holds
+    assert findings.observer_effort_on_rollers(cancelled).holds
+    # Without the study, or without the laws a finding compares, it is left out.
+    assert findings.evaluate(dataclasses.replace(reproduction, studies={}),
+                             findings.REAL_WHEELS) == []
+    narrow = dataclasses.replace(reproduction, studies={"real_wheels": dataclasses.replace(
+        _real_wheel_effects([ideal, [2e-3, 1e-2, 6e-8]]),
+        study=RealWheelStudy(cases=("case1",), roller_counts=(12,),
+                             laws=(("explicit", "none"),)))})
+    assert findings.observer_cancels_the_detent(narrow) is None
+
+
+def test_the_observer_noise_findings_are_computed_from_the_study(reproduction):
+    trade = reproduction.studies["observer_noise"]
+    found = findings.evaluate(reproduction, findings.OBSERVER_NOISE)
+    assert len(found) == len(findings.OBSERVER_NOISE)
+    assert found[0].holds == bool(np.all(trade.band_ratio[..., 2:] <= 1.5))
+    wide = dataclasses.replace(trade, band_e=trade.band_e * np.array([1.0, 1.0, 3.0]))
+    altered = dataclasses.replace(reproduction, studies={"observer_noise": wide})
+    assert not findings.observer_recovers_the_noise_floor(altered).holds
+    noisy = dataclasses.replace(trade, estimate_noise=2.0 * trade.estimate_noise)
+    altered = dataclasses.replace(reproduction, studies={"observer_noise": noisy})
+    assert not findings.estimate_noise_follows_the_filter(altered).holds
+
+
+def test_the_issue_14_study_commands_document_their_options():
+    for name, options in (("real-wheels", ("--rollers", "--duration", "--contact")),
+                          ("observer-noise", ("--noise-levels", "--time-constants", "--seed"))):
+        completed = subprocess.run([sys.executable, "run.py", "study", name, "--help"],
+                                   cwd=ROOT, capture_output=True, text=True, timeout=60)
+        assert completed.returncode == 0
+        assert all(option in completed.stdout for option in options)

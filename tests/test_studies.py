@@ -2,6 +2,7 @@
 has tests/test_cache.py)."""
 
 import dataclasses
+import json
 import math
 from dataclasses import dataclass
 
@@ -11,9 +12,13 @@ import pytest
 from fwmr_drake.cache import cache_key, key_digest
 from fwmr_drake.execution import Execution
 from fwmr_drake.outputs import json_ready
-from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
-                                GainStudy, MismatchStudy, RollerRun, RollerStudy,
-                                SamplingStudy, chunk_configs, run_study)
+from fwmr_drake.studies import (REAL_WHEEL_LAWS, AlphaStudy, DetentTask,
+                                DiscretizationStudy, DisturbanceStudy, GainStudy,
+                                MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
+                                RollerRun, RollerStudy, RunSummary, SamplingStudy,
+                                chunk_configs, run_study, simulate_many)
+from fwmr_drake.config import MultibodyRobotPlant
+from fwmr_drake.findings import added_tv, estimate_noise
 from fwmr_drake.cases import case_config
 from fwmr_drake.control_law import ControlGains, settling_time_bound
 from fwmr_drake.model import MecanumDynamics
@@ -210,3 +215,87 @@ def test_a_roller_run_that_failed_keeps_only_its_failure_time():
     assert task.decode_result({"failed_at": 1.98}) == {"failed_at": 1.98}
     with pytest.raises(ValueError, match="wrong keys"):
         task.decode_result({"failed_at": None})
+
+
+
+def test_the_roller_studies_run_on_the_multibody_plant_s_default_contact():
+    """TAMSI left Drake in 1.57: the roller studies, their runs and their detent
+    measurement take the multibody spec's default approximation (SAP's lagged)."""
+    default = MultibodyRobotPlant().contact_approximation
+    for study in (RollerStudy(cases=("case2",), alphas=(0.75,)), RealWheelStudy()):
+        assert study.contact_approximation == default
+        assert {config.plant.contact_approximation for config in study.configs()} == {default}
+        detents = [task for task in study.tasks() if isinstance(task, DetentTask)]
+        assert [task.rollers for task in detents] == [12, 24]
+        assert {task.contact_approximation for task in detents} == {default}
+
+
+def test_the_real_wheel_study_runs_each_law_on_each_wheel_and_checks_its_options():
+    study = RealWheelStudy()
+    configs = study.configs()
+    assert len(configs) == 2 * 3 * len(REAL_WHEEL_LAWS)
+    assert [c.plant.name for c in configs[:6:3]] == ["multibody", "multibody-rollers12"]
+    assert [(c.discretization, c.observer) for c in configs[:3]] == list(REAL_WHEEL_LAWS)
+    assert {(c.case, c.gains.alpha, c.duration, c.period, c.motor) for c in configs} == {
+        ("case1", 0.75, 15.0, 0.01, "ideal"), ("case2", 0.75, 15.0, 0.01, "ideal")}
+    runs = [task for task in study.tasks() if isinstance(task, RollerRun)]
+    assert {(task.tail_seconds, task.thresholds) for task in runs} == {(2.5, (1e-3, 1e-4, 1e-6))}
+    for options, message in (({"cases": ("case3",)}, "case must be one of case1, case2"),
+                             ({"roller_counts": (40,)}, r"rollers must be an integer in \[3, 30\]"),
+                             ({"duration": 2.0}, "duration must be longer than the tail"),
+                             ({"laws": (("explicit", "pid"),)}, "observer must be one of"),
+                             ({"laws": ()}, "laws must not be empty"),
+                             ({"contact_approximation": "bullet"}, "contact_approximation")):
+        with pytest.raises(ValueError, match=message):
+            RealWheelStudy(**options)
+
+
+def test_a_roller_run_summarises_the_tail_it_is_given():
+    """A 2 s run on 12 rollers: the band over the last 0.5 s, the thresholds asked for,
+    the effort and the observer's estimate; the summary passes its own schema check."""
+    config = case_config("case1", duration=2.0, discretization="implicit", observer="dob",
+                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
+    task = RollerRun(config, thresholds=(1e-1, 1e-3), tail_seconds=0.5)
+    summary = task.run()
+    assert task.decode_result(summary) is summary
+    assert len(summary["settling_eta_bands"]) == 2 and len(summary["tail_mean_d_hat"]) == 3
+    (result,) = simulate_many([config])
+    tail = result.t >= result.t[-1] - 0.5
+    np.testing.assert_allclose(summary["band_e"], np.max(np.abs(result.e[tail]), axis=0))
+    assert summary["tv_tau_bar"] == pytest.approx(result.metrics.tv_tau_bar)
+    np.testing.assert_allclose(summary["tail_mean_d_hat"],
+                               np.mean(result.extra["d_hat"][tail], axis=0))
+    with pytest.raises(ValueError, match="wrong keys"):
+        task.decode_result({k: v for k, v in summary.items() if k != "tail_mean_d_hat"})
+
+
+def test_the_observer_noise_study_trades_effort_against_t_f():
+    """Case 1 under a constant disturbance and 1e-3 m/s of velocity noise: the observer
+    brings e back near the noise floor at every T_f, and a longer T_f costs less TV, as
+    the estimate's noise predicts."""
+    study = ObserverNoiseStudy(noise_levels=(1e-3,), time_constants=(2.0, 20.0),
+                               discretizations=("explicit",))
+    trade = run_study(study, LOCAL)
+    assert trade.band_e.shape == (1, 1, 4) and trade.estimate_noise.shape == (1, 1, 2, 3)
+    assert np.all(trade.band_ratio[0, 0, 2:] < 1.5) and trade.band_ratio[0, 0, 1] > 100.0
+    tv = trade.tv_total[0, 0]
+    assert tv[2] > tv[3] > tv[0]             # T_f = 2 h costs more than 20 h
+    predicted = estimate_noise(np.array([[0.5], [0.05]]), 1e-3, 0.01)   # gamma = h / T_f
+    np.testing.assert_allclose(trade.estimate_noise[0, 0], np.broadcast_to(predicted, (2, 3)),
+                               rtol=0.15)
+    assert tv[3] - tv[0] == pytest.approx(added_tv(2500, 1e-3, 0.2), rel=0.2)
+    assert trade.recommended_time_constant(allowance=0.25) == [[20.0]]
+    assert trade.recommended_time_constant(allowance=0.01) == [[None]]
+    record = json_ready(trade.record())
+    assert record["recommended_time_constant_periods"] == [[20.0]]
+    with pytest.raises(ValueError, match="time_constants must be >= 1 sampling period"):
+        ObserverNoiseStudy(time_constants=(0.5,))
+
+
+def test_a_run_summary_keeps_the_estimate_s_noise_through_the_cache_format():
+    configs = [case_config("case1", duration=2.0, observer=observer) for observer in
+               ("none", "dob")]
+    plain, observed = (RunSummary.of(r) for r in simulate_many(configs))
+    assert plain.tail_std_d_hat is None and len(observed.tail_std_d_hat) == 3
+    for summary in (plain, observed):
+        assert RunSummary.from_data(json.loads(json.dumps(summary.to_data()))) == summary

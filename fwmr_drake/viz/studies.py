@@ -241,3 +241,48 @@ def roller_band_figure(effects) -> Figure:
     axes.grid(True, axis="y", which="both", alpha=0.3)
     axes.set_title("Finite time on real rollers: the final yaw band on each wheel")
     return figure
+
+
+def real_wheel_figure(effects) -> Figure:
+    """The band max |e_i| over the tail of each law (bars) on each wheel, one panel per
+    case, against the 1e-6 settling band (log scale; no bar: the run failed)."""
+    study = effects.study
+    figure = Figure(figsize=(11, 4.5), layout="constrained")
+    panels = figure.subplots(1, len(study.cases), squeeze=False)[0]
+    positions = np.arange(len(study.wheels))
+    width = 0.8 / len(study.laws)
+    bands = effects.bands()
+    for c, (axes, case) in enumerate(zip(panels, study.cases)):
+        for k, law in enumerate(study.laws):
+            axes.bar(positions + (k - 0.5 * (len(study.laws) - 1)) * width,
+                     np.nan_to_num(np.maximum(bands[c, :, k], 1e-16), nan=0.0), width,
+                     label=" + ".join(law), log=True)
+        axes.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8)
+        axes.set_xticks(positions, [w.name for w in study.wheels], fontsize="small")
+        axes.set_ylabel(f"max |e_i| over the last {study.tail_seconds:g} s")
+        axes.set_title(f"{case}, alpha = {study.alpha:g}")
+        axes.grid(True, which="both", axis="y", alpha=0.3)
+        axes.legend(fontsize="small")
+    figure.suptitle("Finite time on real wheels: the paper's law against the observer")
+    return figure
+
+
+def observer_noise_figure(trade) -> Figure:
+    """The observer's T_f against velocity noise: the TV over the noise floor's (left)
+    and the band max ||e|| over the noise floor's (right), one line per noise level and
+    discretization."""
+    study = trade.study
+    figure = Figure(figsize=(11, 4.5), layout="constrained")
+    left, right = figure.subplots(1, 2)
+    for i, sigma in enumerate(study.noise_levels):
+        for j, method in enumerate(study.discretizations):
+            label = f"{method}, noise {sigma:g} m/s"
+            left.plot(study.time_constants, trade.tv_ratio[i, j, 2:], "o-", label=label)
+            right.plot(study.time_constants, trade.band_ratio[i, j, 2:], "o-", label=label)
+    for axes, name in ((left, "TV"), (right, "band max ||e||")):
+        axes.set_xlabel("T_f [sampling periods]")
+        axes.set_ylabel(f"{name} / the noise floor's")
+        axes.grid(True, alpha=0.3)
+        axes.legend(fontsize="small")
+    figure.suptitle(f"Disturbance observer under velocity noise, {study.case}")
+    return figure
