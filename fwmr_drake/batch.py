@@ -46,7 +46,7 @@ from fwmr_drake.divergence import CHECK_INTERVAL, divergence_error, divergence_l
 from fwmr_drake.integration import rk3_step
 from fwmr_drake.measurement import run_velocity_noise
 from fwmr_drake.model import DcMotorParameters, MecanumDynamics
-from fwmr_drake.observer import DisturbanceFilter, compensate
+from fwmr_drake.observer import DisturbanceFilter
 from fwmr_drake.results import Result, initial_state
 
 
@@ -114,9 +114,9 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     discretization = first.law_discretization
     predicting = first.prediction == "half-step"
 
-    def law(t, state):
+    def law(t, state, d_hat=None):
         return control(state[..., :3], state[..., 3:], *trajectory.evaluate(t), gains,
-                       model, discretization)
+                       model, discretization, d_hat)
 
     def predicted_law(t, state, held_torque):
         """The controller's half-step prediction (FiniteTimeController)."""
@@ -144,7 +144,7 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     observer = (DisturbanceFilter(model, first.period, first.observer_options)
                 if first.has_observer else None)
     noise = run_velocity_noise(first) if first.velocity_noise > 0.0 else None
-    d_hat = np.zeros_like(x[..., 3:])
+    d_hat = np.zeros_like(x[..., 3:]) if observer is not None else None
     times, states, laws, commands, torques, measurements, estimates = ([] for _ in range(7))
     held = nu_held = None   # the command (tau_bar, wheel torque) held since t_(k-1)
     if predicting:   # the hold latches the law at the initial state, as the diagram's
@@ -159,13 +159,13 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
             if k % check_every == 0:
                 _check_members(configs, limits, t_k, x, trajectory.evaluate(t_k)[0])
             measured = x if noise is None else x + np.concatenate([np.zeros(3), noise[k]])
-            sampled = predicted_law(t_k, measured, held[1]) if predicting else law(t_k, measured)
-            command = (sampled.tau_bar, sampled.wheel_torque)
             if observer is not None:
                 if held is not None:
                     d_hat = observer.update(d_hat, nu_held, measured[..., 3:], held[0])
-                command = compensate(sampled.tau_bar, d_hat, model)
                 estimates.append(d_hat)
+            sampled = (predicted_law(t_k, measured, held[1]) if predicting
+                       else law(t_k, measured, d_hat))
+            command = (sampled.tau_bar, sampled.wheel_torque)
             times.append(t_k)
             states.append(x)
             laws.append(sampled if noise is None and not predicting else law(t_k, x))

@@ -459,8 +459,8 @@ def tracking_errors(eta, nu, eta_d, eta_d_dot, gains: ControlGains,
 
 
 def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
-            dynamics: MecanumDynamics,
-            discretization: Discretization = EXPLICIT) -> LawOutput:
+            dynamics: MecanumDynamics, discretization: Discretization = EXPLICIT,
+            d_hat=None) -> LawOutput:
     """Evaluate the law (eqs. ``virtualc``, ``tdpsi``, ``actual controller``).
 
     Args:
@@ -470,6 +470,9 @@ def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
         dynamics: the controller's model; its drift ``f(nu)`` is cancelled.
         discretization: the paper's explicit law (default), or its implicit form, which
             replaces ``K sig`` by ``s_lambda`` in both layers (module docstring).
+        d_hat: an estimate of the disturbance the model leaves out, as a body
+            acceleration (:mod:`fwmr_drake.observer`), cancelled too:
+            tau_bar = tau_bar_nominal - d_hat. ``None`` (default) is the paper's law.
     """
     terms = _backstepping_terms(eta, nu, eta_d, eta_d_dot, gains, discretization)
     cos_theta, sin_theta, e = terms.cos, terms.sin, terms.e
@@ -484,10 +487,13 @@ def control(eta, nu, eta_d, eta_d_dot, eta_d_ddot, gains: ControlGains,
                    *(a - b for a, b in zip(unpack(eta_d_ddot), k_sig_rate)))
     psi = terms.psi
     psi_dot = (omega * psi[1] + accel[0], -omega * psi[0] + accel[1], accel[2])
-    # tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2)
+    # tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2) - d_hat
     k_sig_z2 = _feedback(gains.k_z, gains.alpha, discretization, terms.z2).value
-    tau_bar = pack(*(-a - b + c - d for a, b, c, d in zip(
-        rotate(cos_theta, sin_theta, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2)))
+    tau_bar = (-a - b + c - d for a, b, c, d in zip(
+        rotate(cos_theta, sin_theta, *e), dynamics.drift_components(u, v, omega), psi_dot, k_sig_z2))
+    if d_hat is not None:
+        tau_bar = (a - b for a, b in zip(tau_bar, unpack(d_hat)))
+    tau_bar = pack(*tau_bar)
     return LawOutput(pack(*e), pack(*terms.z2), pack(*psi), pack(*psi_dot),
                      tau_bar, dynamics.wheel_torques(tau_bar))
 

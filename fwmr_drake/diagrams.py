@@ -9,8 +9,10 @@ Closed loop::
 
 With the disturbance observer (``config.observer == "dob"``)::
 
-    FiniteTimeController --tau_bar--> ZeroOrderHold --> DisturbanceObserver --d_hat-->
+    ZeroOrderHold --> MatrixGain B --held tau_bar--> DisturbanceObserver --d_hat-->
         FiniteTimeController,   plant --state--> DisturbanceObserver
+
+(B, the model's torque map, takes the held wheel torques back to the held tau_bar).
 
 and with velocity-measurement noise, controller and observer read the plant's state
 plus the noise of :func:`fwmr_drake.measurement.run_velocity_noise`, held over each
@@ -32,7 +34,7 @@ import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
 from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput,
-                                        TrajectorySource, ZeroOrderHold)
+                                        MatrixGain, TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
@@ -46,7 +48,6 @@ from fwmr_drake.multibody.plant import add_multibody_plant
 from fwmr_drake.results import Result, initial_state
 from fwmr_drake.systems.controller import FiniteTimeController
 from fwmr_drake.systems.gazebo import add_gazebo_plant
-from fwmr_drake.observer import compensate
 from fwmr_drake.systems.motor import DcMotorStage
 from fwmr_drake.systems.observer import DisturbanceObserver
 from fwmr_drake.systems.plant import PlantPorts, add_planar_plant
@@ -138,8 +139,6 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
     if config.velocity_noise > 0.0:
         measured = _add_velocity_noise(builder, config, plant.state)
     builder.Connect(measured, controller.GetInputPort("state"))
-    observer = _add_observer(builder, config, measured, controller) \
-        if config.has_observer else None
     command = controller.GetOutputPort("wheel_torque_command")
     hold = None
     if config.period > 0.0:
@@ -148,6 +147,8 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         command = hold.get_output_port()
         if predicting:
             builder.Connect(command, controller.GetInputPort("held_command"))
+    observer = _add_observer(builder, config, measured, controller, hold) \
+        if config.has_observer else None
     builder.Connect(command, motors.GetInputPort("torque_command"))
     builder.Connect(plant.wheel_speed, motors.GetInputPort("wheel_speed"))
     builder.Connect(motors.GetOutputPort("wheel_torque"), plant.wheel_torque)
@@ -194,14 +195,17 @@ def _add_velocity_noise(builder: DiagramBuilder, config: SimulationConfig, state
 
 
 def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
-                  controller: FiniteTimeController) -> DisturbanceObserver:
-    """The disturbance observer, fed by the measured state and the law's tau_bar held
-    as the wheel torques are, and feeding its estimate back into the law."""
+                  controller: FiniteTimeController, hold: ZeroOrderHold
+                  ) -> DisturbanceObserver:
+    """The disturbance observer, fed by the measured state and the held tau_bar (B times
+    the wheel torques held before the motors), and feeding its estimate back into the
+    law."""
     observer = builder.AddNamedSystem("observer", DisturbanceObserver(
         config.model_robot, config.period, config.observer_options))
-    held = builder.AddNamedSystem("tau_bar_hold", ZeroOrderHold(config.period, 3))
-    builder.Connect(controller.GetOutputPort("tau_bar"), held.get_input_port())
-    builder.Connect(held.get_output_port(), observer.GetInputPort("tau_bar"))
+    held_tau_bar = builder.AddNamedSystem("held_tau_bar", MatrixGain(
+        MecanumDynamics(config.model_robot).torque_map))
+    builder.Connect(hold.get_output_port(), held_tau_bar.get_input_port())
+    builder.Connect(held_tau_bar.get_output_port(), observer.GetInputPort("tau_bar"))
     builder.Connect(measured, observer.GetInputPort("state"))
     builder.Connect(observer.GetOutputPort("d_hat"), controller.GetInputPort("d_hat"))
     return observer
@@ -327,14 +331,12 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
             measured, logs["held_command"].data().T,
             config.trajectory.evaluate(t + config.period / 2), config.gains, model,
             config.law_discretization, config.period / 2)
-    elif "measured_state" in extra:
+    elif "measured_state" in extra or "d_hat" in extra:
         command = control(measured[:, :3], measured[:, 3:], *reference, config.gains, model,
-                          config.law_discretization)
+                          config.law_discretization, extra.get("d_hat"))
     else:
         command = law
     tau_bar, wheel_torque_command = command.tau_bar, command.wheel_torque
-    if "d_hat" in extra:
-        tau_bar, wheel_torque_command = compensate(tau_bar, extra["d_hat"], model)
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=reference[0], e=law.e,
                   z2=law.z2, tau_bar=tau_bar, wheel_torque_command=wheel_torque_command,
                   wheel_torque=logs["wheel_torque"].data().T, wall_time=wall_time,

@@ -9,7 +9,8 @@ mass, the detent of a roller wheel) leaves the loop in a neighbourhood of the or
 
 where ``tau_bar`` is the held command (eq. ``actual controller``) and ``d`` lumps together
 the rest, as a body acceleration [m/s^2, m/s^2, rad/s^2]. The observer estimates ``d``
-once per sample and the law cancels it: ``tau_bar = tau_bar_nominal - d_hat``, then
+once per sample and the law cancels it (the ``d_hat`` argument of
+:func:`fwmr_drake.control_law.control`): ``tau_bar = tau_bar_nominal - d_hat``, then
 ``tau = J^T M_q tau_bar`` as before. The paper has no such block; the design is that of
 issue 14, in the style of Chen, Yang, Guo and Li (IEEE TIE 2016):
 
@@ -150,22 +151,21 @@ class DisturbanceFilter:
         three arrays for a batch); returns the components of d_hat_k."""
         if h == 0.0:
             return tuple(d_hat_prev)
-        raw = self._raw_components(nu_prev, nu, tau_bar_held, h)
         gamma = self._gain(*nu, h)
-        return tuple(_clip(d + gamma * (r - d), bound) for d, r, bound in
-                     zip(d_hat_prev, raw, self.options.limit))
+        return tuple(_clip(d + gamma * (r - d), bound) for d, r, bound in zip(
+            d_hat_prev, self._raw_components(nu_prev, nu, tau_bar_held, h),
+            self.options.limit))
 
     def _raw_components(self, nu_prev, nu, tau_bar_held, h):
-        drift_prev = self.dynamics.drift_components(*nu_prev)
-        drift = self.dynamics.drift_components(*nu)
-        return tuple((b - a) / h - 0.5 * (fa + fb) - t for a, b, fa, fb, t in
-                     zip(nu_prev, nu, drift_prev, drift, tau_bar_held))
+        """The components of d_raw, as an iterator."""
+        drift = self.dynamics.drift_components
+        return ((b - a) / h - 0.5 * (fa + fb) - t for a, b, fa, fb, t in
+                zip(nu_prev, nu, drift(*nu_prev), drift(*nu), tau_bar_held))
 
     def _gain(self, u, v, omega, h):
         # r J+ nu = (-u + v + L w, u + v - L w, -u + v - L w, u + v + L w): all four sign
         # combinations of u and L w added to v, so max_i |(r J+ nu)_i| = |u| + |v| + L|w|.
-        rim_speed = abs(u) + abs(v) + self._lever_arm * abs(omega)
-        ratio = rim_speed / self.options.gate_speed
+        ratio = (abs(u) + abs(v) + self._lever_arm * abs(omega)) / self.options.gate_speed
         return (h / self.time_constant) / (1.0 + ratio * ratio)
 
     @cached_property
@@ -177,14 +177,3 @@ def _clip(value, bound: float):
     if isinstance(value, float):
         return min(max(value, -bound), bound)
     return np.clip(value, -bound, bound)
-
-
-def compensate(tau_bar_nominal, d_hat, dynamics: MecanumDynamics):
-    """Cancel the estimate: tau_bar = tau_bar_nominal - d_hat, and the wheel torques
-    tau = J^T M_q tau_bar (eq. ``actual controller`` with the estimate subtracted).
-
-    Returns:
-        ``(tau_bar, wheel_torque)``, shapes ``(..., 3)`` and ``(..., 4)``.
-    """
-    tau_bar = np.asarray(tau_bar_nominal, dtype=float) - d_hat
-    return tau_bar, dynamics.wheel_torques(tau_bar)

@@ -118,7 +118,7 @@ def test_controller_refuses_to_output_non_finite_commands():
         controller.GetOutputPort("tau_bar").Eval(context)
 
 
-def _controller_output(controller, held=None):
+def _controller_output(controller, held=None, d_hat=None, port="wheel_torque_command"):
     context = controller.CreateDefaultContext()
     controller.GetInputPort("state").FixValue(context, STATE)
     reference = SCurveReference().evaluate(2.0)
@@ -126,7 +126,23 @@ def _controller_output(controller, held=None):
         controller.GetInputPort(name).FixValue(context, value)
     if held is not None:
         controller.GetInputPort("held_command").FixValue(context, held)
-    return controller.GetOutputPort("wheel_torque_command").Eval(context)
+    if d_hat is not None:
+        controller.GetInputPort("d_hat").FixValue(context, d_hat)
+    return controller.GetOutputPort(port).Eval(context)
+
+
+def test_controller_cancels_a_connected_estimate_and_refuses_it_with_a_prediction():
+    d_hat = np.array([0.03, -0.02, 0.1])
+    nominal = _controller_output(FiniteTimeController(), port="tau_bar")
+    np.testing.assert_allclose(
+        _controller_output(FiniteTimeController(), d_hat=d_hat, port="tau_bar"),
+        nominal - d_hat, rtol=0, atol=1e-15)
+    torque = _controller_output(FiniteTimeController(), d_hat=d_hat)
+    np.testing.assert_allclose(torque, MecanumDynamics(RobotParameters()).wheel_torques(
+        nominal - d_hat), rtol=1e-14)
+    predicting = FiniteTimeController(prediction="half-step", period=0.01)
+    with pytest.raises(ValueError, match="d_hat does not combine with prediction"):
+        _controller_output(predicting, held=np.zeros(4), d_hat=d_hat)
 
 
 def test_controller_discretization_and_prediction_apply_to_sampled_control_only():

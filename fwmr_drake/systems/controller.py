@@ -9,7 +9,6 @@ from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 from fwmr_drake.control_law import (EXPLICIT, PREDICTIONS, ControlGains, Discretization,
                                     control, predicted_control)
 from fwmr_drake.model import NUM_WHEELS, MecanumDynamics, RobotParameters
-from fwmr_drake.observer import compensate
 from fwmr_drake.validation import (NonFiniteSignal, require_choice, require_instance,
                                    require_non_negative)
 
@@ -37,7 +36,8 @@ class FiniteTimeController(LeafSystem):
     tau = J^T M_q tau_bar [N m] (4). When ``d_hat``, a disturbance estimate of the
     :class:`~fwmr_drake.systems.observer.DisturbanceObserver` [m/s^2, m/s^2, rad/s^2],
     is connected, the law cancels it: tau_bar = tau_bar_nominal - d_hat
-    (:func:`fwmr_drake.observer.compensate`); unconnected, the law is the paper's.
+    (the ``d_hat`` argument of :func:`~fwmr_drake.control_law.control`); unconnected,
+    the law is the paper's.
 
     The law is evaluated continuously: both outputs depend on every input and share one
     cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after
@@ -97,18 +97,20 @@ class FiniteTimeController(LeafSystem):
         """The law at the inputs, as one vector (tau_bar, wheel_torque_command)."""
         state = self.state_input.Eval(context)
         reference = [port.Eval(context) for port in self.reference_inputs]
+        d_hat = (self.d_hat_input.Eval(context) if self.d_hat_input.HasValue(context)
+                 else None)
         if self.held_command_input is None:
             law = control(state[:3], state[3:], *reference, self.gains, self.dynamics,
-                          self.discretization)
+                          self.discretization, d_hat)
+        elif d_hat is not None:
+            raise ValueError("FiniteTimeController: a connected d_hat does not combine "
+                             "with prediction 'half-step' (the prediction integrates the "
+                             "model, which does not hold the estimate)")
         else:
             law = predicted_control(state, self.held_command_input.Eval(context), reference,
                                     self.gains, self.dynamics, self.discretization,
                                     self.period / 2)
-        tau_bar, wheel_torque = law.tau_bar, law.wheel_torque
-        if self.d_hat_input.HasValue(context):
-            tau_bar, wheel_torque = compensate(tau_bar, self.d_hat_input.Eval(context),
-                                               self.dynamics)
-        command = np.concatenate([tau_bar, wheel_torque])
+        command = np.concatenate([law.tau_bar, law.wheel_torque])
         if not np.all(np.isfinite(command)):
             raise NonFiniteSignal(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "

@@ -26,8 +26,11 @@ class DisturbanceObserver(LeafSystem):
         - d_hat
 
     ``state`` is the plant's ``(x, y, theta, u, v, omega)``, of which the observer reads
-    nu; ``tau_bar`` is the controller's command held over the last sample (the output of
-    its zero-order hold). ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the
+    nu; ``tau_bar`` is the controller's command held over the last sample. In the closed
+    loop of :func:`fwmr_drake.diagrams.build_closed_loop` it is B times the output of the
+    zero-order hold before the motors (a ``MatrixGain``), B the model's torque map: the
+    wheel torques tau = J^T M_q tau_bar are the minimum-norm solution of B tau = tau_bar,
+    so the one hold holds both. ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the
     controller subtracts from its nominal tau_bar (eq. ``actual controller``).
 
     The discrete state holds the last sample: ``(nu_{k-1}, d_hat_{k-1}, t_{k-1})``,
@@ -57,8 +60,8 @@ class DisturbanceObserver(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(self.filter.period, 0.0, self._sample)
         self.d_hat_output = self.DeclareVectorOutputPort(
             "d_hat", 3, self._calc_d_hat,
-            prerequisites_of_calc={self.xd_ticket(), self.state_input.ticket(),
-                                   self.tau_bar_input.ticket()})
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
+                                   self.state_input.ticket(), self.tau_bar_input.ticket()})
 
     def _calc_d_hat(self, context, output: BasicVector) -> None:
         memory = context.get_discrete_state(self._memory).get_value().tolist()

@@ -16,20 +16,29 @@ ESTIMATE_LABELS = ("d_hat 1 [m/s^2]", "d_hat 2 [m/s^2]", "d_hat 3 [rad/s^2]")
 def error_figure(t, error, labels, title: str) -> Figure:
     """Each error component against time (top), and its magnitude on a log scale against
     the settling band (bottom)."""
+    return _components_and_magnitudes(t, error, labels, "error", title,
+                                      band=SETTLING_THRESHOLD)
+
+
+def _components_and_magnitudes(t, values, labels, name: str, title: str,
+                               band: float | None = None) -> Figure:
+    """Each component of ``values`` against time (top) and its magnitude on a log scale
+    (bottom), with a dashed line at ``band`` if one is given."""
     figure = Figure(figsize=(8, 6), layout="constrained")
     top, bottom = figure.subplots(2, 1, sharex=True)
     for i, label in enumerate(labels):
-        top.plot(t, error[:, i], label=label)
-        bottom.semilogy(t, np.maximum(np.abs(error[:, i]), 1e-16), label=label)
-    bottom.axhline(SETTLING_THRESHOLD, color="k", linestyle="--", linewidth=0.8,
-                   label="settling band 1e-6")
-    top.set_ylabel("error")
+        top.plot(t, values[:, i], label=label)
+        bottom.semilogy(t, np.maximum(np.abs(values[:, i]), 1e-16), label=label)
+    top.set_ylabel(name)
     top.legend(loc="upper right")
     top.grid(True)
-    bottom.set_ylabel("|error|")
+    bottom.set_ylabel(f"|{name}|")
     bottom.set_xlabel("t [s]")
     bottom.set_ylim(1e-12, None)
-    bottom.legend(loc="upper right", fontsize="small")
+    if band is not None:
+        bottom.axhline(band, color="k", linestyle="--", linewidth=0.8,
+                       label=f"settling band {band:g}")
+        bottom.legend(loc="upper right", fontsize="small")
     bottom.grid(True, which="both", alpha=0.3)
     figure.suptitle(title)
     return figure
@@ -57,20 +66,7 @@ def control_figure(t, tau_bar, wheel_torque, title: str) -> Figure:
 def estimate_figure(t, d_hat, title: str) -> Figure:
     """The disturbance observer's estimate d_hat against time (top), and its magnitude
     on a log scale (bottom)."""
-    figure = Figure(figsize=(8, 6), layout="constrained")
-    top, bottom = figure.subplots(2, 1, sharex=True)
-    for i, label in enumerate(ESTIMATE_LABELS):
-        top.plot(t, d_hat[:, i], label=label)
-        bottom.semilogy(t, np.maximum(np.abs(d_hat[:, i]), 1e-16), label=label)
-    top.set_ylabel("d_hat")
-    top.legend(loc="upper right")
-    top.grid(True)
-    bottom.set_ylabel("|d_hat|")
-    bottom.set_xlabel("t [s]")
-    bottom.set_ylim(1e-12, None)
-    bottom.grid(True, which="both", alpha=0.3)
-    figure.suptitle(title)
-    return figure
+    return _components_and_magnitudes(t, d_hat, ESTIMATE_LABELS, "d_hat", title)
 
 
 def path_figure(eta, eta_d, title: str) -> Figure:
