@@ -411,7 +411,7 @@ def _studies_from_args(args) -> dict:
     if args.study == "real-wheels":
         return {"real_wheels": studies.RealWheelStudy(
             roller_counts=tuple(args.rollers), duration=args.duration,
-            contact_approximation=args.contact)}
+            contact_approximation=require_contact_approximation(args.contact, "contact"))}
     if args.study == "observer-noise":
         return {"observer_noise": studies.ObserverNoiseStudy(
             tuple(args.noise_levels), tuple(args.time_constants), seed=args.seed)}

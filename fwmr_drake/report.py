@@ -492,7 +492,8 @@ def _roller_lines(effects, figures) -> list[str]:
              "the run. Breakaway: the smallest commanded body acceleration that moves the "
              "resting robot out of its detent, from the shape (quasi-static) and measured "
              "(a slow ramp on the MultibodyPlant). Contact approximation: "
-             f"{study.contact_approximation}, 1 ms step.", ""]
+             f"{study.contact_approximation}, {1e3 * study.wheels[0].time_step:g} ms step.",
+             ""]
     detent_rows = [[f"{n}", f"{100 * d['sideways_deficit']:.2f}%", f"{1e6 * d['ripple']:.1f}",
                     f"{d['breakaway_predicted'][1]:.3f} / {d['breakaway_measured'][0]:.3f}",
                     f"{d['breakaway_predicted'][2]:.3f} / {d['breakaway_measured'][1]:.3f}"]
@@ -1006,10 +1007,10 @@ def _real_wheel_lines(effects, figures) -> list[str]:
                      "into the detent, not only on its depth, so the bands differ in both "
                      "directions.")
     lines.append(f"- The contact solver: ours is Drake's {study.contact_approximation} "
-                 "approximation (SAP's), a regularized friction whose creep at rest differs "
-                 "from the prototype engine's; the friction coefficient is the same "
-                 "(mu = 1.5). The bands of the rolling Case 2 depend on the solver (README: "
-                 "`python benchmarks/bench_roller_solvers.py`).")
+                 "approximation, the prototype's another engine's; the friction coefficient "
+                 "is the same (mu = 1.5). Where the paper's law stalls depends on the "
+                 "solver: `python run.py study real-wheels --contact sap` (or tamsi, on "
+                 "Drake before 1.57) reruns this table with another one (README).")
     lines.append("- The band is max |e_i| (the largest component), settling is every "
                  "component inside the threshold and staying there for 1 s to the end of "
                  "the run (`metrics.settling_time`).")

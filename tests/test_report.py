@@ -294,3 +294,14 @@ def test_the_issue_14_study_commands_document_their_options():
                                    cwd=ROOT, capture_output=True, text=True, timeout=60)
         assert completed.returncode == 0
         assert all(option in completed.stdout for option in options)
+
+
+def test_the_real_wheel_study_refuses_a_contact_this_drake_lacks(tmp_path, capsys):
+    from fwmr_drake.multibody.contact import available_contact_approximations
+    if "tamsi" in available_contact_approximations():
+        pytest.skip("this Drake still has TAMSI")
+    with pytest.raises(SystemExit) as exit_:
+        main(["study", "real-wheels", "--contact", "tamsi", "--out", str(tmp_path)])
+    assert exit_.value.code == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and "--contact must be one of sap, similar, lagged" in error[0]
