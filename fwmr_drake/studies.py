@@ -17,6 +17,10 @@ dataclass of arrays whose ``record()`` holds what is written to JSON.
   wheel, and each wheel's detent (issue 12).
 * :class:`DiscretizationStudy`: the explicit law against its implicit discretization,
   with and without the half-step prediction (issue 8).
+* :class:`RealWheelStudy`: the paper's law against the implicit law with the disturbance
+  observer on the carrier wheel and on explicit rollers (issue 14).
+* :class:`ObserverNoiseStudy`: the observer's filter time T_f against velocity noise
+  (issue 14).
 """
 
 from __future__ import annotations
