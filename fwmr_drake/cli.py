@@ -526,8 +526,9 @@ def _track_config_from_args(args) -> SimulationConfig:
 def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
               realtime_rate: float = 0.0):
     """Simulate ``config``, drawing it on ``meshcat`` (live) if given, and recording it
-    to the standalone HTML file ``html`` if given; with a progress bar on a terminal."""
-    progress = run_progress(config.duration)
+    to the standalone HTML file ``html`` if given; a long run says up front how long it
+    will take, and shows a progress bar on a terminal."""
+    progress = run_progress(config.duration, label=config.case)
     try:
         if meshcat is None and html is None:
             return simulate(config, progress)
@@ -536,8 +537,7 @@ def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
         result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live,
                                        progress=progress)
     finally:
-        if progress is not None:
-            progress.close()
+        progress.close()
     if html is not None:
         size = write_html(meshcat, html)
         print(f"animation: {html} ({size / 1e6:.1f} MB)")
