@@ -7,7 +7,10 @@ and its growth over the run, the bytes the run's logs hold, the size of each out
 file and the final tracking error. The resident memory is sampled every 0.2 s during
 the simulation. Exits 1 if the memory grew by more than what the logs account for
 (their final size, twice over for the growth of their buffers) plus
-:data:`MEMORY_SLACK`, that is, if something besides the logs grows with time.
+:data:`MEMORY_SLACK`, or if over the second half of the simulated time it grew by
+more than the logs' final size (twice the half they grow by then) plus
+:data:`LATE_SLACK`: that is, if something besides the logs grows with time.
+A duration of 0 skips that plant's run.
 """
 
 from __future__ import annotations
@@ -28,12 +31,34 @@ from fwmr_drake.diagrams import simulate
 from fwmr_drake.outputs import write_run
 
 MEMORY_SLACK = 64 * 2**20   # [bytes] allowed beyond the logs: allocator and import noise
+# [bytes] allowed beyond the logs over the second half of the simulated time, when the
+# imports and the first allocations are done: what a leak would show
+LATE_SLACK = 8 * 2**20
 PAGE = os.sysconf("SC_PAGE_SIZE")
 
 
 def resident_bytes() -> int:
     """This process's resident memory now, from /proc/self/statm."""
     return int(Path("/proc/self/statm").read_text().split()[1]) * PAGE
+
+
+class SimulatedTimeMemory:
+    """A ``progress`` callback for :func:`simulate`: samples :func:`resident_bytes`
+    against the simulated time, every ``interval`` seconds of wall time."""
+
+    def __init__(self, interval: float = 0.2) -> None:
+        self.interval, self.samples, self._next = interval, [(0.0, resident_bytes())], 0.0
+
+    def __call__(self, t: float) -> None:
+        now = time.perf_counter()
+        if now >= self._next:
+            self._next = now + self.interval
+            self.samples.append((t, resident_bytes()))
+
+    def growth_after(self, t: float) -> int:
+        """Resident memory at the last sample less that at the first sample from ``t``."""
+        later = [rss for time_, rss in self.samples if time_ >= t]
+        return later[-1] - later[0]
 
 
 class MemorySampler:
@@ -67,16 +92,20 @@ def log_bytes(result) -> int:
 
 def soak(name: str, config) -> bool:
     """Run ``config``, write its outputs, print the figures; True if memory is bounded."""
+    during = SimulatedTimeMemory()
     with MemorySampler() as memory:
-        result = simulate(config)
+        result = simulate(config, during)
     logs = log_bytes(result)
     growth = max(memory.samples) - memory.samples[0]
-    bounded = growth <= 2 * logs + MEMORY_SLACK
+    late_growth = during.growth_after(config.duration / 2)
+    bounded = growth <= 2 * logs + MEMORY_SLACK and late_growth <= logs + LATE_SLACK
     final_error = np.abs(result.e[-1])
     print(f"{name}: {config.duration:g} s simulated in {result.wall_time:.1f} s wall "
           f"(real-time factor {result.real_time_factor:.1f}), {len(result.t)} samples")
     print(f"  memory: peak {max(memory.samples) / 2**20:.0f} MiB, growth "
-          f"{growth / 2**20:.1f} MiB against logs of {logs / 2**20:.1f} MiB: "
+          f"{growth / 2**20:.1f} MiB against logs of {logs / 2**20:.1f} MiB; over the "
+          f"second half of the simulated time {late_growth / 2**20:.1f} MiB against "
+          f"{logs / 2**21:.1f} MiB of logs: "
           f"{'bounded' if bounded else 'GROWS BEYOND THE LOGS'}")
     print(f"  final |e| = ({', '.join(f'{v:.2e}' for v in final_error)}), "
           f"steady band max|e| {result.metrics.steady_band_eta:.2e}")
@@ -97,9 +126,12 @@ def main() -> int:
                         help="simulated seconds of Case 2 on the multibody plant "
                              "(default %(default)s)")
     args = parser.parse_args()
-    bounded = soak("case2 planar", case_config("case2", duration=args.planar_duration))
-    bounded &= soak("case2 multibody", case_config(
-        "case2", plant=plant_spec("multibody"), duration=args.multibody_duration))
+    bounded = True
+    for name, duration in (("planar", args.planar_duration),
+                           ("multibody", args.multibody_duration)):
+        if duration > 0.0:
+            bounded &= soak(f"case2 {name}", case_config(
+                "case2", plant=plant_spec(name), duration=duration))
     return 0 if bounded else 1
 
 
