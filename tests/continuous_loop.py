@@ -19,7 +19,8 @@ diagram floors its error-controlled step at 0.1 ms. The law's torque contains
 ``K_eta d/dt sig(e)``, which grows like ``||e||^(alpha - 1)`` as e passes near 0 with
 e' != 0; that singularity is integrable (the state stays continuous), but only a step
 that shrinks with it can follow it (``tests/test_closed_loop_properties.py`` pins a case
-where both drivers diverge).
+where both drivers diverge; without its floor, the diagram's error-controlled RK3 does
+not diverge there but lets V rise by orders of magnitude). Hence the step limit below.
 """
 
 from __future__ import annotations
