@@ -17,6 +17,7 @@ import numpy as np
 from fwmr_drake.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA
 from fwmr_drake.control_law import ControlGains, lyapunov, settling_time_bound
 from fwmr_drake.metrics import SETTLING_THRESHOLD
+from fwmr_drake.observer import DEFAULT_TIME_CONSTANT_SAMPLES
 from fwmr_drake.studies import REAL_WHEEL_THRESHOLDS, band
 from fwmr_drake.tables import format_seconds
 
@@ -567,10 +568,68 @@ def more_rollers_drag_in_case2(rep: "Reproduction") -> Finding | None:
                    _strictly_increasing(-np.array(bands)), evidence)
 
 
+LATE_SETTLING = 0.10          # settling "shows the breakaway" when this much later ...
+PROTOTYPE_LONGEST_TIME = 10.0  # ... than at the default T_f; the prototype's limit (in h)
+
+
+def settling_delays(effects) -> np.ndarray:
+    """By roller count and T_f of the real-wheel study's sweep: how much later Case 1's
+    e settles to 1e-4 than at the default T_f (inf: never; NaN without the default)."""
+    study = effects.study
+    delays = np.full(effects.sweep.shape, np.nan)
+    if DEFAULT_TIME_CONSTANT_SAMPLES not in study.time_constants:
+        return delays
+    default = study.time_constants.index(DEFAULT_TIME_CONSTANT_SAMPLES)
+    for k in range(effects.sweep.shape[0]):
+        reference = _settling(effects.sweep[k, default], 1e-4)
+        for j in range(effects.sweep.shape[1]):
+            t = _settling(effects.sweep[k, j], 1e-4)
+            delays[k, j] = (np.inf if t is None or reference is None
+                            else t / reference - 1.0)
+    return delays
+
+
+def longest_time_constant(effects) -> list[float | None]:
+    """By roller count: the longest T_f [sampling periods] of the sweep up to which no
+    T_f delays Case 1's settling to 1e-4 by more than :data:`LATE_SETTLING` (None: not
+    even the shortest)."""
+    times = np.array(effects.study.time_constants)
+    order = np.argsort(times)
+    longest = []
+    for row in settling_delays(effects):
+        late = row[order] > LATE_SETTLING
+        count = int(np.argmax(late)) if late.any() else len(order)
+        longest.append(float(times[order][count - 1]) if count else None)
+    return longest
+
+
+def detent_limits_the_time_constant(rep: "Reproduction") -> Finding | None:
+    effects = _real_wheels(rep)
+    if effects is None or effects.sweep.size == 0 or np.isnan(settling_delays(effects)).all():
+        return None
+    study = effects.study
+    longest = longest_time_constant(effects)
+    parts = [f"{n} rollers: " + ", ".join(
+        f"{t:g} h {format_seconds(_settling(run, 1e-4))}"
+        for t, run in zip(study.time_constants, effects.sweep[k]))
+        + f" (longest within {LATE_SETTLING:.0%}: "
+        + (f"{longest[k]:g} h)" if longest[k] is not None else "none)")
+        for k, n in enumerate(study.roller_counts)]
+    holds = all(value is not None and value >= PROTOTYPE_LONGEST_TIME for value in longest)
+    holds &= bool(np.all(settling_delays(effects)[:, np.array(study.time_constants)
+                                                  > PROTOTYPE_LONGEST_TIME] > LATE_SETTLING))
+    return Finding(f"On explicit rollers the observer's T_f may reach "
+                   f"{PROTOTYPE_LONGEST_TIME:g} h and no further: up to it Case 1 settles to "
+                   f"1e-4 within {LATE_SETTLING:.0%} of the default "
+                   f"{DEFAULT_TIME_CONSTANT_SAMPLES:g} h's, above it the breakaway shows "
+                   "(the prototype's limit)", holds,
+                   "Settling of e to 1e-4 by T_f: " + "; ".join(parts) + ".")
+
+
 REAL_WHEELS = (observer_cancels_the_detent, paper_law_stalls_in_the_detent,
                observer_leaves_the_ideal_wheel_alone, observer_keeps_the_peak_torque,
                observer_effort_on_rollers, case2_keeps_a_floor_on_12_rollers,
-               more_rollers_drag_in_case2)
+               more_rollers_drag_in_case2, detent_limits_the_time_constant)
 
 
 NOISE_FLOOR_RATIO = 1.5      # the observer "recovers the noise floor": band within 1.5x

@@ -390,7 +390,8 @@ def render_report(reproduction: Reproduction, figures: dict) -> list[str]:
                "rollers per wheel, against the roller-carrier wheel).", ""])
     if "discretization" in studies:
         lines += _discretization_lines(studies["discretization"], figures)
-    lines += (_real_wheel_lines(studies["real_wheels"], figures) if "real_wheels" in studies
+    lines += (_real_wheel_lines(studies["real_wheels"], figures, studies.get("observer_noise"))
+              if "real_wheels" in studies
               else ["## Finite time on real wheels: the roller detent and the disturbance "
                     "observer (issue 14)", "",
                     "Not run in this report: `python run.py paper --rollers` adds the "
@@ -920,9 +921,10 @@ def _prototype_cell(figures) -> str:
     return ", ".join([f"{figures[0]:.0e}", *(_time(t) for t in figures[1:])])
 
 
-def _real_wheel_lines(effects, figures) -> list[str]:
+def _real_wheel_lines(effects, figures, noise=None) -> list[str]:
     """The real-wheel section: each law on the carrier wheel and on explicit rollers,
-    beside issue 14's prototype, with the detent and the findings."""
+    beside issue 14's prototype, with the detent, the observer's T_f on rollers (against
+    the T_f the noise study ``noise`` asks for, if given) and the findings."""
     from fwmr_drake.model import RobotParameters
     from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                        breakaway_acceleration,
@@ -1014,10 +1016,53 @@ def _real_wheel_lines(effects, figures) -> list[str]:
     lines.append("- The band is max |e_i| (the largest component), settling is every "
                  "component inside the threshold and staying there for 1 s to the end of "
                  "the run (`metrics.settling_time`).")
+    lines += [""] + _time_constant_lines(effects, noise)
     lines += [""] + _finding_lines(findings.evaluate(_with(effects), findings.REAL_WHEELS))
     if "real_wheels" in figures:
         lines += ["", f"![real wheels]({figures['real_wheels']})"]
     return lines + [""]
+
+
+def _time_constant_lines(effects, noise) -> list[str]:
+    """The observer's T_f on roller wheels: Case 1's settling and TV at each T_f, and the
+    T_f that both the detent and the velocity noise allow."""
+    study = effects.study
+    if effects.sweep.size == 0:
+        return []
+    rows = []
+    for k, n in enumerate(study.roller_counts):
+        for j, t in enumerate(study.time_constants):
+            run = effects.sweep[k, j]
+            rows.append([f"{n}", f"{t:g} h", _real_wheel_cell(run),
+                         _time(None if run["failed_at"] else run["settling_eta_bands"][2]),
+                         "-" if run["failed_at"] else f"{sum(run['tv_tau_bar']):.1f}"])
+    lines = ["The observer's filter time on roller wheels: Case 1, implicit law with the "
+             "observer, at each T_f (band, time to 1e-3, to 1e-4; then to 1e-6; TV):", ""]
+    lines += _table(["rollers", "T_f", "band, to 1e-3, to 1e-4", "to 1e-6", "TV"], rows)
+    longest = [t for t in findings.longest_time_constant(effects) if t is not None]
+    if not longest or noise is None or "implicit" not in noise.study.discretizations:
+        return lines
+    limit = min(longest)
+    method = noise.study.discretizations.index("implicit")
+    parts = []
+    for i, sigma in enumerate(noise.study.noise_levels):
+        needed = noise.recommended_time_constant()[i][method]
+        if needed is not None and needed <= limit:
+            parts.append(f"{sigma:g} m/s: {needed:g} h (the noise asks for at least "
+                         f"{needed:g} h, the detent allows up to {limit:g} h)")
+            continue
+        at_limit = (f"; at {limit:g} h the TV is "
+                    f"{noise.tv_ratio[i, method, 2 + noise.study.time_constants.index(limit)]:.2f}"
+                    " times the noise floor's" if limit in noise.study.time_constants else "")
+        parts.append(f"{sigma:g} m/s: no T_f meets both (the noise asks for "
+                     + (f"{needed:g} h" if needed is not None else "more than the grid")
+                     + f", the detent allows up to {limit:g} h){at_limit}")
+    return lines + ["", "The T_f for the implicit law with the observer on roller wheels, "
+                    "the longest the detent allows (settling to 1e-4 within "
+                    f"{findings.LATE_SETTLING:.0%} of the default's) against the shortest "
+                    "the velocity noise allows (TV within "
+                    f"{OBSERVER_TV_ALLOWANCE:.0%} of the noise floor's, planar study): "
+                    + "; ".join(parts) + "."]
 
 
 def _with(result, name: str = "real_wheels") -> Reproduction:

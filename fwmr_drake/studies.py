@@ -1010,11 +1010,15 @@ class RealWheelStudy:
 
     ``laws`` holds (discretization, observer) pairs (:data:`REAL_WHEEL_LAWS`); the
     observer runs with its default options (:class:`fwmr_drake.observer.ObserverOptions`).
+    Besides, on each explicit-roller wheel, Case 1 with the implicit law and the
+    observer at each filter time T_f of ``time_constants`` (in sampling periods): how
+    long a T_f the detent allows.
     """
 
     cases: tuple[str, ...] = ("case1", "case2")
     roller_counts: tuple[int, ...] = (12, 24)
     laws: tuple[tuple[str, str], ...] = REAL_WHEEL_LAWS
+    time_constants: tuple[float, ...] = (2.0, 3.0, 5.0, 10.0, 20.0)
     alpha: float = 0.75
     duration: float = 15.0
     tail_seconds: float = 2.5
@@ -1035,6 +1039,8 @@ class RealWheelStudy:
         for discretization, observer in self.laws:
             require_choice("discretization", discretization, DISCRETIZATIONS)
             require_choice("observer", observer, OBSERVERS)
+        object.__setattr__(self, "time_constants", tuple(
+            _require_at_least_one("time_constants", n) for n in self.time_constants))
         object.__setattr__(self, "alpha", require_alpha(self.alpha))
         require_positive("duration", self.duration)
         require_positive("tail_seconds", self.tail_seconds)
@@ -1055,28 +1061,40 @@ class RealWheelStudy:
                 for case in self.cases for wheel in self.wheels
                 for discretization, observer in self.laws]
 
+    def sweep_configs(self) -> list[SimulationConfig]:
+        """Case 1 on each explicit-roller wheel, implicit law and observer, each T_f."""
+        return [case_config("case1", alpha=self.alpha, duration=self.duration, plant=wheel,
+                            discretization="implicit", observer="dob",
+                            observer_options=ObserverOptions(n * DEFAULT_PERIOD))
+                for wheel in self.wheels[1:] for n in self.time_constants]
+
     def tasks(self) -> list:
         return ([RollerRun(config, REAL_WHEEL_THRESHOLDS, self.tail_seconds)
-                 for config in self.configs()]
+                 for config in self.configs() + self.sweep_configs()]
                 + [DetentTask(n, self.contact_approximation) for n in self.roller_counts])
 
     def assemble(self, summaries: list) -> "RealWheelEffects":
         runs, detents = _split_detents(summaries, self.roller_counts)
         shape = (len(self.cases), len(self.wheels), len(self.laws))
-        return RealWheelEffects(study=self,
-                                runs=np.array(runs, dtype=object).reshape(shape),
-                                detents=detents)
+        main = int(np.prod(shape))
+        return RealWheelEffects(
+            study=self, runs=np.array(runs[:main], dtype=object).reshape(shape),
+            detents=detents, sweep=np.array(runs[main:], dtype=object).reshape(
+                len(self.roller_counts), len(self.time_constants)))
 
 
 @dataclass
 class RealWheelEffects:
     """``runs[case, wheel, law]``: the :class:`RollerRun` summary (wheel 0 the carrier,
     then ``study.roller_counts``; laws as ``study.laws``); ``detents[k]``: the
-    :class:`DetentTask` summary of ``study.roller_counts[k]``."""
+    :class:`DetentTask` summary of ``study.roller_counts[k]``; ``sweep[k, j]``: Case 1
+    on ``study.roller_counts[k]`` rollers with the observer at T_f
+    ``study.time_constants[j]``."""
 
     study: RealWheelStudy
     runs: np.ndarray
     detents: list
+    sweep: np.ndarray
 
     def run(self, case: str, wheel: int, law: tuple[str, str]) -> dict:
         """The summary of ``case`` on wheel column ``wheel`` under ``law``."""
@@ -1098,7 +1116,9 @@ class RealWheelEffects:
                 "time_step": study.wheels[0].time_step,
                 "thresholds": list(REAL_WHEEL_THRESHOLDS), "bands": self.bands(),
                 "runs": self.runs.tolist(),
-                "detents": dict(zip((str(n) for n in study.roller_counts), self.detents))}
+                "detents": dict(zip((str(n) for n in study.roller_counts), self.detents)),
+                "time_constants_periods": list(study.time_constants),
+                "time_constant_sweep": self.sweep.tolist()}
 
 
 # --------------------------------------------------------------------------- discretization

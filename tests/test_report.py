@@ -44,7 +44,8 @@ SHORT_STUDIES = {
                            duration=3.0),
     "real_wheels": RealWheelStudy(cases=("case1",), roller_counts=(12,),
                                   laws=(("explicit", "none"), ("implicit", "dob")),
-                                  duration=3.0, tail_seconds=1.0),
+                                  duration=3.0, tail_seconds=1.0,
+                                  time_constants=(5.0, 20.0)),
     "observer_noise": ObserverNoiseStudy(noise_levels=(1e-3,), time_constants=(5.0,),
                                          discretizations=("implicit",)),
     "discretization": DiscretizationStudy(
@@ -226,25 +227,34 @@ def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
     assert len(error) == 1 and message in error[0]
 
 
-def _real_wheel_effects(bands, tv=(10.0, 10.0, 10.0), peak=0.5):
+def _summary(b, law, tv=(10.0, 10.0, 10.0), peak=0.5, settled=None):
+    """A made-up :class:`RollerRun` summary of band ``b``; it settles to 1e-3 and 1e-4
+    if the band is below them, or to 1e-4 at ``settled``."""
+    return dict.fromkeys(RollerRun.KEYS) | {
+        "failed_at": None, "band_e": [b / 10, b / 10, b], "band_z2": [b] * 3,
+        "tail_max_abs_tau_bar": [0.01, 0.01, 0.01],
+        "settling_eta_bands": [3.5 if b < 1e-3 else None,
+                               settled or (3.8 if b < 1e-4 else None), None],
+        "tv_tau_bar": list(tv), "max_abs_wheel_torque": peak,
+        "tail_mean_d_hat": [0.0, 0.0, 0.1] if law[1] == "dob" else None}
+
+
+def _real_wheel_effects(bands, sweep_settling=()):
     """Real-wheel effects with made-up summaries: Case 1 on the ideal wheel and on 12
-    rollers, each law's band max |e_i| from ``bands[wheel][law]``."""
-    study = RealWheelStudy(cases=("case1",), roller_counts=(12,))
-    keys = RollerRun.KEYS
+    rollers, each law's band max |e_i| from ``bands[wheel][law]``; the T_f sweep at
+    5, 10 and 20 h settles to 1e-4 at ``sweep_settling`` (none if empty)."""
+    times = (5.0, 10.0, 20.0) if sweep_settling else ()
+    study = RealWheelStudy(cases=("case1",), roller_counts=(12,), time_constants=times)
     runs = np.empty((1, 2, len(study.laws)), dtype=object)
     for w in range(2):
         for k, law in enumerate(study.laws):
-            b = bands[w][k]
-            runs[0, w, k] = dict.fromkeys(keys) | {
-                "failed_at": None, "band_e": [b / 10, b / 10, b], "band_z2": [b] * 3,
-                "tail_max_abs_tau_bar": [0.01, 0.01, 0.01],
-                "settling_eta_bands": [3.5 if b < 1e-3 else None,
-                                       3.8 if b < 1e-4 else None, None],
-                "tv_tau_bar": list(tv), "max_abs_wheel_torque": peak,
-                "tail_mean_d_hat": [0.0, 0.0, 0.1] if law[1] == "dob" else None}
+            runs[0, w, k] = _summary(bands[w][k], law)
+    sweep = np.empty((1, len(times)), dtype=object)
+    for j, settled in enumerate(sweep_settling):
+        sweep[0, j] = _summary(1e-8, ("implicit", "dob"), settled=settled)
     detent = {"ripple": 8e-5, "sideways_deficit": 0.01,
               "breakaway_predicted": [0.2, 0.2, 1.4], "breakaway_measured": [0.2, 1.4]}
-    return RealWheelEffects(study, runs, [detent])
+    return RealWheelEffects(study, runs, [detent], sweep)
 
 
 def test_the_real_wheel_findings_are_the_data_s_verdicts(reproduction):
@@ -272,6 +282,20 @@ def test_the_real_wheel_findings_are_the_data_s_verdicts(reproduction):
         study=RealWheelStudy(cases=("case1",), roller_counts=(12,),
                              laws=(("explicit", "none"),)))})
     assert findings.observer_cancels_the_detent(narrow) is None
+
+
+def test_the_time_constant_the_detent_allows_is_read_off_the_sweep(reproduction):
+    def finding(settling):
+        return findings.detent_limits_the_time_constant(dataclasses.replace(
+            reproduction, studies={"real_wheels": _real_wheel_effects(
+                [[1e-7, 1e-12, 1e-9], [2e-3, 1e-2, 6e-8]], settling)}))
+    allowed = finding((4.0, 4.3, 9.0))   # 10 h 7.5% later, 20 h 125%
+    assert allowed.holds and "longest within 10%: 10 h" in allowed.evidence
+    assert not finding((4.0, 4.5, 9.0)).holds   # 10 h already 12.5% later
+    assert not finding((4.0, 4.1, 4.2)).holds   # 20 h still on time
+    assert findings.longest_time_constant(_real_wheel_effects(
+        [[1e-7] * 3, [1e-3] * 3], (4.0, 4.5, 9.0))) == [5.0]
+    assert finding(()) is None
 
 
 def test_the_observer_noise_findings_are_computed_from_the_study(reproduction):
