@@ -10,9 +10,11 @@ Closed loop::
 With the disturbance observer (``config.observer == "dob"``)::
 
     ZeroOrderHold --> MatrixGain B --held tau_bar--> DisturbanceObserver --d_hat-->
-        FiniteTimeController,   plant --state--> DisturbanceObserver
+        FiniteTimeController,   plant --state--> DisturbanceObserver,
+    DisturbanceObserver <--previous_sample-- ZeroOrderHold <-- (state, d_hat, 1)
 
-(B, the model's torque map, takes the held wheel torques back to the held tau_bar).
+(B, the model's torque map, takes the held wheel torques back to the held tau_bar; the
+observer's memory is wired by :func:`fwmr_drake.systems.observer.add_disturbance_observer`).
 
 and with velocity-measurement noise, controller and observer read the plant's state
 plus the noise of :func:`fwmr_drake.measurement.run_velocity_noise`, held over each
@@ -49,7 +51,7 @@ from fwmr_drake.results import Result, initial_state
 from fwmr_drake.systems.controller import FiniteTimeController
 from fwmr_drake.systems.gazebo import add_gazebo_plant
 from fwmr_drake.systems.motor import DcMotorStage
-from fwmr_drake.systems.observer import DisturbanceObserver
+from fwmr_drake.systems.observer import DisturbanceObserver, add_disturbance_observer
 from fwmr_drake.systems.plant import PlantPorts, add_planar_plant
 from fwmr_drake.systems.reference import ReferenceSource
 from fwmr_drake.validation import NonFiniteSignal
@@ -200,13 +202,12 @@ def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
     """The disturbance observer, fed by the measured state and the held tau_bar (B times
     the wheel torques held before the motors), and feeding its estimate back into the
     law."""
-    observer = builder.AddNamedSystem("observer", DisturbanceObserver(
-        config.model_robot, config.period, config.observer_options))
     held_tau_bar = builder.AddNamedSystem("held_tau_bar", MatrixGain(
         MecanumDynamics(config.model_robot).torque_map))
     builder.Connect(hold.get_output_port(), held_tau_bar.get_input_port())
-    builder.Connect(held_tau_bar.get_output_port(), observer.GetInputPort("tau_bar"))
-    builder.Connect(measured, observer.GetInputPort("state"))
+    observer = add_disturbance_observer(builder, DisturbanceObserver(
+        config.model_robot, config.period, config.observer_options), measured,
+        held_tau_bar.get_output_port())
     builder.Connect(observer.GetOutputPort("d_hat"), controller.GetInputPort("d_hat"))
     return observer
 

@@ -228,7 +228,7 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
     from pydrake.systems.primitives import LogVectorOutput, MatrixGain, ZeroOrderHold
 
     from fwmr_drake.observer import DisturbanceFilter
-    from fwmr_drake.systems.observer import DisturbanceObserver
+    from fwmr_drake.systems.observer import DisturbanceObserver, add_disturbance_observer
 
     period, dynamics = 0.01, MecanumDynamics(RobotParameters())
     tau_bar, tau_d = np.array([0.2, -0.1, 0.3]), np.array([0.05, -0.02, 0.03, 0.01])
@@ -236,15 +236,14 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
     plant = builder.AddSystem(MecanumPlant())
     hold = builder.AddSystem(ZeroOrderHold(period, 3))
     allocation = builder.AddSystem(MatrixGain(dynamics.torque_allocation))
-    observer = builder.AddSystem(DisturbanceObserver(period=period))
     builder.Connect(builder.AddSystem(ConstantVectorSource(tau_bar)).get_output_port(),
                     hold.get_input_port())
     builder.Connect(hold.get_output_port(), allocation.get_input_port())
     builder.Connect(allocation.get_output_port(), plant.GetInputPort("wheel_torque"))
     builder.Connect(builder.AddSystem(ConstantVectorSource(tau_d)).get_output_port(),
                     plant.GetInputPort("disturbance_torque"))
-    builder.Connect(plant.GetOutputPort("state"), observer.GetInputPort("state"))
-    builder.Connect(hold.get_output_port(), observer.GetInputPort("tau_bar"))
+    observer = add_disturbance_observer(builder, DisturbanceObserver(period=period),
+                                        plant.GetOutputPort("state"), hold.get_output_port())
     state_log = LogVectorOutput(plant.GetOutputPort("state"), builder, period)
     d_hat_log = LogVectorOutput(observer.GetOutputPort("d_hat"), builder, period)
     diagram = builder.Build()
@@ -262,4 +261,4 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
         expected.append(core.update(expected[-1], nu[k - 1], nu[k], tau_bar))
     np.testing.assert_allclose(logged, expected, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(logged[-1], dynamics.torque_map @ tau_d, rtol=1e-4)
-    assert observer.HasDirectFeedthrough(0, 0) and observer.HasDirectFeedthrough(1, 0)
+    assert all(observer.HasDirectFeedthrough(i, 0) for i in range(3))

@@ -1,16 +1,20 @@
 """DisturbanceObserver: the speed-gated disturbance observer of :mod:`fwmr_drake.observer`
-as a sampled LeafSystem."""
+as a feedthrough LeafSystem, sampled by Drake's ``ZeroOrderHold`` as the controller is."""
 
 from __future__ import annotations
 
 import math
 
-import numpy as np
-from pydrake.systems.framework import BasicVector, LeafSystem
+from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, ZeroOrderHold
 
 from fwmr_drake.model import MecanumDynamics, RobotParameters
 from fwmr_drake.observer import DisturbanceFilter, ObserverOptions
 from fwmr_drake.validation import NonFiniteSignal
+
+# The sample the observer's memory holds: the state (6), d_hat (3) and a 1 (0 before the
+# first sample, the hold's initial value).
+_SAMPLE_SIZES = (6, 3, 1)
 
 
 class DisturbanceObserver(LeafSystem):
@@ -22,6 +26,7 @@ class DisturbanceObserver(LeafSystem):
         input_ports:
         - state
         - tau_bar
+        - previous_sample
         output_ports:
         - d_hat
 
@@ -30,17 +35,21 @@ class DisturbanceObserver(LeafSystem):
     loop of :func:`fwmr_drake.diagrams.build_closed_loop` it is B times the output of the
     zero-order hold before the motors (a ``MatrixGain``), B the model's torque map: the
     wheel torques tau = J^T M_q tau_bar are the minimum-norm solution of B tau = tau_bar,
-    so the one hold holds both. ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the
-    controller subtracts from its nominal tau_bar (eq. ``actual controller``).
+    so the one hold holds both. ``previous_sample`` is the observer's memory, the
+    ``(state, d_hat, 1)`` of the last sample, held by a ``ZeroOrderHold`` that
+    :func:`add_disturbance_observer` wires around the observer; before the first sample
+    it holds zeros. ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the
+    controller subtracts from its nominal tau_bar.
 
-    The discrete state holds the last sample: ``(nu_{k-1}, d_hat_{k-1}, t_{k-1})``,
-    updated every ``period`` seconds from t = 0, as the controller is sampled. The
-    output is the update of :meth:`DisturbanceFilter.update` over the time since the
-    last sample, with the inputs' current values. At a sample instant t_k it is d_hat_k
-    (the controller samples its law at the same instant, so the estimate enters the
-    command without a sample's delay), and at t_{k-1} itself it is d_hat_{k-1}. Neither
-    input reaches ``d_hat`` through an algebraic loop: the plant's state and the
-    hold's output do not depend on their inputs.
+    The observer is a feedthrough system, like the controller: ``d_hat`` is
+    :meth:`DisturbanceFilter.update` over one period from the held sample to the current
+    inputs. Sampled by the hold at t_k, with the controller's period, it is d_hat_k: the
+    controller samples its law at the same instant, so the estimate enters the command
+    without a sample's delay. Before the first sample (a memory whose last entry is 0)
+    it is 0. The hold breaks the loop d_hat -> memory -> d_hat, and the plant's state and
+    the motors' hold do not depend on their inputs, so no input reaches ``d_hat``
+    through an algebraic loop. A non-finite input raises
+    :class:`~fwmr_drake.validation.NonFiniteSignal`.
 
     Args:
         params: the controller's model of the robot, whose drift the estimate removes.
@@ -55,35 +64,55 @@ class DisturbanceObserver(LeafSystem):
                                         period, options or ObserverOptions())
         self.state_input = self.DeclareVectorInputPort("state", 6)
         self.tau_bar_input = self.DeclareVectorInputPort("tau_bar", 3)
-        self._memory = self.DeclareDiscreteState(7)   # nu_{k-1}, d_hat_{k-1}, t_{k-1}
-        self.DeclareInitializationDiscreteUpdateEvent(self._initialize)
-        self.DeclarePeriodicDiscreteUpdateEvent(self.filter.period, 0.0, self._sample)
+        self.previous_input = self.DeclareVectorInputPort("previous_sample",
+                                                          sum(_SAMPLE_SIZES))
         self.d_hat_output = self.DeclareVectorOutputPort(
             "d_hat", 3, self._calc_d_hat,
-            prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
-                                   self.state_input.ticket(), self.tau_bar_input.ticket()})
+            prerequisites_of_calc={self.all_input_ports_ticket()})
 
     def _calc_d_hat(self, context, output: BasicVector) -> None:
-        memory = context.get_discrete_state(self._memory).get_value().tolist()
+        previous = self.previous_input.Eval(context).tolist()
         nu = self.state_input.Eval(context)[3:].tolist()
-        time = context.get_time()
         tau_bar = self.tau_bar_input.Eval(context).tolist()
-        d_hat = self.filter.update_components(memory[3:6], memory[:3], nu, tau_bar,
-                                              time - memory[6])
-        # A non-finite nu shows in d_hat; tau_bar is checked too, as the clip of d_hat
-        # would hide an infinite one.
-        if not math.isfinite(sum(d_hat) + sum(tau_bar)):
-            raise NonFiniteSignal(f"DisturbanceObserver: non-finite estimate or tau_bar at "
-                                  f"t = {time}: nu {nu}, tau_bar {tau_bar}")
-        output.SetFromVector(d_hat)
+        # The clip of d_hat would hide an infinite input, so the inputs are checked.
+        if not math.isfinite(sum(previous) + sum(nu) + sum(tau_bar)):
+            raise NonFiniteSignal(f"DisturbanceObserver: non-finite input at "
+                                  f"t = {context.get_time()}: nu {nu}, tau_bar {tau_bar}, "
+                                  f"previous sample {previous}")
+        if previous[-1] == 0.0:   # no sample yet
+            output.SetZero()
+            return
+        output.SetFromVector(self.filter.update_components(
+            previous[6:9], previous[3:6], nu, tau_bar, self.filter.period))
 
-    def _initialize(self, context, discrete_state) -> None:
-        nu = self.state_input.Eval(context)[3:]
-        discrete_state.get_mutable_vector().SetFromVector(
-            np.concatenate([nu, np.zeros(3), [context.get_time()]]))
 
-    def _sample(self, context, discrete_state) -> None:
-        memory = discrete_state.get_mutable_value()
-        memory[:3] = self.state_input.Eval(context)[3:]
-        memory[3:6] = self.d_hat_output.Eval(context)
-        memory[6] = context.get_time()
+def add_disturbance_observer(builder: DiagramBuilder, observer: DisturbanceObserver,
+                             state: OutputPort, tau_bar: OutputPort,
+                             name: str = "observer") -> DisturbanceObserver:
+    """Add ``observer`` to ``builder`` with its memory, and connect its inputs.
+
+    The memory is a ``ZeroOrderHold`` with the observer's period, fed by a
+    ``Multiplexer`` of ``state``, the observer's own ``d_hat`` and a constant 1; its
+    systems are named ``<name>_sample`` and ``<name>_memory``. The caller connects
+    ``d_hat`` onwards.
+
+    Args:
+        builder: the diagram builder.
+        observer: the observer, not yet in a builder.
+        state: the (measured) state the observer reads.
+        tau_bar: the held tau_bar.
+        name: the observer's name in the diagram.
+    """
+    builder.AddNamedSystem(name, observer)
+    started = builder.AddNamedSystem(f"{name}_started", ConstantVectorSource([1.0]))
+    sample = builder.AddNamedSystem(f"{name}_sample", Multiplexer(list(_SAMPLE_SIZES)))
+    memory = builder.AddNamedSystem(f"{name}_memory", ZeroOrderHold(
+        observer.filter.period, sum(_SAMPLE_SIZES)))
+    builder.Connect(state, sample.get_input_port(0))
+    builder.Connect(observer.d_hat_output, sample.get_input_port(1))
+    builder.Connect(started.get_output_port(), sample.get_input_port(2))
+    builder.Connect(sample.get_output_port(), memory.get_input_port())
+    builder.Connect(memory.get_output_port(), observer.previous_input)
+    builder.Connect(state, observer.state_input)
+    builder.Connect(tau_bar, observer.tau_bar_input)
+    return observer
