@@ -16,6 +16,7 @@ from __future__ import annotations
 import os
 import socket
 import struct
+import sys
 import time
 from concurrent.futures import ProcessPoolExecutor, as_completed
 from dataclasses import dataclass, field
@@ -50,7 +51,8 @@ class Execution:
         cache_dir: where results are cached (by default the user's cache folder,
             :func:`~fwmr_drake.cache.default_cache_dir`); ``None`` bypasses
             the cache. It is created, and checked to be private, on construction.
-        progress: show a progress bar on stderr.
+        progress: show a progress bar on stderr when it is a terminal (a log file
+            gets none).
         task_timeout: how long to wait for each result from a Dask cluster [s].
     """
 
@@ -78,7 +80,8 @@ class Execution:
                               for task in tasks]
         pending = [i for i, result in enumerate(results) if result is _MISSING]
         with tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=description,
-                  unit="task", disable=not self.progress, leave=False) as bar:
+                  unit="task", leave=False,
+                  disable=not (self.progress and sys.stderr.isatty())) as bar:
             for index, result in self._run([tasks[i] for i in pending], pending):
                 results[index] = result
                 if cache is not None:

@@ -79,6 +79,16 @@ def test_cache_reuses_finished_tasks_and_no_cache_bypasses_it(tmp_path: Path):
     assert not list((tmp_path / "cache").rglob("*.tmp"))
 
 
+def test_the_task_bar_shows_on_a_terminal_only(tmp_path: Path, capsys, monkeypatch):
+    log = str(tmp_path / "runs.log")
+    execution = Execution(workers=1, cache_dir=None, progress=True)
+    execution.map([_Counted(log, 1.0)], "piped")
+    assert "piped" not in capsys.readouterr().err     # pytest's stderr is no terminal
+    monkeypatch.setattr(sys.stderr, "isatty", lambda: True)
+    execution.map([_Counted(log, 2.0)], "shown")
+    assert "shown" in capsys.readouterr().err
+
+
 def test_default_cache_is_private_in_the_users_cache_folder(tmp_path, monkeypatch):
     monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
     assert default_cache_dir() == tmp_path / "xdg" / "fwmr-drake"
