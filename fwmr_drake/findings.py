@@ -9,6 +9,7 @@ prints the findings as they come out, so its text cannot contradict its numbers.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable
 
@@ -81,6 +82,18 @@ def _index(values, value):
     """The position of ``value`` in ``values``, or None."""
     values = list(np.asarray(values, dtype=float))
     return values.index(value) if value in values else None
+
+
+def _from_study(name: str):
+    """Make ``predicate(study)`` a predicate on the report: it gets the report's study
+    ``name``, and the finding is None when the report did not run that study."""
+    def decorate(predicate: Callable) -> Callable[["Reproduction"], Finding | None]:
+        @functools.wraps(predicate)
+        def finding(rep: "Reproduction") -> Finding | None:
+            study = rep.studies.get(name)
+            return None if study is None else predicate(study)
+        return finding
+    return decorate
 
 
 def _strictly_increasing(values) -> bool:
@@ -225,10 +238,8 @@ def planar_model_carries_over(rep: "Reproduction") -> Finding | None:
 # --------------------------------------------------------------------------- the studies
 
 
-def bound_grows_with_alpha(rep: "Reproduction") -> Finding | None:
-    sweep = rep.studies.get("alpha")
-    if sweep is None:
-        return None
+@_from_study("alpha")
+def bound_grows_with_alpha(sweep) -> Finding | None:
     order = np.argsort(sweep.alphas)
     finite = [(a, t) for a, t in zip(sweep.alphas[order], sweep.bound_T[order])
               if np.isfinite(t)]
@@ -237,10 +248,8 @@ def bound_grows_with_alpha(rep: "Reproduction") -> Finding | None:
                    ", ".join(f"alpha {a:.3g}: {t:.2f} s" for a, t in finite) + ".")
 
 
-def recommended_alphas_settle(rep: "Reproduction") -> Finding | None:
-    sweep = rep.studies.get("alpha")
-    if sweep is None:
-        return None
+@_from_study("alpha")
+def recommended_alphas_settle(sweep) -> Finding | None:
     low, high = PAPER_RECOMMENDED_ALPHA
     inside = [(a, s) for a, s in zip(sweep.alphas, sweep.settling_eta) if low <= a <= high]
     if not inside:
@@ -254,9 +263,9 @@ def recommended_alphas_settle(rep: "Reproduction") -> Finding | None:
                    "to 1e-6 under the 0.01 s sampled controller", not failed, evidence)
 
 
-def effort_rises_with_alpha(rep: "Reproduction") -> Finding | None:
-    sweep = rep.studies.get("alpha")
-    if sweep is None or len(sweep.alphas) < 2:
+@_from_study("alpha")
+def effort_rises_with_alpha(sweep) -> Finding | None:
+    if len(sweep.alphas) < 2:
         return None
     order = np.argsort(sweep.alphas)
     tv = sweep.tv_total[order]
@@ -268,9 +277,9 @@ def effort_rises_with_alpha(rep: "Reproduction") -> Finding | None:
                    f"{tv[-1]:.1f} at alpha = {sweep.alphas[order][-1]:.3g}.")
 
 
-def upsilon_falls_with_alpha(rep: "Reproduction") -> Finding | None:
-    sweep = rep.studies.get("alpha")
-    if sweep is None or len(sweep.alphas) < 2:
+@_from_study("alpha")
+def upsilon_falls_with_alpha(sweep) -> Finding | None:
+    if len(sweep.alphas) < 2:
         return None
     order = np.argsort(sweep.alphas)
     return Finding("The disturbance bound Upsilon falls as alpha rises (fig:robust2)",
@@ -280,10 +289,8 @@ def upsilon_falls_with_alpha(rep: "Reproduction") -> Finding | None:
                    f"alpha = {sweep.alphas[order][-1]:.3g}.")
 
 
-def bound_falls_with_gains(rep: "Reproduction") -> Finding | None:
-    surface = rep.studies.get("gains")
-    if surface is None:
-        return None
+@_from_study("gains")
+def bound_falls_with_gains(surface) -> Finding | None:
     bound = surface.bound_T
     holds = bool(np.all(np.diff(bound, axis=0) <= 0.0) and np.all(np.diff(bound, axis=1) <= 0.0))
     return Finding("The bound T falls as either gain rises (fig:3dmesh)", holds,
@@ -292,9 +299,9 @@ def bound_falls_with_gains(rep: "Reproduction") -> Finding | None:
                    f"{max(surface.study.lambdas_eta):g}].")
 
 
-def effort_rises_with_gains(rep: "Reproduction") -> Finding | None:
-    surface = rep.studies.get("gains")
-    if surface is None or surface.tv_total.shape[0] != surface.tv_total.shape[1]:
+@_from_study("gains")
+def effort_rises_with_gains(surface) -> Finding | None:
+    if surface.tv_total.shape[0] != surface.tv_total.shape[1]:
         return None
     diagonal = np.diag(surface.tv_total)
     return Finding("The control effort (TV) rises with the gains along lambda_1 = lambda_2 "
@@ -304,10 +311,8 @@ def effort_rises_with_gains(rep: "Reproduction") -> Finding | None:
                    f"{np.nanmax(surface.tv_total):.1f}.")
 
 
-def every_gain_settles(rep: "Reproduction") -> Finding | None:
-    surface = rep.studies.get("gains")
-    if surface is None:
-        return None
+@_from_study("gains")
+def every_gain_settles(surface) -> Finding | None:
     never = ~np.isfinite(surface.settling_eta)
     l1, l2 = np.meshgrid(surface.study.lambdas_eta, surface.study.lambdas_z, indexing="ij")
     evidence = f"{int(never.sum())} of {never.size} runs never settle"
@@ -318,10 +323,8 @@ def every_gain_settles(rep: "Reproduction") -> Finding | None:
                    "the measured time can follow T", not never.any(), evidence + ".")
 
 
-def corollary_holds(rep: "Reproduction") -> Finding | None:
-    rob = rep.studies.get("disturbance")
-    if rob is None:
-        return None
+@_from_study("disturbance")
+def corollary_holds(rob) -> Finding | None:
     parts = [f"alpha = {a:g}: {f:.0%} of {rob.study.samples} (worst final ||z2|| "
              f"{rob.final_norm_z2[i].max():.3f} = {rob.final_norm_z2[i].max() / rob.study.delta_z:.2f} D_z)"
              for i, (a, f) in enumerate(zip(rob.study.alphas, rob.fraction_inside))]
@@ -330,10 +333,8 @@ def corollary_holds(rep: "Reproduction") -> Finding | None:
                    "Inside N at the end: " + "; ".join(parts) + ".")
 
 
-def finite_time_is_more_robust(rep: "Reproduction") -> Finding | None:
-    common = rep.studies.get("disturbance_common")
-    if common is None:
-        return None
+@_from_study("disturbance_common")
+def finite_time_is_more_robust(common) -> Finding | None:
     ft = _index(common.study.alphas, FINITE_TIME_ALPHA)
     asym = _index(common.study.alphas, ASYMPTOTIC_ALPHA)
     if ft is None or asym is None:
@@ -347,10 +348,8 @@ def finite_time_is_more_robust(rep: "Reproduction") -> Finding | None:
                    f"||e|| {worst[ft]:.3f} against {worst[asym]:.3f}.")
 
 
-def inertia_matters_more(rep: "Reproduction") -> Finding | None:
-    mismatch = rep.studies.get("mismatch")
-    if mismatch is None:
-        return None
+@_from_study("mismatch")
+def inertia_matters_more(mismatch) -> Finding | None:
     try:
         mass, inertia = mismatch.matched()
     except ValueError:   # the grid lacks the matched model
