@@ -552,9 +552,10 @@ def settling_time_bound(v0: float, gains: ControlGains) -> float:
     if not gains.is_finite_time:
         return math.inf
     beta = 0.5 * (1.0 + gains.alpha)
+    one_minus_beta = 0.5 * (1.0 - gains.alpha)   # exact where 1 - beta would round to 0
     c = 2.0**beta * min(_min_eigenvalue(gains.k_eta_matrix),
                         _min_eigenvalue(gains.k_z_matrix))
-    return v0 ** (1.0 - beta) / (c * (1.0 - beta))
+    return v0**one_minus_beta / (c * one_minus_beta)
 
 
 def disturbance_bound(delta_eta: float, delta_z: float, gains: ControlGains) -> float:
