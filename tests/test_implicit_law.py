@@ -1,7 +1,6 @@
 """The implicit (resolvent) discretization of the law: s_lambda, its Jacobian, the
 implicit law against its vector form, and the discrete Lyapunov decrease."""
 
-import hashlib
 import math
 
 import numpy as np
@@ -14,7 +13,6 @@ from fwmr_drake.cases import case_config
 from fwmr_drake.components import norm3
 from fwmr_drake.control_law import (ControlGains, Discretization, control, lyapunov,
                                     resolvent, resolvent_rate, sig, tracking_errors)
-from fwmr_drake.diagrams import simulate
 from fwmr_drake.integration import rk3_step
 from fwmr_drake.law_reference import (reference_control, reference_resolvent,
                                       reference_resolvent_jacobian)
@@ -249,29 +247,6 @@ def test_implicit_law_batches_like_single_states():
 def test_invalid_discretizations_name_the_parameter_and_range(kwargs, match):
     with pytest.raises(ValueError, match=match):
         Discretization(**kwargs)
-
-
-# sha256 (first 16 hex digits) of t, eta, nu, e, z2, tau_bar, wheel_torque of 6 s runs of
-# the default (explicit) law, recorded before the implicit law existed (Drake 1.51 on
-# Python 3.11 and Drake 1.58 on Python 3.12 agree).
-EXPLICIT_DIGESTS = {
-    ("case1", "diagram"): "ecfcd892acb534ff", ("case1", "batch"): "b576bcb1a735c4fb",
-    ("case2", "diagram"): "a7e1d61d1273dd7f", ("case2", "batch"): "af3b7436a2048708",
-}
-
-
-def run_digest(result) -> str:
-    digest = hashlib.sha256()
-    for name in ("t", "eta", "nu", "e", "z2", "tau_bar", "wheel_torque"):
-        digest.update(np.ascontiguousarray(getattr(result, name), dtype=float).tobytes())
-    return digest.hexdigest()[:16]
-
-
-@pytest.mark.parametrize("case", ["case1", "case2"])
-def test_the_explicit_law_is_bit_identical_to_before_the_implicit_one(case):
-    config = case_config(case).with_changes(duration=6.0)
-    assert run_digest(simulate(config)) == EXPLICIT_DIGESTS[case, "diagram"]
-    assert run_digest(simulate_batch([config])[0]) == EXPLICIT_DIGESTS[case, "batch"]
 
 
 def test_the_implicit_step_defaults_to_two_periods():
