@@ -3,15 +3,29 @@ any work, diverging runs, output paths, atomic outputs, bounds on size."""
 
 import json
 import os
-import time
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fwmr_drake import files, outputs
+from fwmr_drake import animation, diagrams, files, outputs
 from fwmr_drake.cli import main
+from fwmr_drake.execution import Execution
 from fwmr_drake.files import MANIFEST
+
+
+class _WorkStarted(BaseException):
+    """Raised by any simulation or task that a test forbids (no handler catches it)."""
+
+
+@pytest.fixture
+def no_work(monkeypatch):
+    """Fail the test if a simulation or a task starts: the checks come before any work."""
+    def refuse(*args, **kwargs):
+        raise _WorkStarted("work started before the input was checked")
+    for owner in (diagrams, animation):
+        monkeypatch.setattr(owner, "run_closed_loop", refuse)
+    monkeypatch.setattr(Execution, "map", refuse)
 
 
 def _run(capsys, *arguments):
@@ -48,11 +62,9 @@ def _one_line(code, lines, expected_code, fragment):
     (["study", "alpha", "--no-cache", "--cache", "x"], "not allowed with argument"),
 ])
 def test_out_of_range_input_exits_2_naming_the_option_and_range(arguments, fragment,
-                                                                 tmp_path, capsys):
-    start = time.perf_counter()
+                                                                 tmp_path, capsys, no_work):
     code, lines = _run(capsys, *arguments, "--out", str(tmp_path / "out"))
     _one_line(code, lines, 2, fragment)
-    assert time.perf_counter() - start < 5.0          # before any work
     assert not (tmp_path / "out").exists() or not any((tmp_path / "out").iterdir())
 
 
@@ -75,7 +87,7 @@ def test_the_divergence_names_the_sampling_as_the_cause(capsys, tmp_path):
 
 
 @pytest.mark.parametrize("option", ["--out", "--json", "--html"])
-def test_output_paths_are_checked_before_simulating(option, tmp_path, capsys):
+def test_output_paths_are_checked_before_simulating(option, tmp_path, capsys, no_work):
     """A file in the way, /dev/null, a folder where a file goes, a path under a file,
     and an empty path: exit 2 in one line before the run (paper --out FILE failed
     after 39 s of work)."""
@@ -85,24 +97,20 @@ def test_output_paths_are_checked_before_simulating(option, tmp_path, capsys):
            "--json": ["/dev/null", tmp_path, blocker / "m.json"],
            "--html": ["/dev/null", tmp_path, blocker / "a.html"]}[option]
     for path in bad:
-        start = time.perf_counter()
         code, lines = _run(capsys, "case1", option, str(path),
                            *([] if option == "--out" else ["--out", str(tmp_path / "o")]))
         _one_line(code, lines, 2, option)
-        assert time.perf_counter() - start < 5.0
     code, lines = _run(capsys, "case1", option, "")
     _one_line(code, lines, 2, f"argument {option}: must not be empty")
     assert blocker.read_text() == "in the way" and Path("/dev/null").is_char_device()
 
 
 @pytest.mark.parametrize("command", [["paper"], ["study", "alpha"]])
-def test_study_and_paper_check_out_before_any_work(command, tmp_path, capsys):
+def test_study_and_paper_check_out_before_any_work(command, tmp_path, capsys, no_work):
     blocker = tmp_path / "file"
     blocker.write_text("")
-    start = time.perf_counter()
     code, lines = _run(capsys, *command, "--no-cache", "--out", str(blocker))
     _one_line(code, lines, 2, "--out")
-    assert time.perf_counter() - start < 5.0
 
 
 def test_a_run_folder_holds_one_run(tmp_path, capsys):
