@@ -52,7 +52,9 @@ def test_batch_matches_drake_diagram_over_a_whole_run(name):
     np.testing.assert_array_equal(batch.t, drake.t)
     assert np.max(np.abs(batch.e - drake.e)) < E_TOLERANCE
     np.testing.assert_allclose(batch.wheel_torque, drake.wheel_torque, rtol=0, atol=1e-3)
-    assert batch.metrics.settling_time_eta == drake.metrics.settling_time_eta
+    # within one logged sample: the drivers round differently
+    assert batch.metrics.settling_time_eta == pytest.approx(drake.metrics.settling_time_eta,
+                                                            abs=0.015)
     # The TV of the whole run includes the chattering of z2 once e has settled, which
     # only reproduces as a band; before it, the commands agree closely.
     transient = batch.t <= 3.0
@@ -79,8 +81,8 @@ def test_where_the_sampled_law_chatters_both_drivers_share_the_band():
     (batch,) = simulate_batch([config])
     assert 1e-5 < drake.steady_band_eta < 1e-4
     assert batch.metrics.steady_band_eta == pytest.approx(drake.steady_band_eta, rel=1.0)
-    assert settling_time(batch.t, batch.e, 1e-4) == settling_time(drake_run.t, drake_run.e,
-                                                                  1e-4)
+    assert settling_time(batch.t, batch.e, 1e-4) == pytest.approx(
+        settling_time(drake_run.t, drake_run.e, 1e-4), abs=0.015)
 
 
 def test_rk3_step_is_kuttas_third_order_scheme():

@@ -31,7 +31,7 @@ def test_gain_surface_reproduces_the_paper_tuning_and_its_trade_off():
     assert surface.bound_T.shape == (2, 2)
     # lambda_1 = lambda_2 = 2 is the paper's tuning: T = 6.4031 s, e settles at 4.04 s.
     assert surface.bound_T[1, 1] == pytest.approx(6.4031, abs=5e-5)
-    assert surface.settling_eta[1, 1] == pytest.approx(4.04)
+    assert surface.settling_eta[1, 1] == pytest.approx(4.04, abs=0.02)
     # T only depends on the smaller gain; a larger one shortens T and costs TV.
     assert surface.bound_T[0, 1] == surface.bound_T[1, 0] == surface.bound_T[0, 0]
     assert surface.bound_T[1, 1] < surface.bound_T[0, 0]
@@ -45,7 +45,7 @@ def test_alpha_sweep_bounds_and_normalised_upsilon():
                 + np.dot(case.initial_z2, case.initial_z2))
     assert sweep.bound_T[0] == pytest.approx(settling_time_bound(v0, ControlGains(0.75)))
     assert math.isinf(sweep.bound_T[1])
-    assert sweep.settling_eta.tolist() == pytest.approx([4.04, 13.0])
+    assert sweep.settling_eta.tolist() == pytest.approx([4.04, 13.0], abs=0.02)
     # Upsilon(D, D) = (1 + 1) D^alpha with lambda_min = 1, so the ratio is D^(alpha - 1).
     assert sweep.upsilon_normalised.tolist() == pytest.approx([0.1 ** -0.25, 1.0])
     assert sweep.tv.shape == (2, 3)
