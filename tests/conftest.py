@@ -22,6 +22,19 @@ def summary(request):
     return request.config.stash.setdefault(_SUMMARY, [])
 
 
+def pytest_sessionfinish(session):
+    """On a pytest-xdist worker: hand the measured lines to the controller."""
+    if hasattr(session.config, "workeroutput"):
+        session.config.workeroutput["measured"] = session.config.stash.get(_SUMMARY, [])
+
+
+@pytest.hookimpl(optionalhook=True)
+def pytest_testnodedown(node, error):
+    """On the pytest-xdist controller: collect a worker's measured lines."""
+    lines = getattr(node, "workeroutput", {}).get("measured", [])
+    node.config.stash.setdefault(_SUMMARY, []).extend(lines)
+
+
 def pytest_terminal_summary(terminalreporter, config):
     lines = config.stash.get(_SUMMARY, [])
     if lines:

@@ -137,16 +137,14 @@ def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
        f"'{name}' is not available in Drake")
       for name in CONTACT_APPROXIMATIONS if name not in available_contact_approximations()],
 ])
-def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path):
-    completed = subprocess.run([sys.executable, str(ROOT / "run.py"), *args,
-                                "--out", str(tmp_path)] if args[0].startswith("case1")
-                               else [sys.executable, str(ROOT / "run.py"), *args],
-                               capture_output=True, text=True, cwd=tmp_path, timeout=120)
-    assert completed.returncode == 2
-    lines = completed.stderr.strip().splitlines()
-    assert len(lines) == 1, completed.stderr
-    assert fragment in lines[0]
-    assert "Traceback" not in completed.stderr
+def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys):
+    """In process (a traceback would fail the test); ``run.py`` as a process prints the
+    same line (tests/test_scenario.py runs one)."""
+    with pytest.raises(SystemExit) as exit_:
+        main([*args, "--out", str(tmp_path)] if args[0].startswith("case1") else args)
+    assert exit_.value.code == 2
+    lines = capsys.readouterr().err.strip().splitlines()
+    assert len(lines) == 1 and fragment in lines[0], lines
 
 
 def test_help_documents_every_option():
@@ -204,6 +202,7 @@ def _tables(markdown: str) -> list[list[list[str]]]:
     return tables
 
 
+@pytest.mark.slow
 def test_the_main_job_writes_every_run_and_a_summary_whose_tables_parse(tmp_path):
     """``python run.py`` itself, shortened to 2 s runs."""
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), "--no-animation",
@@ -235,6 +234,7 @@ def test_the_main_job_refuses_a_bad_duration_in_one_line():
         "run.py: error: --duration must be finite and > 0, got -1.0"]
 
 
+@pytest.mark.slow
 def test_contact_and_plant_step_reach_the_multibody_run_and_a_default_run_warns_of_nothing(
         tmp_path):
     """No deprecation warning, nor any other, on stderr of a default Case 3 run (TAMSI's

@@ -134,6 +134,7 @@ def _integrate_and_check(alpha, members):
     return bound, runs
 
 
+@pytest.mark.slow
 def test_finite_time_runs_settle_within_the_bound(summary):
     found = []   # (margin, t_settle / T, T, t_settle, alpha) of each run that moved
 
@@ -162,5 +163,6 @@ def test_finite_time_runs_settle_within_the_bound(summary):
 
 @settings(properties, max_examples=ASYMPTOTIC_RUNS // RUNS_PER_EXAMPLE)
 @given(members=runs_of_one_alpha)
+@pytest.mark.slow
 def test_asymptotic_runs_stay_finite_and_v_never_rises(members):
     _integrate_and_check(1.0, members)

@@ -112,6 +112,7 @@ def _centre_of_hue(png, rgb):
 
 
 @pytest.mark.skipif(find_chromium() is None, reason="Chromium is not installed")
+@pytest.mark.slow
 def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_view, tmp_path):
     """The exported HTML, opened offline in headless Chromium, draws a scene with the
     robot's chassis colour in it, and plays: early in the recording the robot is

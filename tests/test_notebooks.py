@@ -15,6 +15,7 @@ def test_the_notebooks_are_all_here():
         "case1_stabilization", "case2_s_tracking", "case3_hump", "tuning", "your_path"}
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=[path.stem for path in NOTEBOOKS])
 def test_notebook_executes_and_is_stored_without_outputs(path, monkeypatch):
     notebook = nbformat.read(path, as_version=4)

@@ -26,6 +26,7 @@ def wheel(tmp_path_factory) -> Path:
     return built
 
 
+@pytest.mark.slow
 def test_the_wheel_holds_every_module_and_model(wheel):
     names = set(zipfile.ZipFile(wheel).namelist())
     modules = {path.relative_to(ROOT).as_posix()
@@ -36,6 +37,7 @@ def test_the_wheel_holds_every_module_and_model(wheel):
     assert modules | models <= names, sorted((modules | models) - names)
 
 
+@pytest.mark.slow
 def test_an_installed_wheel_runs_case3_outside_the_source_tree(wheel, tmp_path):
     """A fresh venv with the wheel installed into it, run from a folder outside the tree.
 

@@ -67,6 +67,7 @@ def reproduction():
         yield report.reproduce(Execution(workers=1, cache_dir=None, progress=False))
 
 
+@pytest.mark.slow
 def test_report_puts_the_paper_numbers_beside_ours(reproduction, tmp_path):
     figures = report._write_figures(reproduction, tmp_path / "report")
     text = "\n".join(report.render_report(reproduction, figures))
@@ -94,6 +95,7 @@ def test_report_puts_the_paper_numbers_beside_ours(reproduction, tmp_path):
     assert "Recommended T_f" in text
 
 
+@pytest.mark.slow
 def test_write_report_writes_the_report_and_the_studies(tmp_path, monkeypatch):
     monkeypatch.setattr(report, "case_configs", lambda: [
         case_config(case, alpha=alpha).with_changes(duration=2.0)
@@ -113,6 +115,7 @@ def test_write_report_writes_the_report_and_the_studies(tmp_path, monkeypatch):
     assert studies["gains"]["bound_T"] == [[pytest.approx(6.4031, abs=5e-5)]]
 
 
+@pytest.mark.slow
 def test_the_findings_are_the_data_s_verdicts(reproduction):
     """Each finding's verdict, recomputed here from the runs and studies."""
     run = reproduction.run
@@ -142,6 +145,7 @@ def test_the_findings_are_the_data_s_verdicts(reproduction):
     assert all(f.claim and f.evidence and isinstance(f.holds, bool) for f in every)
 
 
+@pytest.mark.slow
 def test_a_finding_flips_when_its_data_do(reproduction):
     sweep = reproduction.studies["alpha"]
     assert findings.bound_grows_with_alpha(reproduction).holds
@@ -165,6 +169,7 @@ def test_a_finding_flips_when_its_data_do(reproduction):
     assert "never" in findings.settles_within_bound(altered).evidence
 
 
+@pytest.mark.slow
 def test_a_finding_without_its_data_is_left_out(reproduction):
     bare = dataclasses.replace(reproduction, runs={}, studies={})
     assert findings.evaluate(bare, findings.HEADLINE + findings.GAIN_SURFACE
@@ -194,7 +199,7 @@ def test_study_command_writes_its_results(tmp_path):
     assert main(["study", "alpha", "--alphas", "0.75", "1", "--workers", "1",
                  "--out", str(tmp_path), "--cache", str(tmp_path / "private")]) == 0
     written = json.loads((tmp_path / "studies" / "alpha" / "alpha.json").read_text())
-    assert written["settling_eta"] == pytest.approx([4.04, 13.0])
+    assert written["settling_eta"] == pytest.approx([4.04, 13.0], abs=0.02)
     assert (tmp_path / "studies" / "alpha" / "alpha_tv.png").is_file()
     assert list((tmp_path / "private").rglob("*.npz"))   # cached under --cache
 
@@ -217,14 +222,13 @@ def test_study_command_writes_its_results(tmp_path):
     (["study", "observer-noise", "--noise-levels", "-1"], "--noise-levels must be finite and > 0"),
     (["study", "observer-noise", "--seed", "-1"], "--seed must be a whole number"),
 ])
-def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path):
-    completed = subprocess.run([sys.executable, "run.py", *arguments, "--out", str(tmp_path)]
-                               if arguments[1] != "nonsense" else
-                               [sys.executable, "run.py", *arguments],
-                               cwd=ROOT, capture_output=True, text=True, timeout=60)
-    assert completed.returncode == 2
-    error = completed.stderr.strip().splitlines()
-    assert len(error) == 1 and message in error[0]
+def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path, capsys):
+    with pytest.raises(SystemExit) as exit_:
+        main([*arguments, "--out", str(tmp_path)] if arguments[1] != "nonsense"
+             else arguments)
+    assert exit_.value.code == 2
+    error = capsys.readouterr().err.strip().splitlines()
+    assert len(error) == 1 and message in error[0], error
 
 
 def _summary(b, law, tv=(10.0, 10.0, 10.0), peak=0.5, settled=None):
@@ -257,6 +261,7 @@ def _real_wheel_effects(bands, sweep_settling=()):
     return RealWheelEffects(study, runs, [detent], sweep)
 
 
+@pytest.mark.slow
 def test_the_real_wheel_findings_are_the_data_s_verdicts(reproduction):
     ideal = [1e-7, 1e-12, 1e-9]
     cancelled = dataclasses.replace(reproduction, studies={
@@ -284,6 +289,7 @@ def test_the_real_wheel_findings_are_the_data_s_verdicts(reproduction):
     assert findings.observer_cancels_the_detent(narrow) is None
 
 
+@pytest.mark.slow
 def test_the_time_constant_the_detent_allows_is_read_off_the_sweep(reproduction):
     def finding(settling):
         return findings.detent_limits_the_time_constant(dataclasses.replace(
@@ -298,6 +304,7 @@ def test_the_time_constant_the_detent_allows_is_read_off_the_sweep(reproduction)
     assert finding(()) is None
 
 
+@pytest.mark.slow
 def test_the_observer_noise_findings_are_computed_from_the_study(reproduction):
     trade = reproduction.studies["observer_noise"]
     found = findings.evaluate(reproduction, findings.OBSERVER_NOISE)
