@@ -2,7 +2,7 @@
 
 import sys
 
-from fwmr_drake.cli import main
+from fwmr_drake.app.cli import main
 
 if __name__ == "__main__":
     sys.exit(main())

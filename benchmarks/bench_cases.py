@@ -19,9 +19,9 @@ from __future__ import annotations
 import argparse
 import sys
 
-from fwmr_drake.batch import simulate_batch
-from fwmr_drake.cases import case_config
-from fwmr_drake.diagrams import simulate
+from fwmr_drake.batch.simulator import simulate_batch
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.drake.diagrams import simulate
 
 TARGET_WALL_TIME = {"explicit": 0.25, "implicit": 0.35}  # seconds per 25 s case
 MAX_OBSERVER_OVERHEAD = 0.20   # the observer may add at most 20% to a run's wall time

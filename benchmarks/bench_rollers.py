@@ -33,13 +33,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import LogVectorOutput
 
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
                                MultibodyRobotPlant)
-from fwmr_drake.diagrams import build_closed_loop
-from fwmr_drake.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
-from fwmr_drake.multibody import add_wheel_speed_servo
-from fwmr_drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
+from fwmr_drake.drake.diagrams import build_closed_loop
+from fwmr_drake.core.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
+from fwmr_drake.drake.multibody import add_wheel_speed_servo
+from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                    add_explicit_roller_robot,
                                                    breakaway_acceleration,
                                                    measure_breakaway_acceleration,

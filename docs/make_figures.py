@@ -11,9 +11,9 @@ from __future__ import annotations
 import tempfile
 from pathlib import Path
 
-from fwmr_drake.animation import offline_meshcat, simulate_with_meshcat, write_html
-from fwmr_drake.cases import case_config
-from fwmr_drake.diagrams import build_closed_loop
+from fwmr_drake.app.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.drake.diagrams import build_closed_loop
 from fwmr_drake.viz.browser import screenshot
 from fwmr_drake.viz.diagram import diagram_svg
 

@@ -2,7 +2,7 @@
 #
 #   python run.py run examples/case1.yaml            # writes results/case1/
 #
-# A scenario file is a fwmr_drake.config.SimulationConfig in Drake's typed YAML
+# A scenario file is a fwmr_drake.core.config.SimulationConfig in Drake's typed YAML
 # (pydrake.common.yaml.yaml_load_typed). A type tag such as !PointReference picks one of
 # the classes a field can hold. Since `case` names one of the paper's cases, every key
 # left out takes that case's value: this file spells them all out to show them.

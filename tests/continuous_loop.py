@@ -2,10 +2,10 @@
 row: the test oracle of the closed-loop property tests.
 
 Each member (row) has its own gains, initial errors, time and step. The rate is the
-one the drivers integrate: the law (:func:`fwmr_drake.control_law.control`, the
+one the drivers integrate: the law (:func:`fwmr_drake.core.control_law.control`, the
 ``FiniteTimeController``) drives the matched plant (:meth:`MecanumDynamics.state_rate`,
 the ``MecanumPlant``) with ideal motors, along the member's reference. A step is Kutta's
-third-order method (:func:`fwmr_drake.integration.rk3_step`, Drake's
+third-order method (:func:`fwmr_drake.core.integration.rk3_step`, Drake's
 ``RungeKutta3Integrator``), and its error is estimated against the embedded
 second-order (midpoint) solution in the tracking errors (e, z2), relative to their
 size: a step is accepted when every component of that difference is at most
@@ -29,10 +29,10 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwmr_drake.cases import case_config
-from fwmr_drake.control_law import ControlGains, control, lyapunov, tracking_errors
-from fwmr_drake.model import MecanumDynamics
-from fwmr_drake.results import initial_state
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.control_law import ControlGains, control, lyapunov, tracking_errors
+from fwmr_drake.core.model import MecanumDynamics
+from fwmr_drake.core.results import initial_state
 
 MAX_STEP = 0.05          # [s]
 RESOLVE = 0.2            # a step spans at most this fraction of ||e|| / ||e'||,

@@ -33,16 +33,16 @@ TOLERANCE = 1e-9
 
 
 def reference_config(case: str):
-    from fwmr_drake.cases import case_config
+    from fwmr_drake.core.cases import case_config
     return case_config(case).with_changes(duration=DURATION)
 
 
 def simulate_with(driver: str, config):
     """The run of ``config`` in ``driver``: ``diagram`` or ``batch``."""
     if driver == "diagram":
-        from fwmr_drake.diagrams import simulate
+        from fwmr_drake.drake.diagrams import simulate
         return simulate(config)
-    from fwmr_drake.batch import simulate_batch
+    from fwmr_drake.batch.simulator import simulate_batch
     return simulate_batch([config])[0]
 
 

@@ -5,7 +5,7 @@ import math
 import numpy as np
 from hypothesis import strategies as st
 
-from fwmr_drake.model import rotation
+from fwmr_drake.core.model import rotation
 
 finite = st.floats(-3.0, 3.0, allow_nan=False)
 vector3 = st.tuples(finite, finite, finite).map(np.array)

@@ -6,13 +6,13 @@ import dataclasses
 import numpy as np
 import pytest
 
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import GazeboPlant, Hump, MultibodyRobotPlant
-from fwmr_drake.control_law import ControlGains
-from fwmr_drake.model import DcMotorParameters, MecanumDynamics, RobotParameters
-from fwmr_drake.observer import ObserverOptions
-from fwmr_drake.systems.gazebo import GazeboParameters
-from fwmr_drake.trajectories import (CircleReference, FigureEightReference,
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant
+from fwmr_drake.core.control_law import ControlGains
+from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, RobotParameters
+from fwmr_drake.core.observer import ObserverOptions
+from fwmr_drake.drake.systems.gazebo import GazeboParameters
+from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
                                      LissajousReference, SCurveReference)
 
 # Each class with the name its error messages give each float field.

@@ -15,15 +15,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake import cache
-from fwmr_drake.cache import ResultCache, cache_key, default_cache_dir
-from fwmr_drake.execution import Execution
-from fwmr_drake.outputs import json_ready
-from fwmr_drake.report import CaseRun
-from fwmr_drake.studies import SamplingStudy, run_study
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import MultibodyRobotPlant
-from fwmr_drake.multibody import robot
+from fwmr_drake.app import cache
+from fwmr_drake.app.cache import ResultCache, cache_key, default_cache_dir
+from fwmr_drake.app.execution import Execution
+from fwmr_drake.app.outputs import json_ready
+from fwmr_drake.app.report import CaseRun
+from fwmr_drake.studies.base import SamplingStudy, run_study
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.drake.multibody import robot
 
 ROOT = Path(__file__).parent.parent
 

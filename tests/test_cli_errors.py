@@ -8,10 +8,12 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake import animation, diagrams, files, outputs
-from fwmr_drake.cli import main
-from fwmr_drake.execution import Execution
-from fwmr_drake.files import MANIFEST
+from fwmr_drake.app import animation, files, outputs
+
+from fwmr_drake.drake import diagrams
+from fwmr_drake.app.cli import main
+from fwmr_drake.app.execution import Execution
+from fwmr_drake.app.files import MANIFEST
 
 
 class _WorkStarted(BaseException):

@@ -2,10 +2,10 @@
 
 import pytest
 
-from fwmr_drake.cases import CASES, case_config
-from fwmr_drake.config import (PLANTS, GazeboPlant, Hump, MultibodyRobotPlant, PlanarPlant,
+from fwmr_drake.core.cases import CASES, case_config
+from fwmr_drake.core.config import (PLANTS, GazeboPlant, Hump, MultibodyRobotPlant, PlanarPlant,
                                plant_spec)
-from fwmr_drake.model import RobotParameters
+from fwmr_drake.core.model import RobotParameters
 
 
 def test_the_command_line_names_map_onto_specs_and_back():

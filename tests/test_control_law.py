@@ -7,11 +7,11 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fwmr_drake.control_law import (ControlGains, control, disturbance_bound, lyapunov,
+from fwmr_drake.core.control_law import (ControlGains, control, disturbance_bound, lyapunov,
                                     lyapunov_rate_bound, settling_time_bound, sig,
                                     sig_rate, tracking_errors, wrap_angle)
-from fwmr_drake.model import MecanumDynamics, RobotParameters, rotation, rotation_rate
-from fwmr_drake.trajectories import SCurveReference
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters, rotation, rotation_rate
+from fwmr_drake.core.trajectories import SCurveReference
 from strategies import alphas, spd_gains, vector3
 
 DYNAMICS = MecanumDynamics(RobotParameters(wheel_viscous_friction=0.01))

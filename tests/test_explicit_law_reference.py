@@ -6,8 +6,9 @@ import numpy as np
 import pytest
 
 import explicit_law_reference as reference
-from fwmr_drake import batch, control_law
-from fwmr_drake.systems import controller
+from fwmr_drake.batch import simulator as batch
+from fwmr_drake.core import control_law
+from fwmr_drake.drake.systems import controller
 
 RUNS = [(case, driver) for case in reference.UNTIL for driver in ("diagram", "batch")]
 

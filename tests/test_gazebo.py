@@ -6,11 +6,11 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import PLANTS, GazeboPlant
-from fwmr_drake.diagrams import simulate
-from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.systems.gazebo import (GazeboParameters, VelocityCommandConverter,
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import PLANTS, GazeboPlant
+from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters
+from fwmr_drake.drake.systems.gazebo import (GazeboParameters, VelocityCommandConverter,
                                        force_based_move_step)
 
 ROBOT = RobotParameters()

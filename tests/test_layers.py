@@ -1,11 +1,12 @@
-"""The package's layers: imports point down only, and the core runs without Drake.
+"""The package's layers are its folders: imports point down only, and the core runs
+without Drake.
 
-core         pure numpy, no pydrake: the math, the configuration, the metrics, Result
-systems      the Drake LeafSystems and the MultibodyPlant robot (systems/, multibody/)
-wiring       the closed-loop diagram (diagrams)
-batch        the numpy batch simulator
-application  execution, cache, files, studies, tables, outputs, findings, report, viz/,
-             animation, cli, __main__
+core/     pure numpy, no pydrake: the math, the configuration, the metrics, Result
+drake/    the Drake LeafSystems, the MultibodyPlant robot and the wiring (diagrams)
+batch/    the numpy batch simulator
+viz/      figures, tables and Meshcat drawing
+studies/  one module per study, and their registry
+app/      the command line, the report, outputs, scenario files, cache and execution
 """
 
 import ast
@@ -16,38 +17,33 @@ from pathlib import Path
 
 import numpy as np
 
-from fwmr_drake.batch import simulate_batch
-from fwmr_drake.cases import case_config
+from fwmr_drake.batch.simulator import simulate_batch
+from fwmr_drake.core.cases import case_config
 
 PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
-LAYERS = {
-    "core": {"components", "validation", "integration", "model", "control_law", "law_reference",
-             "trajectories", "observer", "measurement", "feasibility", "divergence",
-             "config", "cases", "metrics", "hump_metrics", "results"},
-    "systems": {"systems", "multibody"},
-    "wiring": {"diagrams"},
-    "batch": {"batch"},
-    "application": {"execution", "cache", "files", "studies", "tables", "outputs",
-                    "findings", "report", "viz", "animation", "scenario", "progress",
-                    "cli", "__main__"},
-}
+LAYERS = ("core", "drake", "batch", "viz", "studies", "app")
+TOP_LEVEL = {"__main__": "app"}   # besides the lazy facade, __init__.py
 # What each layer may import from the package: its own layer and those below it. The
 # two drivers (the Drake diagram and the batch) do not import each other.
 MAY_IMPORT = {
     "core": {"core"},
-    "systems": {"core", "systems"},
-    "wiring": {"core", "systems", "wiring"},
+    "drake": {"core", "drake"},
     "batch": {"core", "batch"},
-    "application": set(LAYERS),
+    "viz": {"core", "drake", "viz"},
+    "studies": {"core", "drake", "batch", "viz", "studies"},
+    "app": set(LAYERS),
 }
 CORE_EXTERNAL = {"numpy"}   # the core's only import beyond the standard library
 
 
 def _layer_of(unit: str) -> str:
-    for layer, units in LAYERS.items():
-        if unit in units:
-            return layer
-    raise AssertionError(f"fwmr_drake.{unit} is in no layer: add it to LAYERS")
+    """The layer of a folder or top-level module of the package."""
+    if unit in LAYERS:
+        return unit
+    if unit in TOP_LEVEL:
+        return TOP_LEVEL[unit]
+    raise AssertionError(f"fwmr_drake.{unit} is in no layer: put it in one of the "
+                         f"layer folders {', '.join(LAYERS)}")
 
 
 def _imports(path: Path):
@@ -81,7 +77,7 @@ def _violations(edges):
     for relative, layer, module in edges:
         parts = module.split(".")
         if parts[0] == "fwmr_drake":
-            target = _layer_of(parts[1]) if len(parts) > 1 else "application"
+            target = _layer_of(parts[1]) if len(parts) > 1 else "app"
             if target not in MAY_IMPORT[layer]:
                 found.append(f"{relative} ({layer}) imports {module} ({target})")
         elif layer == "core" and parts[0] not in sys.stdlib_module_names | CORE_EXTERNAL:
@@ -96,10 +92,11 @@ def test_imports_point_down_only_and_the_core_imports_no_drake():
 
 
 def test_the_check_catches_an_upward_a_sideways_and_a_drake_edge():
-    bad = [(Path("model.py"), "core", "fwmr_drake.diagrams"),
-           (Path("batch.py"), "batch", "fwmr_drake.diagrams"),
-           (Path("systems/plant.py"), "systems", "fwmr_drake.diagrams"),
-           (Path("config.py"), "core", "pydrake.systems.framework")]
+    bad = [(Path("core/model.py"), "core", "fwmr_drake.drake.diagrams"),
+           (Path("batch/simulator.py"), "batch", "fwmr_drake.drake.diagrams"),
+           (Path("drake/systems/plant.py"), "drake", "fwmr_drake.studies.base"),
+           (Path("viz/plots.py"), "viz", "fwmr_drake.app.files"),
+           (Path("core/config.py"), "core", "pydrake.systems.framework")]
     assert len(_violations(bad)) == len(bad)
 
 
@@ -123,9 +120,10 @@ sys.meta_path.insert(0, BlockDrake())
 WITHOUT_DRAKE = BLOCK_DRAKE + """
 import json
 import fwmr_drake
-from fwmr_drake import (batch, cases, components, config, control_law, hump_metrics,
-                        metrics, model, results, trajectories, validation)
-from fwmr_drake.batch import simulate_batch
+from fwmr_drake.batch import simulator
+from fwmr_drake.core import (cases, components, config, control_law, hump_metrics, metrics,
+                             model, results, trajectories, validation)
+from fwmr_drake.batch.simulator import simulate_batch
 result, = simulate_batch([fwmr_drake.case_config("case1").with_changes(duration=2.0)])
 try:
     fwmr_drake.MecanumPlant

@@ -1,9 +1,9 @@
-"""Velocity-measurement noise (fwmr_drake.measurement)."""
+"""Velocity-measurement noise (fwmr_drake.core.measurement)."""
 
 import numpy as np
 import pytest
 
-from fwmr_drake.measurement import velocity_noise
+from fwmr_drake.core.measurement import velocity_noise
 
 
 def test_noise_is_seeded_white_and_of_the_given_deviation():

@@ -7,9 +7,9 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from fwmr_drake.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
-from fwmr_drake.config import Hump
-from fwmr_drake.multibody.kinematics import (planar_state, quaternion_to_rotation,
+from fwmr_drake.core.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
+from fwmr_drake.core.config import Hump
+from fwmr_drake.drake.multibody.kinematics import (planar_state, quaternion_to_rotation,
                                              roller_axes, rolling_joint_rates, spin_axes)
 
 PARAMS = RobotParameters()

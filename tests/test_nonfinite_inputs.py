@@ -10,18 +10,18 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from fwmr_drake.model import RobotParameters
-from fwmr_drake.multibody.robot import (MultibodyToPlanarAdapter, RollerResetGuard,
+from fwmr_drake.core.model import RobotParameters
+from fwmr_drake.drake.multibody.robot import (MultibodyToPlanarAdapter, RollerResetGuard,
                                         add_multibody_robot)
-from fwmr_drake.multibody.slip import WheelSlip
-from fwmr_drake.systems.controller import FiniteTimeController
-from fwmr_drake.systems.gazebo import ForceBasedMoveBody, VelocityCommandConverter
-from fwmr_drake.systems.motor import DcMotorStage
-from fwmr_drake.systems.observer import DisturbanceObserver
-from fwmr_drake.systems.plant import MecanumPlant
-from fwmr_drake.systems.reference import ReferenceSource
-from fwmr_drake.trajectories import SCurveReference
-from fwmr_drake.validation import NonFiniteSignal
+from fwmr_drake.drake.multibody.slip import WheelSlip
+from fwmr_drake.drake.systems.controller import FiniteTimeController
+from fwmr_drake.drake.systems.gazebo import ForceBasedMoveBody, VelocityCommandConverter
+from fwmr_drake.drake.systems.motor import DcMotorStage
+from fwmr_drake.drake.systems.observer import DisturbanceObserver
+from fwmr_drake.drake.systems.plant import MecanumPlant
+from fwmr_drake.drake.systems.reference import ReferenceSource
+from fwmr_drake.core.trajectories import SCurveReference
+from fwmr_drake.core.validation import NonFiniteSignal
 
 BAD = (math.nan, math.inf, -math.inf)
 MULTIBODY_STATE: list = []   # the multibody robot's default [q; v]
@@ -128,14 +128,14 @@ def test_the_sweep_covers_every_leaf_system_of_the_package():
     contact results, which hold no vector to make non-finite; its output is checked)."""
     from pydrake.systems.framework import LeafSystem
 
-    import fwmr_drake.multibody.robot as robot
-    import fwmr_drake.multibody.slip as slip
-    import fwmr_drake.systems.controller as controller
-    import fwmr_drake.systems.gazebo as gazebo
-    import fwmr_drake.systems.motor as motor
-    import fwmr_drake.systems.observer as observer
-    import fwmr_drake.systems.plant as plant
-    import fwmr_drake.systems.reference as reference
+    import fwmr_drake.drake.multibody.robot as robot
+    import fwmr_drake.drake.multibody.slip as slip
+    import fwmr_drake.drake.systems.controller as controller
+    import fwmr_drake.drake.systems.gazebo as gazebo
+    import fwmr_drake.drake.systems.motor as motor
+    import fwmr_drake.drake.systems.observer as observer
+    import fwmr_drake.drake.systems.plant as plant
+    import fwmr_drake.drake.systems.reference as reference
     classes = {value for module in (robot, slip, controller, gazebo, motor, observer, plant,
                                     reference)
                for value in vars(module).values()

@@ -1,13 +1,13 @@
-"""The disturbance observer's math (fwmr_drake.observer) and its LeafSystem."""
+"""The disturbance observer's math (fwmr_drake.core.observer) and its LeafSystem."""
 
 import math
 
 import numpy as np
 import pytest
 
-from fwmr_drake.model import MecanumDynamics, RobotParameters, body_inertia, \
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters, body_inertia, \
     wheel_jacobian_pinv
-from fwmr_drake.observer import (DEFAULT_LIMIT, DisturbanceFilter, ObserverOptions)
+from fwmr_drake.core.observer import (DEFAULT_LIMIT, DisturbanceFilter, ObserverOptions)
 
 PERIOD = 0.01
 MODEL = MecanumDynamics(RobotParameters())

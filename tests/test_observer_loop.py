@@ -4,12 +4,12 @@ and leaves a matched model alone."""
 import numpy as np
 import pytest
 
-from fwmr_drake.batch import simulate_batch
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import MultibodyRobotPlant
-from fwmr_drake.diagrams import simulate
-from fwmr_drake.metrics import steady_tail
-from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.batch.simulator import simulate_batch
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.core.metrics import steady_tail
+from fwmr_drake.core.model import MecanumDynamics
 
 # A constant disturbance as a body acceleration d [m/s^2, m/s^2, rad/s^2], entering the
 # plant as the wheel torque tau_d = J^T M_q d.

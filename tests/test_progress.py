@@ -6,11 +6,11 @@ import io
 import numpy as np
 import pytest
 
-from fwmr_drake.cases import case_config
-from fwmr_drake.cli import main
-from fwmr_drake.config import MultibodyRobotPlant
-from fwmr_drake.diagrams import simulate
-from fwmr_drake.progress import (ESTIMATE_THRESHOLD, RunProgress, WallTimeEstimate,
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.app.cli import main
+from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.app.progress import (ESTIMATE_THRESHOLD, RunProgress, WallTimeEstimate,
                                   run_progress)
 
 
@@ -83,8 +83,8 @@ def test_a_short_run_says_nothing_and_the_estimate_is_made_once():
 
 def test_the_cli_announces_a_long_run_on_stderr(tmp_path, capsys, monkeypatch):
     """With the threshold at 0 s every run counts as long: one line, before the results."""
-    monkeypatch.setattr("fwmr_drake.progress.ESTIMATE_THRESHOLD", 0.0)
-    monkeypatch.setattr("fwmr_drake.progress.CALIBRATION", 0.0)
+    monkeypatch.setattr("fwmr_drake.app.progress.ESTIMATE_THRESHOLD", 0.0)
+    monkeypatch.setattr("fwmr_drake.app.progress.CALIBRATION", 0.0)
     assert main(["case1", "--duration", "1", "--no-animation", "--out", str(tmp_path)]) == 0
     err = capsys.readouterr().err.splitlines()
     assert len(err) == 1 and err[0].startswith("case1: 1 s to simulate, which will take")

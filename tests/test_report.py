@@ -10,15 +10,17 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake import findings, report
-from fwmr_drake.execution import Execution
-from fwmr_drake.studies import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
+from fwmr_drake.studies import findings
+
+from fwmr_drake.app import report
+from fwmr_drake.app.execution import Execution
+from fwmr_drake.studies.base import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
                                 GainStudy, MismatchStudy, ObserverNoiseStudy,
                                 RealWheelEffects, RealWheelStudy, RollerRun, RollerStudy,
                                 SamplingStudy)
-from fwmr_drake.cases import case_config
-from fwmr_drake.config import PLANTS
-from fwmr_drake.cli import main
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import PLANTS
+from fwmr_drake.app.cli import main
 
 ROOT = Path(__file__).parent.parent
 
@@ -328,7 +330,7 @@ def test_the_issue_14_study_commands_document_their_options():
 
 
 def test_the_real_wheel_study_refuses_a_contact_this_drake_lacks(tmp_path, capsys):
-    from fwmr_drake.multibody.contact import available_contact_approximations
+    from fwmr_drake.drake.multibody.contact import available_contact_approximations
     if "tamsi" in available_contact_approximations():
         pytest.skip("this Drake still has TAMSI")
     with pytest.raises(SystemExit) as exit_:

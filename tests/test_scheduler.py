@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from fwmr_drake.execution import Execution, check_scheduler
+from fwmr_drake.app.execution import Execution, check_scheduler
 
 ROOT = Path(__file__).parent.parent
 LOOPBACK = "127.0.0.1"

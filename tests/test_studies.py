@@ -9,19 +9,19 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 
-from fwmr_drake.cache import cache_key, key_digest
-from fwmr_drake.execution import Execution
-from fwmr_drake.outputs import json_ready
-from fwmr_drake.studies import (REAL_WHEEL_LAWS, AlphaStudy, DetentTask,
+from fwmr_drake.app.cache import cache_key, key_digest
+from fwmr_drake.app.execution import Execution
+from fwmr_drake.app.outputs import json_ready
+from fwmr_drake.studies.base import (REAL_WHEEL_LAWS, AlphaStudy, DetentTask,
                                 DiscretizationStudy, DisturbanceStudy, GainStudy,
                                 MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
                                 RollerRun, RollerStudy, RunSummary, SamplingStudy,
                                 chunk_configs, run_study, simulate_many)
-from fwmr_drake.config import MultibodyRobotPlant
-from fwmr_drake.findings import added_tv, estimate_noise
-from fwmr_drake.cases import case_config
-from fwmr_drake.control_law import ControlGains, settling_time_bound
-from fwmr_drake.model import MecanumDynamics
+from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.studies.findings import added_tv, estimate_noise
+from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.control_law import ControlGains, settling_time_bound
+from fwmr_drake.core.model import MecanumDynamics
 
 LOCAL = Execution(workers=1, cache_dir=None, progress=False)
 
@@ -122,7 +122,7 @@ def test_discretization_study_compares_the_laws_and_renders_its_findings(tmp_pat
     """On a small grid: implicit settles Case 1 within T where explicit cycles, the
     period sweep's explicit band grows with h, and the report section's findings and
     figures come from the result."""
-    from fwmr_drake.report import _discretization_lines, _study_figures
+    from fwmr_drake.app.report import _discretization_lines, _study_figures
     study = DiscretizationStudy(alphas=(0.75, 1.0), periods=(0.01, 0.02), cases=("case1",),
                                 period_duration=6.0, disturbance_samples=1,
                                 mass_factors=(1.2,), inertia_factors=(1.0,))

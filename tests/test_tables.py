@@ -5,9 +5,9 @@ import re
 
 import pytest
 
-from fwmr_drake.cases import CASES
-from fwmr_drake.metrics import TrackingMetrics
-from fwmr_drake.tables import (PAPER_COMPARISON_HEADER, format_seconds, markdown_table,
+from fwmr_drake.core.cases import CASES
+from fwmr_drake.core.metrics import TrackingMetrics
+from fwmr_drake.viz.tables import (PAPER_COMPARISON_HEADER, format_seconds, markdown_table,
                                paper_comparison_rows)
 
 

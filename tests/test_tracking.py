@@ -8,14 +8,14 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake.cli import main
-from fwmr_drake.config import MultibodyRobotPlant, PlanarPlant, SimulationConfig
-from fwmr_drake.diagrams import simulate
-from fwmr_drake.feasibility import reference_demand
-from fwmr_drake.model import DcMotorParameters, RobotParameters
-from fwmr_drake.results import initial_state
-from fwmr_drake.scenario import SCENARIO_FILE, load_scenario
-from fwmr_drake.trajectories import CircleReference, FigureEightReference, WaypointReference
+from fwmr_drake.app.cli import main
+from fwmr_drake.core.config import MultibodyRobotPlant, PlanarPlant, SimulationConfig
+from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.core.feasibility import reference_demand
+from fwmr_drake.core.model import DcMotorParameters, RobotParameters
+from fwmr_drake.core.results import initial_state
+from fwmr_drake.app.scenario import SCENARIO_FILE, load_scenario
+from fwmr_drake.core.trajectories import CircleReference, FigureEightReference, WaypointReference
 
 ROOT = Path(__file__).resolve().parents[1]
 WAYPOINTS = ROOT / "examples" / "waypoints.csv"

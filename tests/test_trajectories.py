@@ -6,7 +6,7 @@ import math
 import numpy as np
 import pytest
 
-from fwmr_drake.trajectories import (CircleReference, FigureEightReference, LissajousReference,
+from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference, LissajousReference,
                                      PointReference, QuinticSpline, SCurveReference,
                                      StraightLineReference, WaypointReference)
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from fwmr_drake.hump_metrics import hump_window
+from fwmr_drake.core.hump_metrics import hump_window
 
 
 def _shade_hump(axes, t, chassis_x, window) -> None:
@@ -72,8 +72,8 @@ def hump_figures(result, case3) -> dict[str, Figure]:
     """The Case 3 figures of a run, by file stem.
 
     Args:
-        result: the :class:`fwmr_drake.results.Result` of a run over a hump.
-        case3: its :class:`fwmr_drake.hump_metrics.Case3Analysis`.
+        result: the :class:`fwmr_drake.core.results.Result` of a run over a hump.
+        case3: its :class:`fwmr_drake.core.hump_metrics.Case3Analysis`.
     """
     config = result.config
     name = f"{config.case}, alpha = {config.gains.alpha:g}"

@@ -40,14 +40,14 @@ from pydrake.multibody.plant import AddMultibodyPlantSceneGraph
 from pydrake.multibody.tree import FixedOffsetFrame, PlanarJoint
 from pydrake.systems.framework import DiagramBuilder
 
-from fwmr_drake.model import MecanumDynamics, RobotParameters
-from fwmr_drake.multibody.robot import ROBOT_URL, WHEEL_PREFIXES, make_parser
-from fwmr_drake.trajectories import Trajectory
-from fwmr_drake.validation import require_positive
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters
+from fwmr_drake.drake.multibody.robot import ROBOT_URL, WHEEL_PREFIXES, make_parser
+from fwmr_drake.core.trajectories import Trajectory
+from fwmr_drake.core.validation import require_positive
 
 if TYPE_CHECKING:
-    from fwmr_drake.results import Result
-    from fwmr_drake.systems.plant import PlantPorts
+    from fwmr_drake.core.results import Result
+    from fwmr_drake.drake.systems.plant import PlantPorts
 
 FRAME_RATE = 25.0          # [frames/s] of the visualizers and of recordings
 TRAIL_PERIOD = 0.2         # [s] between trail points
@@ -116,7 +116,7 @@ def add_multibody_visualizer(builder: DiagramBuilder, ports: "PlantPorts",
                              meshcat: Meshcat) -> MeshcatVisualizer:
     """Draw a plant's own SceneGraph (the multibody robot, the ground and the hump) on
     ``meshcat`` from inside the closed loop: a ``visualize`` hook of
-    :func:`fwmr_drake.diagrams.build_closed_loop`."""
+    :func:`fwmr_drake.drake.diagrams.build_closed_loop`."""
     if ports.scene_graph is None:
         raise ValueError("the plant has no geometry of its own; draw a planar run "
                          "with play_run and a PlanarRobotView")

@@ -11,8 +11,8 @@ import html
 from IPython.display import HTML, SVG, Markdown
 from pydrake.geometry import Meshcat
 
-from fwmr_drake.cases import CASES
-from fwmr_drake.tables import PAPER_COMPARISON_HEADER, markdown_table, paper_comparison_rows
+from fwmr_drake.core.cases import CASES
+from fwmr_drake.viz.tables import PAPER_COMPARISON_HEADER, markdown_table, paper_comparison_rows
 from fwmr_drake.viz.diagram import diagram_svg
 
 
@@ -30,7 +30,7 @@ def meshcat_display(meshcat: Meshcat, height: int = 480) -> HTML:
 
 
 def paper_comparison_display(finite, asymptotic) -> Markdown:
-    """A case's finite-time and asymptotic :class:`~fwmr_drake.results.Result` beside
+    """A case's finite-time and asymptotic :class:`~fwmr_drake.core.results.Result` beside
     the paper's table, as ``summary.md`` shows them, for ``display``."""
     paper = CASES[finite.config.case].paper
     rows = paper_comparison_rows(finite.metrics, asymptotic.metrics, paper)

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.figure import Figure
 
-from fwmr_drake.metrics import SETTLING_THRESHOLD, wheel_slip_speed
+from fwmr_drake.core.metrics import SETTLING_THRESHOLD, wheel_slip_speed
 
 POSE_LABELS = ("x [m]", "y [m]", "theta [rad]")
 VELOCITY_LABELS = ("u [m/s]", "v [m/s]", "omega [rad/s]")
@@ -112,7 +112,7 @@ def slip_figure(t, slip_velocity, threshold: float, title: str) -> Figure:
 
 
 def result_figures(result) -> dict[str, Figure]:
-    """The standard figures of a :class:`fwmr_drake.results.Result`, by file stem; a run
+    """The standard figures of a :class:`fwmr_drake.core.results.Result`, by file stem; a run
     that logs its wheels' slip adds ``wheel_slip``."""
     name = f"{result.config.case}, alpha = {result.config.gains.alpha:g}"
     figures = {

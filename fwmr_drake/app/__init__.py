@@ -1,0 +1,1 @@
+"""The application: the command line, the report, the outputs, scenario files, the cache and the execution of tasks."""

@@ -1,0 +1,219 @@
+"""Running independent tasks: here, on a local process pool or on a Dask cluster, with a
+result cache.
+
+A task is any picklable object with a ``run()`` method whose result pickles (the studies
+use frozen dataclasses of :class:`fwmr_drake.core.config.SimulationConfig`). Python systems
+and diagrams do not pickle, so every worker builds its own from the task's parameters.
+Pickles only travel between this process and its own workers; nothing read from disk
+is ever unpickled. Cached tasks also provide ``encode_result`` and ``decode_result``
+(see :class:`fwmr_drake.app.cache.ResultCache`), so a rerun reuses finished tasks
+and an edit of the model, the law, the model files or an upgrade of Drake invalidates
+them.
+"""
+
+from __future__ import annotations
+
+import os
+import socket
+import struct
+import sys
+import time
+from concurrent.futures import ProcessPoolExecutor, as_completed
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any, Sequence
+from urllib.parse import urlsplit
+
+from tqdm import tqdm
+
+from fwmr_drake.app.cache import ResultCache, default_cache_dir
+from fwmr_drake.core.validation import require_positive
+
+SCHEDULER_TIMEOUT = 3.0     # [s] to connect to a Dask scheduler and read its handshake
+HANDSHAKE_LIMIT = 1 << 16   # [bytes] a Dask handshake is under 100
+TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
+
+
+def _run_task(task):
+    return task.run()
+
+
+@dataclass(frozen=True)
+class Execution:
+    """Where and how tasks run.
+
+    Attributes:
+        workers: local worker processes; ``None`` uses every core and 1 runs the tasks
+            in this process.
+        scheduler: the address of a Dask distributed scheduler (``tcp://host:8786``);
+            when given, tasks run there instead of locally. It is checked
+            (:func:`check_scheduler`) on construction.
+        cache_dir: where results are cached (by default the user's cache folder,
+            :func:`~fwmr_drake.app.cache.default_cache_dir`); ``None`` bypasses
+            the cache. It is created, and checked to be private, on construction.
+        progress: show a progress bar on stderr when it is a terminal (a log file
+            gets none).
+        task_timeout: how long to wait for each result from a Dask cluster [s].
+    """
+
+    workers: int | None = None
+    scheduler: str | None = None
+    cache_dir: Path | None = field(default_factory=default_cache_dir)
+    progress: bool = True
+    task_timeout: float = TASK_TIMEOUT
+    _cache: ResultCache | None = field(init=False, repr=False, compare=False)
+
+    def __post_init__(self) -> None:
+        if self.workers is not None and self.workers < 1:
+            raise ValueError(f"workers must be >= 1, got {self.workers!r}")
+        require_positive("task_timeout", self.task_timeout)
+        if self.scheduler is not None:
+            check_scheduler(self.scheduler)   # a bad peer fails before any work
+        object.__setattr__(self, "_cache",
+                           None if self.cache_dir is None else ResultCache(self.cache_dir))
+
+    def map(self, tasks: Sequence, description: str = "tasks") -> list:
+        """Run every task (or load it from the cache); results in the order of ``tasks``."""
+        tasks = list(tasks)
+        cache = self._cache
+        results: list[Any] = [_MISSING if cache is None else cache.load(task, _MISSING)
+                              for task in tasks]
+        pending = [i for i, result in enumerate(results) if result is _MISSING]
+        with tqdm(total=len(tasks), initial=len(tasks) - len(pending), desc=description,
+                  unit="task", leave=False,
+                  disable=not (self.progress and sys.stderr.isatty())) as bar:
+            for index, result in self._run([tasks[i] for i in pending], pending):
+                results[index] = result
+                if cache is not None:
+                    cache.store(tasks[index], result)
+                bar.update()
+        return results
+
+    def _run(self, tasks: list, indices: list[int]):
+        """Yield ``(index, result)`` as tasks finish."""
+        if not tasks:
+            return
+        if self.scheduler is not None:
+            yield from _run_on_dask(self.scheduler, tasks, indices, self.task_timeout)
+            return
+        workers = min(self.workers or os.cpu_count() or 1, len(tasks))
+        if workers == 1:
+            for index, task in zip(indices, tasks):
+                yield index, task.run()
+            return
+        with ProcessPoolExecutor(max_workers=workers) as pool:
+            futures = {pool.submit(_run_task, task): index
+                       for index, task in zip(indices, tasks)}
+            for future in as_completed(futures):
+                yield futures[future], future.result()
+
+
+_MISSING = object()
+
+
+def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: float):
+    try:
+        from distributed import Client
+    except ImportError:
+        raise ValueError("--scheduler needs Dask: pip install 'fwmr-drake[cluster]'") from None
+    try:
+        client = Client(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
+    except Exception as error:   # whatever Dask raises: one line at the CLI
+        raise ValueError(f"--scheduler {address!r}: cannot connect ({_one_line(error)})"
+                         ) from None
+    try:
+        futures = client.map(_run_task, tasks, pure=False)
+        for index, future in zip(indices, futures):   # in order; all run meanwhile
+            try:
+                result = future.result(timeout=task_timeout)
+            except TimeoutError:
+                raise ValueError(f"--scheduler {address!r}: no result within "
+                                 f"{task_timeout:g} s (task_timeout)") from None
+            yield index, result
+    finally:
+        try:
+            client.close(timeout=SCHEDULER_TIMEOUT)
+        except (OSError, TimeoutError):
+            pass   # a scheduler gone by now: the results, or the error, stand
+
+
+def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
+    """Check, within ``timeout`` seconds in all, that a Dask scheduler answers at
+    ``address``: connect to it and read the handshake a scheduler sends first.
+
+    Dask's own ``Client`` waits for that handshake without a timeout (a peer that
+    accepts and stays silent hangs it forever), and sizes its read buffer from the
+    peer's first 8 bytes (a peer that sends anything else makes it try to allocate
+    exabytes). This check reads at most :data:`HANDSHAKE_LIMIT` bytes and decodes the
+    handshake as msgpack, never as a pickle. In-process (``inproc://``) addresses need
+    no network and pass.
+
+    Raises:
+        ValueError: naming ``--scheduler`` and what went wrong, in one line.
+    """
+    if address.startswith("inproc://"):
+        return
+    host, port = _host_port(address)
+    deadline = time.monotonic() + timeout
+
+    def remaining() -> float:
+        left = deadline - time.monotonic()
+        if left <= 0:
+            raise TimeoutError
+        return left
+
+    try:
+        with socket.create_connection((host, port), timeout=remaining()) as peer:
+            size, = struct.unpack("<Q", _receive(peer, 8, remaining))
+            if not 0 < size <= HANDSHAKE_LIMIT:
+                raise ValueError("it is not a Dask scheduler (its handshake announces "
+                                 f"{size} bytes)")
+            header = _decode_handshake(_receive(peer, size, remaining))
+    except TimeoutError:
+        raise ValueError(f"--scheduler {address!r}: no Dask handshake within "
+                         f"{timeout:g} s") from None
+    except OSError as error:
+        raise ValueError(f"--scheduler {address!r}: cannot connect "
+                         f"({_one_line(error)})") from None
+    except ValueError as error:
+        raise ValueError(f"--scheduler {address!r}: {error}") from None
+    if not isinstance(header, dict) or "pickle-protocol" not in header:
+        raise ValueError(f"--scheduler {address!r}: it is not a Dask scheduler (its "
+                         "handshake has no pickle-protocol)")
+
+
+def _host_port(address: str) -> tuple[str, int]:
+    parts = urlsplit(address if "://" in address else f"tcp://{address}")
+    try:
+        port = parts.port
+    except ValueError:
+        port = None
+    if parts.scheme != "tcp" or not parts.hostname or port is None or parts.path:
+        raise ValueError(f"--scheduler must be tcp://HOST:PORT, got {address!r}")
+    return parts.hostname, port
+
+
+def _receive(peer: socket.socket, size: int, remaining) -> bytes:
+    data = b""
+    while len(data) < size:
+        peer.settimeout(remaining())
+        chunk = peer.recv(size - len(data))
+        if not chunk:
+            raise ValueError("it closed the connection during the handshake")
+        data += chunk
+    return data
+
+
+def _decode_handshake(payload: bytes):
+    """The first message frame of a Dask handshake, decoded as msgpack."""
+    import msgpack
+    from distributed.protocol.utils import unpack_frames
+    try:
+        return msgpack.unpackb(unpack_frames(payload)[0], raw=False)
+    except Exception:   # any malformed frame or msgpack data: not a Dask peer
+        raise ValueError("it is not a Dask scheduler (its handshake does not "
+                         "decode)") from None
+
+
+def _one_line(error: BaseException) -> str:
+    return " ".join((str(error) or type(error).__name__).split())

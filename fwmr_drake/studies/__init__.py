@@ -1,0 +1,1 @@
+"""The studies: one module per study, and their registry."""
