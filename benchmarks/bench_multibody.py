@@ -33,10 +33,11 @@ from functools import partial
 
 from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIOD,
-                               DEFAULT_PLANT_STEP, MultibodyRobotPlant)
-from fwmr_drake.drake.diagrams import build_closed_loop, run_closed_loop, simulate
+                                    DEFAULT_PLANT_STEP, MultibodyRobotPlant)
 from fwmr_drake.core.hump_metrics import analyse_hump_run
-from fwmr_drake.drake.multibody.contact import available_contact_approximations, drake_version
+from fwmr_drake.drake.diagrams import build_closed_loop, run_closed_loop, simulate
+from fwmr_drake.drake.multibody.contact import (available_contact_approximations,
+                                                drake_version)
 
 TARGET_REAL_TIME_FACTOR = 10.0   # Case 3 at the default step
 STEPS = (1e-3, 2e-3, 2.5e-3, 5e-3)   # [s] plant steps that divide DEFAULT_PERIOD

@@ -35,16 +35,16 @@ from pydrake.systems.primitives import LogVectorOutput
 
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                               MultibodyRobotPlant)
-from fwmr_drake.drake.diagrams import build_closed_loop
+                                    MultibodyRobotPlant)
 from fwmr_drake.core.model import RobotParameters, wheel_jacobian, wheel_jacobian_pinv
+from fwmr_drake.drake.diagrams import build_closed_loop
 from fwmr_drake.drake.multibody import add_wheel_speed_servo
 from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
-                                                   add_explicit_roller_robot,
-                                                   breakaway_acceleration,
-                                                   measure_breakaway_acceleration,
-                                                   rolling_radius_ripple,
-                                                   sideways_speed_deficit)
+                                                         add_explicit_roller_robot,
+                                                         breakaway_acceleration,
+                                                         measure_breakaway_acceleration,
+                                                         rolling_radius_ripple,
+                                                         sideways_speed_deficit)
 
 TOLERANCE = 0.002   # the sideways error's distance from the geometric limit
 OPEN_LOOP_DURATION = 5.0   # s

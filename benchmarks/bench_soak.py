@@ -25,10 +25,10 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmr_drake.app.outputs import write_run
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import plant_spec
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.app.outputs import write_run
 
 MEMORY_SLACK = 64 * 2**20   # [bytes] allowed beyond the logs: allocator and import noise
 # [bytes] allowed beyond the logs over the second half of the simulated time, when the

@@ -18,10 +18,10 @@ from pathlib import Path
 
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.report import report_studies
-from fwmr_drake.studies.base import GainStudy, run_study
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.studies.base import GainStudy, run_study
 
 GAINS_TARGET = 20.0   # s, the 15 x 15 gain surface
 IMPLICIT_GAINS_RATIO = 2.0   # the implicit gain surface's wall time over the explicit's

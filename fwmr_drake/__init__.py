@@ -2,7 +2,7 @@
 
 The public API for people who write their own diagrams::
 
-    from fwmr_drake import (MecanumPlant, DcMotorStage, FiniteTimeController,
+    from fwmr_drake import (DcMotorStage, FiniteTimeController, MecanumPlant,
                             ReferenceSource, build_closed_loop, simulate)
 
 The package has three layers, with imports pointing down only (``tests/test_layers.py``

@@ -29,8 +29,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.control_law import ControlGains, control, lyapunov, tracking_errors
+from fwmr_drake.core.control_law import ControlGains, control, tracking_errors
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.core.results import initial_state
 

@@ -11,9 +11,9 @@ from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.core.observer import ObserverOptions
-from fwmr_drake.drake.systems.gazebo import GazeboParameters
 from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
-                                     LissajousReference, SCurveReference)
+                                          LissajousReference, SCurveReference)
+from fwmr_drake.drake.systems.gazebo import GazeboParameters
 
 # Each class with the name its error messages give each float field.
 FLOAT_FIELDS = {

@@ -5,12 +5,12 @@ import math
 import numpy as np
 import pytest
 
-from fwmr_drake.core.metrics import settling_time, total_variation
 from fwmr_drake.batch.simulator import batch_key, simulate_batch
-from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
 from fwmr_drake.core.control_law import ControlGains
+from fwmr_drake.core.integration import rk3_step
+from fwmr_drake.core.metrics import settling_time, total_variation
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.studies.base import simulate_many
 

@@ -4,11 +4,11 @@ import numpy as np
 import pytest
 
 from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASE1_ERROR, CASES, FINITE_TIME_ALPHA,
-                              REALISABLE_SCALE, case_config)
+                                   REALISABLE_SCALE, case_config)
 from fwmr_drake.core.config import PlanarPlant
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.model import DcMotorParameters, wheel_jacobian_pinv
 from fwmr_drake.core.results import initial_state
+from fwmr_drake.drake.diagrams import simulate
 
 MU = 1.5   # the wheels' friction with the ground (models/mecanum_robot.sdf)
 

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from fwmr_drake.core.cases import CASES
 from fwmr_drake.app.cli import main
+from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                               DEFAULT_PLANT_STEP)
+                                    DEFAULT_PLANT_STEP)
 from fwmr_drake.drake.multibody import available_contact_approximations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -171,9 +171,9 @@ def test_negative_numbers_are_values(tmp_path):
 def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
     """The main job's summary.md: finite time, asymptotic and the implicit law side by
     side, each row with a cell for each."""
+    from fwmr_drake.app.outputs import write_summary
     from fwmr_drake.batch.simulator import simulate_batch
     from fwmr_drake.core.cases import case_config
-    from fwmr_drake.app.outputs import write_summary
     from fwmr_drake.core.results import RunRecord
     records = [RunRecord.of(simulate_batch([case_config(case, duration=6.0, **options)])[0])
                for case in ("case1", "case2")

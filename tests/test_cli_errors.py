@@ -10,10 +10,10 @@ import pytest
 
 from fwmr_drake.app import animation, files, outputs
 
-from fwmr_drake.drake import diagrams
 from fwmr_drake.app.cli import main
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.files import MANIFEST
+from fwmr_drake.drake import diagrams
 
 
 class _WorkStarted(BaseException):

@@ -36,11 +36,12 @@ from hypothesis import strategies as st
 
 from continuous_loop import initial_states, integrate
 from fwmr_drake.batch.simulator import simulate_batch
+from fwmr_drake.core.bounds import lyapunov, settling_time_bound
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.control_law import ControlGains, control, lyapunov, settling_time_bound
-from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.core.control_law import ControlGains, control
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.model import MecanumDynamics
+from fwmr_drake.drake.diagrams import simulate
 
 FINITE_TIME_RUNS = 1000
 ASYMPTOTIC_RUNS = 200   # alpha = 1: no bound T, so only the first two properties

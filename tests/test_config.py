@@ -3,8 +3,8 @@
 import pytest
 
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import (PLANTS, GazeboPlant, Hump, MultibodyRobotPlant, PlanarPlant,
-                               plant_spec)
+from fwmr_drake.core.config import (PLANTS, GazeboPlant, Hump, MultibodyRobotPlant,
+                                    PlanarPlant, plant_spec)
 from fwmr_drake.core.model import RobotParameters
 
 

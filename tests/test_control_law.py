@@ -7,9 +7,10 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from fwmr_drake.core.control_law import (ControlGains, control, disturbance_bound, lyapunov,
-                                    lyapunov_rate_bound, settling_time_bound, sig,
-                                    sig_rate, tracking_errors, wrap_angle)
+from fwmr_drake.core.bounds import (disturbance_bound, lyapunov, lyapunov_rate_bound,
+                                    settling_time_bound)
+from fwmr_drake.core.control_law import (ControlGains, control, sig, sig_rate,
+                                         tracking_errors, wrap_angle)
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters, rotation, rotation_rate
 from fwmr_drake.core.trajectories import SCurveReference
 from strategies import alphas, spd_gains, vector3

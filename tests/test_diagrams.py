@@ -5,11 +5,11 @@ import pytest
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.primitives import ZeroOrderHold
 
+from fwmr_drake.core.bounds import lyapunov, lyapunov_rate_bound
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.control_law import lyapunov, lyapunov_rate_bound
 from fwmr_drake.core.config import plant_substeps
-from fwmr_drake.drake.diagrams import build_closed_loop, plant_step, simulate
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake.drake.diagrams import build_closed_loop, plant_step, simulate
 
 
 @pytest.fixture(scope="module")

@@ -8,10 +8,10 @@ from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import PLANTS, GazeboPlant
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
+from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.drake.systems.gazebo import (GazeboParameters, VelocityCommandConverter,
-                                       force_based_move_step)
+                                             force_based_move_step)
 
 ROBOT = RobotParameters()
 

@@ -9,13 +9,14 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from fwmr_drake.batch.simulator import simulate_batch
+from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.components import norm3
-from fwmr_drake.core.control_law import (ControlGains, Discretization, control, lyapunov,
-                                    resolvent, resolvent_rate, sig, tracking_errors)
+from fwmr_drake.core.control_law import (ControlGains, Discretization, control, resolvent,
+                                         resolvent_rate, sig, tracking_errors)
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.law_reference import (reference_control, reference_resolvent,
-                                      reference_resolvent_jacobian)
+                                           reference_resolvent_jacobian)
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.core.trajectories import PointReference, SCurveReference
 from strategies import alphas, spd_gains, vector3

@@ -121,9 +121,9 @@ WITHOUT_DRAKE = BLOCK_DRAKE + """
 import json
 import fwmr_drake
 from fwmr_drake.batch import simulator
+from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core import (cases, components, config, control_law, hump_metrics, metrics,
                              model, results, trajectories, validation)
-from fwmr_drake.batch.simulator import simulate_batch
 result, = simulate_batch([fwmr_drake.case_config("case1").with_changes(duration=2.0)])
 try:
     fwmr_drake.MecanumPlant

@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from fwmr_drake.core.metrics import (component_settling_times, final_seconds, settling_time,
-                                steady_band, total_variation)
+                                     steady_band, total_variation)
 
 T = np.linspace(0.0, 10.0, 1001)
 

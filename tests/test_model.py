@@ -4,10 +4,10 @@ import numpy as np
 import pytest
 
 from fwmr_drake.core.model import (MecanumDynamics, RobotParameters, body_inertia,
-                              paper_printed_wheel_space_inertia, roller_axis_directions,
-                              rotation, rotation_rate, rotation_rate_times, to_body,
-                              to_inertial, wheel_jacobian, wheel_jacobian_pinv,
-                              wheel_space_inertia)
+                                   paper_printed_wheel_space_inertia,
+                                   roller_axis_directions, rotation, rotation_rate,
+                                   rotation_rate_times, to_body, to_inertial,
+                                   wheel_jacobian, wheel_jacobian_pinv, wheel_space_inertia)
 
 PARAMS = RobotParameters()
 RNG = np.random.default_rng(0)

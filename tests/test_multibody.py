@@ -21,18 +21,20 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput
 
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                                    DEFAULT_PLANT_STEP, Hump, MultibodyRobotPlant,
+                                    PlanarPlant)
 from fwmr_drake.core.metrics import SLIP_SPEED_THRESHOLD, wheel_slip_speed
 from fwmr_drake.core.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
-                              wheel_jacobian_pinv)
-from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                               DEFAULT_PLANT_STEP, Hump, MultibodyRobotPlant, PlanarPlant)
+                                   wheel_jacobian_pinv)
+from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
-                                  advance_with_roller_reset, available_contact_approximations)
+                                        advance_with_roller_reset,
+                                        available_contact_approximations)
 from fwmr_drake.drake.multibody.contact import drake_version
-from fwmr_drake.drake.multibody.robot import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
 from fwmr_drake.drake.multibody.explicit_rollers import (add_explicit_roller_robot,
-                                                   sideways_speed_deficit)
+                                                         sideways_speed_deficit)
+from fwmr_drake.drake.multibody.robot import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
 from fwmr_drake.drake.multibody.slip import add_wheel_slip
 
 PARAMS = RobotParameters()

@@ -5,11 +5,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from fwmr_drake.core.hump_metrics import analyse_hump_run, estimated_disturbance, hump_window
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.core.config import Hump, MultibodyRobotPlant, PlanarPlant
+from fwmr_drake.core.hump_metrics import (analyse_hump_run, estimated_disturbance,
+                                          hump_window)
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters
+from fwmr_drake.drake.diagrams import simulate
 
 
 @pytest.fixture(scope="module")

@@ -7,10 +7,11 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydrake.math import RollPitchYaw, RotationMatrix
 
-from fwmr_drake.core.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
 from fwmr_drake.core.config import Hump
+from fwmr_drake.core.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
 from fwmr_drake.drake.multibody.kinematics import (planar_state, quaternion_to_rotation,
-                                             roller_axes, rolling_joint_rates, spin_axes)
+                                                   roller_axes, rolling_joint_rates,
+                                                   spin_axes)
 
 PARAMS = RobotParameters()
 finite = st.floats(-2.0, 2.0)

@@ -5,11 +5,11 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.math import RigidTransform
 
+from fwmr_drake.app.cli import main
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
-from fwmr_drake.drake.diagrams import build_closed_loop, simulate
 from fwmr_drake.core.divergence import DivergenceError
-from fwmr_drake.app.cli import main
+from fwmr_drake.drake.diagrams import build_closed_loop, simulate
 
 DISTURBANCE = (0.08, -0.05, 0.08, -0.05)   # [N m] at the four wheels
 

@@ -11,8 +11,10 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
 from fwmr_drake.core.model import RobotParameters
+from fwmr_drake.core.trajectories import SCurveReference
+from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.multibody.robot import (MultibodyToPlanarAdapter, RollerResetGuard,
-                                        add_multibody_robot)
+                                              add_multibody_robot)
 from fwmr_drake.drake.multibody.slip import WheelSlip
 from fwmr_drake.drake.systems.controller import FiniteTimeController
 from fwmr_drake.drake.systems.gazebo import ForceBasedMoveBody, VelocityCommandConverter
@@ -20,8 +22,6 @@ from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver
 from fwmr_drake.drake.systems.plant import MecanumPlant
 from fwmr_drake.drake.systems.reference import ReferenceSource
-from fwmr_drake.core.trajectories import SCurveReference
-from fwmr_drake.core.validation import NonFiniteSignal
 
 BAD = (math.nan, math.inf, -math.inf)
 MULTIBODY_STATE: list = []   # the multibody robot's default [q; v]

@@ -5,9 +5,9 @@ import math
 import numpy as np
 import pytest
 
-from fwmr_drake.core.model import MecanumDynamics, RobotParameters, body_inertia, \
-    wheel_jacobian_pinv
-from fwmr_drake.core.observer import (DEFAULT_LIMIT, DisturbanceFilter, ObserverOptions)
+from fwmr_drake.core.model import (MecanumDynamics, RobotParameters, body_inertia,
+                                   wheel_jacobian_pinv)
+from fwmr_drake.core.observer import DEFAULT_LIMIT, DisturbanceFilter, ObserverOptions
 
 PERIOD = 0.01
 MODEL = MecanumDynamics(RobotParameters())

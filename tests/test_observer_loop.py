@@ -7,9 +7,9 @@ import pytest
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.metrics import steady_tail
 from fwmr_drake.core.model import MecanumDynamics
+from fwmr_drake.drake.diagrams import simulate
 
 # A constant disturbance as a body acceleration d [m/s^2, m/s^2, rad/s^2], entering the
 # plant as the wheel torque tau_d = J^T M_q d.

@@ -6,12 +6,12 @@ import math
 
 import numpy as np
 
+from fwmr_drake.app.outputs import json_ready, write_json
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import Hump
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.metrics import SlipMetrics
-from fwmr_drake.app.outputs import json_ready, write_json
 from fwmr_drake.core.results import RunRecord
+from fwmr_drake.drake.diagrams import simulate
 
 # The keys metrics.json has had (users' scripts read them), in order, with the law's and
 # the observer's three since they came.

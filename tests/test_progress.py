@@ -6,12 +6,12 @@ import io
 import numpy as np
 import pytest
 
-from fwmr_drake.core.cases import case_config
 from fwmr_drake.app.cli import main
+from fwmr_drake.app.progress import (ESTIMATE_THRESHOLD, RunProgress, WallTimeEstimate,
+                                     run_progress)
+from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.app.progress import (ESTIMATE_THRESHOLD, RunProgress, WallTimeEstimate,
-                                  run_progress)
 
 
 class _Terminal(io.StringIO):

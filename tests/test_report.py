@@ -13,14 +13,14 @@ import pytest
 from fwmr_drake.studies import findings
 
 from fwmr_drake.app import report
+from fwmr_drake.app.cli import main
 from fwmr_drake.app.execution import Execution
-from fwmr_drake.studies.base import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
-                                GainStudy, MismatchStudy, ObserverNoiseStudy,
-                                RealWheelEffects, RealWheelStudy, RollerRun, RollerStudy,
-                                SamplingStudy)
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import PLANTS
-from fwmr_drake.app.cli import main
+from fwmr_drake.studies.base import (AlphaStudy, DiscretizationStudy, DisturbanceStudy,
+                                     GainStudy, MismatchStudy, ObserverNoiseStudy,
+                                     RealWheelEffects, RealWheelStudy, RollerRun,
+                                     RollerStudy, SamplingStudy)
 
 ROOT = Path(__file__).parent.parent
 

@@ -13,17 +13,18 @@ import numpy as np
 import pytest
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_typed
 
-from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.app.cli import main
-from fwmr_drake.core.config import (GazeboPlant, Hump, MultibodyRobotPlant, SimulationConfig)
+from fwmr_drake.app.scenario import (SCENARIO_FILE, ScenarioError, dump_scenario,
+                                     from_schema, load_scenario, parse_scenario, schema_of,
+                                     to_schema)
+from fwmr_drake.core.cases import CASES, case_config
+from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant, SimulationConfig
 from fwmr_drake.core.control_law import ControlGains
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.results import initial_state
-from fwmr_drake.app.scenario import (SCENARIO_FILE, ScenarioError, dump_scenario, from_schema,
-                                 load_scenario, parse_scenario, schema_of, to_schema)
-from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference, LissajousReference,
-                                     WaypointReference)
+from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
+                                          LissajousReference, WaypointReference)
+from fwmr_drake.drake.diagrams import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = sorted((ROOT / "examples").glob("*.yaml"))

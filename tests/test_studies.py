@@ -12,16 +12,17 @@ import pytest
 from fwmr_drake.app.cache import cache_key, key_digest
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.outputs import json_ready
-from fwmr_drake.studies.base import (REAL_WHEEL_LAWS, AlphaStudy, DetentTask,
-                                DiscretizationStudy, DisturbanceStudy, GainStudy,
-                                MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
-                                RollerRun, RollerStudy, RunSummary, SamplingStudy,
-                                chunk_configs, run_study, simulate_many)
-from fwmr_drake.core.config import MultibodyRobotPlant
-from fwmr_drake.studies.findings import added_tv, estimate_noise
+from fwmr_drake.core.bounds import settling_time_bound
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.control_law import ControlGains, settling_time_bound
+from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.model import MecanumDynamics
+from fwmr_drake.studies.base import (REAL_WHEEL_LAWS, AlphaStudy, DetentTask,
+                                     DiscretizationStudy, DisturbanceStudy, GainStudy,
+                                     MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
+                                     RollerRun, RollerStudy, RunSummary, SamplingStudy,
+                                     chunk_configs, run_study, simulate_many)
+from fwmr_drake.studies.findings import added_tv, estimate_noise
 
 LOCAL = Execution(workers=1, cache_dir=None, progress=False)
 

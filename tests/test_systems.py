@@ -7,7 +7,8 @@ from pydrake.systems.framework import DiagramBuilder
 from pydrake.systems.primitives import ConstantVectorSource
 
 from fwmr_drake import DcMotorStage, FiniteTimeController, MecanumPlant, ReferenceSource
-from fwmr_drake.core.control_law import ControlGains, Discretization, control, predicted_control
+from fwmr_drake.core.control_law import (ControlGains, Discretization, control,
+                                         predicted_control)
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.core.trajectories import SCurveReference
 
@@ -228,7 +229,8 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
     from pydrake.systems.primitives import LogVectorOutput, MatrixGain, ZeroOrderHold
 
     from fwmr_drake.core.observer import DisturbanceFilter
-    from fwmr_drake.drake.systems.observer import DisturbanceObserver, add_disturbance_observer
+    from fwmr_drake.drake.systems.observer import (DisturbanceObserver,
+                                                   add_disturbance_observer)
 
     period, dynamics = 0.01, MecanumDynamics(RobotParameters())
     tau_bar, tau_d = np.array([0.2, -0.1, 0.3]), np.array([0.05, -0.02, 0.03, 0.01])

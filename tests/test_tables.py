@@ -8,7 +8,7 @@ import pytest
 from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.metrics import TrackingMetrics
 from fwmr_drake.viz.tables import (PAPER_COMPARISON_HEADER, format_seconds, markdown_table,
-                               paper_comparison_rows)
+                                   paper_comparison_rows)
 
 
 def _cells(line: str) -> list[str]:

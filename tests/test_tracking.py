@@ -9,13 +9,14 @@ import numpy as np
 import pytest
 
 from fwmr_drake.app.cli import main
+from fwmr_drake.app.scenario import SCENARIO_FILE, load_scenario
 from fwmr_drake.core.config import MultibodyRobotPlant, PlanarPlant, SimulationConfig
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.core.feasibility import reference_demand
 from fwmr_drake.core.model import DcMotorParameters, RobotParameters
 from fwmr_drake.core.results import initial_state
-from fwmr_drake.app.scenario import SCENARIO_FILE, load_scenario
-from fwmr_drake.core.trajectories import CircleReference, FigureEightReference, WaypointReference
+from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
+                                          WaypointReference)
+from fwmr_drake.drake.diagrams import simulate
 
 ROOT = Path(__file__).resolve().parents[1]
 WAYPOINTS = ROOT / "examples" / "waypoints.csv"

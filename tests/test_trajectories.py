@@ -6,9 +6,10 @@ import math
 import numpy as np
 import pytest
 
-from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference, LissajousReference,
-                                     PointReference, QuinticSpline, SCurveReference,
-                                     StraightLineReference, WaypointReference)
+from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
+                                          LissajousReference, PointReference, QuinticSpline,
+                                          SCurveReference, StraightLineReference,
+                                          WaypointReference)
 
 WAYPOINTS = dict(times=(0.0, 2.0, 4.5, 7.0, 10.0, 11.0),
                  x=(0.0, 0.8, 2.0, 2.2, 1.0, 0.4),

@@ -14,10 +14,10 @@ from typing import Callable
 
 from pydrake.geometry import Meshcat, MeshcatParams
 
-from fwmr_drake.core.config import SimulationConfig
-from fwmr_drake.drake.diagrams import build_closed_loop, run_closed_loop
 from fwmr_drake.app.files import write_bytes_atomic
+from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.results import Result, initial_state
+from fwmr_drake.drake.diagrams import build_closed_loop, run_closed_loop
 from fwmr_drake.viz.meshcat import (FRAME_RATE, PlanarRobotView, add_multibody_visualizer,
                                     frame_camera, play_run)
 

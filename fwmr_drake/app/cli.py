@@ -17,31 +17,33 @@ from pathlib import Path
 import numpy as np
 from pydrake.geometry import Meshcat
 
-from fwmr_drake.studies import base as studies
 from fwmr_drake.app.animation import (exposure_warning, live_meshcat, offline_meshcat,
-                                  simulate_with_meshcat, write_html)
-from fwmr_drake.core.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2, case_config
-from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                               DEFAULT_PERIOD, DEFAULT_PLANT_STEP, DEFAULT_ROLLERS,
-                               MAX_ROLLERS, MIN_ROLLERS, MOTOR_MODES, PLANTS, WHEEL_MODELS,
-                               MultibodyRobotPlant, PlanarPlant, PlantSpec, SimulationConfig,
-                               plant_spec)
-from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
-from fwmr_drake.core.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
-                                 DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS, ObserverOptions)
-from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.core.divergence import DivergenceError
-from fwmr_drake.core.feasibility import reference_demand
+                                      simulate_with_meshcat, write_html)
 from fwmr_drake.app.files import RunFolder, prepare_directory, prepare_file
-from fwmr_drake.drake.multibody.contact import require_contact_approximation
 from fwmr_drake.app.outputs import write_json, write_run, write_summary
 from fwmr_drake.app.progress import run_progress
-from fwmr_drake.core.results import RunRecord
 from fwmr_drake.app.scenario import ScenarioError, load_scenario
-from fwmr_drake.viz.tables import format_seconds
+from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2,
+                                   case_config)
+from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                                    DEFAULT_PERIOD, DEFAULT_PLANT_STEP, DEFAULT_ROLLERS,
+                                    MAX_ROLLERS, MIN_ROLLERS, MOTOR_MODES, PLANTS,
+                                    WHEEL_MODELS, MultibodyRobotPlant, PlanarPlant,
+                                    PlantSpec, SimulationConfig, plant_spec)
+from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
+from fwmr_drake.core.divergence import DivergenceError
+from fwmr_drake.core.feasibility import reference_demand
+from fwmr_drake.core.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
+                                      DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS,
+                                      ObserverOptions)
+from fwmr_drake.core.results import RunRecord
 from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
-                                     LissajousReference, WaypointReference)
+                                          LissajousReference, WaypointReference)
 from fwmr_drake.core.validation import require_positive, require_whole
+from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.drake.multibody.contact import require_contact_approximation
+from fwmr_drake.studies import base as studies
+from fwmr_drake.viz.tables import format_seconds
 
 RESULTS = Path("results")
 

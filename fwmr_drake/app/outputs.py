@@ -10,15 +10,16 @@ from pathlib import Path
 
 import numpy as np
 
+from fwmr_drake.app.files import RunFolder, atomic_file, write_text_atomic
+from fwmr_drake.app.scenario import SCENARIO_FILE, write_scenario
 from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.hump_metrics import analyse_hump_run
 from fwmr_drake.core.results import Result, RunRecord, over_a_hump
-from fwmr_drake.app.files import RunFolder, atomic_file, write_text_atomic
-from fwmr_drake.app.scenario import SCENARIO_FILE, write_scenario
-from fwmr_drake.viz.tables import (HUMP_COMPARISON_HEADER, PAPER_COMPARISON_HEADER,
-                               hump_comparison_rows, markdown_table, paper_comparison_rows)
 from fwmr_drake.viz.hump_plots import hump_figures
 from fwmr_drake.viz.plots import result_figures
+from fwmr_drake.viz.tables import (HUMP_COMPARISON_HEADER, PAPER_COMPARISON_HEADER,
+                                   hump_comparison_rows, markdown_table,
+                                   paper_comparison_rows)
 
 
 def json_ready(value):

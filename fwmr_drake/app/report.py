@@ -21,24 +21,23 @@ from pathlib import Path
 
 import numpy as np
 
-from fwmr_drake.studies import findings
-from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, REALISABLE_SCALE,
-                              case_config)
-from fwmr_drake.core.config import DEFAULT_PERIOD, PLANTS, SimulationConfig
-from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.app.execution import Execution
-from fwmr_drake.studies.findings import (PAPER_RECOMMENDED_ALPHA, Finding, fine_periods,
-                                 periods_text, v0, v0_for_bound)
-from fwmr_drake.app.outputs import run_figures, save_figure, write_json
-from fwmr_drake.core.results import Result, RunRecord
 from fwmr_drake.app.files import RunFolder, write_text_atomic
-from fwmr_drake.studies.base import (OBSERVER_TV_ALLOWANCE, THRESHOLDS, AlphaStudy,
-                                DiscretizationStudy, DisturbanceStudy, GainStudy,
-                                MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
-                                RollerStudy, SamplingStudy, run_study)
+from fwmr_drake.app.outputs import run_figures, save_figure, write_json
+from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA,
+                                   REALISABLE_SCALE, case_config)
+from fwmr_drake.core.config import DEFAULT_PERIOD, PLANTS, SimulationConfig
+from fwmr_drake.core.results import Result, RunRecord
+from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.drake.systems.gazebo import GazeboParameters
-from fwmr_drake.viz.tables import format_seconds as _s
-from fwmr_drake.viz.tables import markdown_table as _table
+from fwmr_drake.studies import findings
+from fwmr_drake.studies.base import (OBSERVER_TV_ALLOWANCE, THRESHOLDS, AlphaStudy,
+                                     DiscretizationStudy, DisturbanceStudy, GainStudy,
+                                     MismatchStudy, ObserverNoiseStudy, RealWheelStudy,
+                                     RollerStudy, SamplingStudy, run_study)
+from fwmr_drake.studies.findings import (PAPER_RECOMMENDED_ALPHA, Finding, fine_periods,
+                                         periods_text, v0, v0_for_bound)
+from fwmr_drake.viz.tables import format_seconds as _s, markdown_table as _table
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -927,8 +926,8 @@ def _real_wheel_lines(effects, figures, noise=None) -> list[str]:
     the T_f the noise study ``noise`` asks for, if given) and the findings."""
     from fwmr_drake.core.model import RobotParameters
     from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
-                                                       breakaway_acceleration,
-                                                       rolling_radius_ripple)
+                                                             breakaway_acceleration,
+                                                             rolling_radius_ripple)
     study = effects.study
     wheels = ["ideal"] + [str(n) for n in study.roller_counts]
     lines = ["## Finite time on real wheels: the roller detent and the disturbance observer "

@@ -40,9 +40,9 @@ import numpy as np
 import yaml
 from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load_typed
 
+from fwmr_drake.app.files import write_text_atomic
 from fwmr_drake.core.cases import CASES, at_rest_z2, case_config
 from fwmr_drake.core.config import SimulationConfig
-from fwmr_drake.app.files import write_text_atomic
 from fwmr_drake.core.trajectories import WaypointReference
 
 SCENARIO_FILE = "scenario.yaml"

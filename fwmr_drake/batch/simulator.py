@@ -40,7 +40,8 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from fwmr_drake.core.config import DEFAULT_PERIOD, PlanarPlant, SimulationConfig, plant_substeps
+from fwmr_drake.core.config import (DEFAULT_PERIOD, PlanarPlant, SimulationConfig,
+                                    plant_substeps)
 from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.core.integration import rk3_step

@@ -7,10 +7,11 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
-from fwmr_drake.core.config import Hump, MultibodyRobotPlant, PlanarPlant, PlantSpec, SimulationConfig
+from fwmr_drake.core.config import (Hump, MultibodyRobotPlant, PlanarPlant, PlantSpec,
+                                    SimulationConfig)
 from fwmr_drake.core.control_law import ControlGains, tracking_errors
-from fwmr_drake.core.trajectories import (PointReference, SCurveReference, StraightLineReference,
-                                     Trajectory)
+from fwmr_drake.core.trajectories import (PointReference, SCurveReference,
+                                          StraightLineReference, Trajectory)
 
 FINITE_TIME_ALPHA = 0.75
 ASYMPTOTIC_ALPHA = 1.0

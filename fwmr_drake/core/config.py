@@ -16,13 +16,13 @@ from dataclasses import dataclass, field, replace
 import numpy as np
 
 from fwmr_drake.core.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
-                                    Discretization)
+                                         Discretization)
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.core.trajectories import Trajectory
 from fwmr_drake.core.validation import (require_choice, require_finite, require_flag,
-                                   require_instance, require_non_negative, require_positive,
-                                   require_vector, set_checked)
+                                        require_instance, require_non_negative,
+                                        require_positive, require_vector, set_checked)
 
 DEFAULT_PERIOD = 0.01   # [s] the paper's sampling time of the controller
 MOTOR_MODES = ("ideal", "limited")   # see fwmr_drake.drake.systems.motor.DcMotorStage

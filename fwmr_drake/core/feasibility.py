@@ -18,7 +18,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from fwmr_drake.core.control_law import ControlGains, control
-from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, RobotParameters, to_body
+from fwmr_drake.core.model import (DcMotorParameters, MecanumDynamics, RobotParameters,
+                                   to_body)
 from fwmr_drake.core.trajectories import Trajectory
 from fwmr_drake.core.validation import require_positive
 

@@ -30,7 +30,7 @@ import numpy as np
 
 from fwmr_drake.core.control_law import ControlGains, Discretization, LawOutput, wrap_angle
 from fwmr_drake.core.model import (RobotParameters, body_inertia, rotation, rotation_rate,
-                              wheel_jacobian, wheel_jacobian_pinv)
+                                   wheel_jacobian, wheel_jacobian_pinv)
 
 _NEWTON_TOLERANCE = 1e-15
 _NEWTON_MAX_ITERATIONS = 200

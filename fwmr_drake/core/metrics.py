@@ -6,8 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from fwmr_drake.core.control_law import (ControlGains, disturbance_bound, lyapunov,
-                                    settling_time_bound)
+from fwmr_drake.core.bounds import disturbance_bound, lyapunov, settling_time_bound
+from fwmr_drake.core.control_law import ControlGains
 
 SETTLING_THRESHOLD = 1e-6
 NEIGHBOURHOOD_SIZE = 0.1  # default Delta_eta = Delta_z2 for the Upsilon bound

@@ -29,8 +29,8 @@ from functools import cached_property
 import numpy as np
 
 from fwmr_drake.core.components import cos, matvec, pack, rotate, rotate_back, sin, unpack
-from fwmr_drake.core.validation import (require_instance, require_non_negative, require_positive,
-                                   set_checked)
+from fwmr_drake.core.validation import (require_instance, require_non_negative,
+                                        require_positive, set_checked)
 
 NUM_WHEELS = 4   # the columns of J: front-left, rear-left, rear-right, front-right
 

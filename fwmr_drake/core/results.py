@@ -11,10 +11,12 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.config import SimulationConfig
-from fwmr_drake.core.control_law import lyapunov, tracking_errors
+from fwmr_drake.core.control_law import tracking_errors
 from fwmr_drake.core.hump_metrics import Case3Analysis, HumpMetrics, analyse_hump_run
-from fwmr_drake.core.metrics import SlipMetrics, TrackingMetrics, slip_metrics, tracking_metrics
+from fwmr_drake.core.metrics import (SlipMetrics, TrackingMetrics, slip_metrics,
+                                     tracking_metrics)
 
 
 def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:

@@ -29,7 +29,7 @@ import numpy as np
 
 from fwmr_drake.core.components import arctan2, cos, pack, sin
 from fwmr_drake.core.validation import (require_finite, require_positive, require_vector,
-                                   set_checked)
+                                        set_checked)
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 

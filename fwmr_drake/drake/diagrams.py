@@ -40,21 +40,21 @@ from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOu
 from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.core.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
-                               PlanarPlant, SimulationConfig, plant_substeps)
+                                    PlanarPlant, SimulationConfig, plant_substeps)
 from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import (CHECK_INTERVAL, DivergenceError, check_state,
-                                   divergence_error, divergence_limit, state_norm)
+                                        divergence_error, divergence_limit, state_norm)
 from fwmr_drake.core.measurement import run_velocity_noise
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics
-from fwmr_drake.drake.multibody.plant import add_multibody_plant
 from fwmr_drake.core.results import Result, initial_state
+from fwmr_drake.core.validation import NonFiniteSignal
+from fwmr_drake.drake.multibody.plant import add_multibody_plant
 from fwmr_drake.drake.systems.controller import FiniteTimeController
 from fwmr_drake.drake.systems.gazebo import add_gazebo_plant
 from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver, add_disturbance_observer
 from fwmr_drake.drake.systems.plant import PlantPorts, add_planar_plant
 from fwmr_drake.drake.systems.reference import ReferenceSource
-from fwmr_drake.core.validation import NonFiniteSignal
 
 # Sampled control: fixed-step RK3, plant_substeps(period) equal steps per period (one at
 # the paper's 0.01 s). Between samples the torque is held and the plant is smooth, so one

@@ -32,25 +32,25 @@ from typing import Sequence
 import numpy as np
 
 from fwmr_drake.batch.simulator import MIN_BATCH, batch_key, simulate_batch
+from fwmr_drake.core.bounds import disturbance_bound
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIOD,
-                               MultibodyRobotPlant, PlanarPlant, SimulationConfig)
-from fwmr_drake.core.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
-                                    disturbance_bound)
-from fwmr_drake.drake.diagrams import SimulationFailed, simulate
+                                    MultibodyRobotPlant, PlanarPlant, SimulationConfig)
+from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
 from fwmr_drake.core.metrics import (NEIGHBOURHOOD_SIZE, TrackingMetrics, final_seconds,
-                                settling_time, steady_tail, wheel_slip_speed)
+                                     settling_time, steady_tail, wheel_slip_speed)
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
-from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
-                                                   breakaway_acceleration,
-                                                   measure_breakaway_acceleration,
-                                                   rolling_radius_ripple,
-                                                   sideways_speed_deficit)
-from fwmr_drake.core.results import Result
 from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
+from fwmr_drake.core.results import Result
 from fwmr_drake.core.validation import (require_alpha, require_choice, require_non_negative,
                                         require_plain_numbers, require_positive,
                                         require_vector, require_whole)
+from fwmr_drake.drake.diagrams import SimulationFailed, simulate
+from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
+                                                         breakaway_acceleration,
+                                                         measure_breakaway_acceleration,
+                                                         rolling_radius_ripple,
+                                                         sideways_speed_deficit)
 
 THRESHOLDS = (1e-6, 1e-4, 1e-2)   # the settling bands the summaries report
 CHUNK_SIZE = 64                   # runs per task: one batch, and one cache entry

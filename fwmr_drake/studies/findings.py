@@ -15,8 +15,9 @@ from typing import Callable
 
 import numpy as np
 
+from fwmr_drake.core.bounds import lyapunov, settling_time_bound
 from fwmr_drake.core.cases import ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA
-from fwmr_drake.core.control_law import ControlGains, lyapunov, settling_time_bound
+from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.metrics import SETTLING_THRESHOLD
 from fwmr_drake.core.observer import DEFAULT_TIME_CONSTANT_SAMPLES
 from fwmr_drake.studies.base import REAL_WHEEL_THRESHOLDS, band

@@ -12,8 +12,9 @@ from IPython.display import HTML, SVG, Markdown
 from pydrake.geometry import Meshcat
 
 from fwmr_drake.core.cases import CASES
-from fwmr_drake.viz.tables import PAPER_COMPARISON_HEADER, markdown_table, paper_comparison_rows
 from fwmr_drake.viz.diagram import diagram_svg
+from fwmr_drake.viz.tables import (PAPER_COMPARISON_HEADER, markdown_table,
+                                   paper_comparison_rows)
 
 
 def diagram_display(diagram, max_depth: int = 1) -> SVG:

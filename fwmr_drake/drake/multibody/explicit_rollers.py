@@ -53,14 +53,16 @@ from pydrake.trajectories import PiecewisePolynomial
 from pydrake.multibody.tree import (FixedOffsetFrame, RevoluteJoint, RotationalInertia,
                                     SpatialInertia)
 
-from fwmr_drake.core.model import MecanumDynamics, RobotParameters, wheel_positions
-from fwmr_drake.drake.multibody.kinematics import roller_axes, rolling_joint_rates, spin_axes
-from fwmr_drake.drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
-                                        add_plant_and_terrain, check_rigid_body_matches,
-                                        finish_robot, make_parser)
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PLANT_STEP,
-                               DEFAULT_ROLLERS, Hump)
+                                    DEFAULT_ROLLERS, Hump)
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters, wheel_positions
 from fwmr_drake.core.validation import require_positive
+from fwmr_drake.drake.multibody.kinematics import (roller_axes, rolling_joint_rates,
+                                                   spin_axes)
+from fwmr_drake.drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
+                                              add_plant_and_terrain,
+                                              check_rigid_body_matches, finish_robot,
+                                              make_parser)
 
 ROLLER_MASS = 0.010   # kg, each
 DEFAULT_ROLLER_RADIUS = 0.0125   # m, b

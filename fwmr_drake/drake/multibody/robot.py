@@ -37,12 +37,13 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import Adder, ConstantVectorSource, Gain
 
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PLANT_STEP, Hump,
-                               require_hump_below_axle)
+                                    require_hump_below_axle)
 from fwmr_drake.core.model import NUM_WHEELS, RobotParameters, to_inertial, wheel_positions
+from fwmr_drake.core.validation import (require_finite_signal, require_positive,
+                                        require_vector)
 from fwmr_drake.drake.multibody.contact import require_contact_approximation
 from fwmr_drake.drake.multibody.kinematics import planar_state, rolling_joint_rates
 from fwmr_drake.drake.multibody.terrain import add_hump
-from fwmr_drake.core.validation import require_finite_signal, require_positive, require_vector
 
 
 

@@ -6,11 +6,11 @@ import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from fwmr_drake.core.control_law import (EXPLICIT, PREDICTIONS, ControlGains, Discretization,
-                                    control, predicted_control)
+from fwmr_drake.core.control_law import (EXPLICIT, PREDICTIONS, ControlGains,
+                                         Discretization, control, predicted_control)
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_instance,
-                                   require_non_negative)
+                                        require_non_negative)
 
 
 class FiniteTimeController(LeafSystem):

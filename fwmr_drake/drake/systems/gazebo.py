@@ -33,10 +33,11 @@ from pydrake.systems.primitives import ZeroOrderHold
 
 from fwmr_drake.core.config import GazeboPlant, SimulationConfig
 from fwmr_drake.core.model import (NUM_WHEELS, MecanumDynamics, RobotParameters, to_body,
-                              to_inertial)
+                                   to_inertial)
+from fwmr_drake.core.validation import (require_finite_signal, require_flag,
+                                        require_non_negative, require_positive,
+                                        require_vector, set_checked)
 from fwmr_drake.drake.systems.plant import PlantPorts
-from fwmr_drake.core.validation import (require_finite_signal, require_flag, require_non_negative,
-                                   require_positive, require_vector, set_checked)
 
 
 @dataclass(frozen=True)

@@ -11,7 +11,8 @@ from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.core.trajectories import Trajectory
-from fwmr_drake.core.validation import require_finite_signal, require_instance, require_non_negative
+from fwmr_drake.core.validation import (require_finite_signal, require_instance,
+                                        require_non_negative)
 
 
 class ReferenceSource(LeafSystem):
