@@ -4,14 +4,17 @@ import json
 import re
 import subprocess
 import sys
+from functools import partial
 from pathlib import Path
 
 import pytest
 
-from fwmr_drake.app.cli import main
-from fwmr_drake.core.cases import CASES
+from fwmr_drake.app.cli import build_parser, main
+from fwmr_drake.app.run_options import (HUMP_OPTIONS, PATH_OPTIONS, PLANT_OPTIONS,
+                                        command_options, option_names, run_config, shown)
+from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                                    DEFAULT_PLANT_STEP)
+                                    DEFAULT_PLANT_STEP, PlanarPlant)
 from fwmr_drake.drake.multibody import available_contact_approximations
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -107,7 +110,10 @@ def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
     (["case1", "--initial-error", "nan", "0", "0"], "--initial-error must be 3 finite"),
     (["case1", "--motor", "turbo"], "invalid choice: 'turbo'"),
     (["case1", "--plant", "lego"], "--plant must be one of"),
-    (["case1", "--wheels", "rollers"], "--wheels needs plant 'multibody'"),
+    (["case1", "--wheels", "rollers"], "--wheels applies to --plant multibody, not planar"),
+    (["case1", "--plant", "gazebo", "--rollers", "12", "--wheels", "rollers"],
+     "--wheels applies to --plant multibody, not gazebo"),
+    (["case1", "--rollers", "12"], "--rollers needs --wheels rollers"),
     (["case1", "--plant", "multibody", "--rollers", "12"], "--rollers needs --wheels rollers"),
     (["case1", "--plant", "multibody", "--wheels", "rollers", "--rollers", "2"],
      "rollers must be an integer in [3, 30]"),
@@ -126,12 +132,19 @@ def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
     (["case1", "--observer-time", "0.05"], "--observer-time needs --observer dob"),
     (["case1", "--velocity-noise", "inf"], "--velocity-noise must be a finite number"),
     (["case1", "--contact", "pgs"], "invalid choice: 'pgs'"),
-    (["case1", "--contact", "lagged"], "--contact and --plant-step need plant 'multibody'"),
-    (["case1", "--plant-step", "0.002"], "--contact and --plant-step need plant 'multibody'"),
+    (["case1", "--contact", "lagged"], "--contact applies to --plant multibody, not planar"),
+    (["case1", "--plant-step", "0.002"],
+     "--plant-step applies to --plant multibody, not planar"),
     (["case1", "--plant", "multibody", "--plant-step", "-1e-3"],
      "--plant-step must be finite and > 0"),
     (["case1", "--plant", "multibody", "--plant-step", "0.003"],
-     "time_step must divide the controller period 0.01 s"),
+     "--plant-step must divide the controller period 0.01 s"),
+    (["case3", "--plant", "planar"],
+     "case3 crosses a hump, which needs plant 'multibody', got plant 'planar'"),
+    (["case3", "--hump-height", "0.06"], "--hump-height must lie in (0, 0.05) m"),
+    (["case3", "--hump-x", "nan"], "--hump-x must be a finite number"),
+    (["case1", "--observer", "dob", "--observer-time", "-1"],
+     "--observer-time must be finite and > 0"),
     *[(["case1", "--plant", "multibody", "--contact", name],
        f"--contact must be one of {', '.join(available_contact_approximations())}; "
        f"'{name}' is not available in Drake")
@@ -158,6 +171,79 @@ def test_help_documents_every_option():
                    "--velocity-noise", "--noise-seed", "--discretization", "--implicit-step",
                    "--prediction"):
         assert option in completed.stdout
+
+
+def _case_run(*arguments):
+    """The run that ``run.py CASE arguments`` makes, without running it."""
+    args = build_parser().parse_args(list(arguments))
+    definition = CASES[args.command]
+    return run_config(args, partial(case_config, args.command), definition.plant,
+                      args.command)
+
+
+def _documented_defaults(case):
+    """Each run option of ``case`` with the default its help gives as a value, and the
+    options it needs to mean something."""
+    definition = CASES[case]
+    plant = definition.plant
+    hump = getattr(plant, "hump", None)
+    defaults = {}
+    for option in command_options(plant):
+        if option.flag in ("--motor", "--plant"):
+            value = definition.motor if option.flag == "--motor" else plant.name
+        elif option in PLANT_OPTIONS.get(type(plant), ()):
+            value = getattr(plant, option.field)
+        elif option in HUMP_OPTIONS:
+            value = getattr(hump, option.field)
+        else:
+            value = option.default
+        if value is not None:
+            defaults[option.flag] = (shown(value).split(), list(option.needs or ()))
+    return defaults
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_giving_an_option_its_documented_default_changes_nothing(case):
+    """The help's default of each option is the run's value without the option: the
+    run with ``--option DEFAULT`` is the run without it."""
+    defaults = _documented_defaults(case)
+    assert {"--alpha", "--k-eta", "--period", "--motor", "--plant"} <= set(defaults)
+    if case == "case3":
+        assert {"--hump-height", "--hump-x", "--plant-step", "--contact"} <= set(defaults)
+    for flag, (words, needed) in defaults.items():
+        assert _case_run(case, *needed, flag, *words) == _case_run(case, *needed), flag
+
+
+def test_only_a_case_over_a_hump_offers_the_hump_options(capsys):
+    helps = {}
+    for case in ("case1", "case3"):
+        with pytest.raises(SystemExit):
+            main([case, "--help"])
+        helps[case] = capsys.readouterr().out
+    assert "--hump-height" in helps["case3"] and "--hump-height" not in helps["case1"]
+    assert "(default: limited)" not in helps["case1"]
+    with pytest.raises(SystemExit):
+        main(["case1-realisable", "--help"])
+    assert "(default: limited)" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("plant", [PlanarPlant(), CASES["case3"].plant],
+                         ids=["planar", "over a hump"])
+def test_an_error_names_one_option_for_each_parameter(plant):
+    """No two run options of a command claim a name an error may give (the option's
+    own or its field's), so the renamed error names the right one."""
+    claims = {}
+    for option in command_options(plant):
+        for name in option.names:
+            claims.setdefault(name, set()).add(option.flag)
+    assert all(len(flags) == 1 for flags in claims.values()), claims
+    path_options = {option for options in PATH_OPTIONS.values() for option in options}
+    path_claims = {}
+    for option in path_options:
+        for name in option.names:
+            path_claims.setdefault(name, set()).add(option.flag)
+    assert all(len(flags) == 1 for flags in path_claims.values()), path_claims
+    assert option_names(command_options(plant))["time_step"] == "--plant-step"
 
 
 def test_negative_numbers_are_values(tmp_path):

@@ -22,8 +22,8 @@ from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant, Simul
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.results import initial_state
-from fwmr_drake.core.trajectories import (CircleReference, FigureEightReference,
-                                          LissajousReference, WaypointReference)
+from fwmr_drake.core.trajectories import (FigureEightReference, LissajousReference,
+                                          WaypointReference)
 from fwmr_drake.drake.diagrams import simulate
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -79,7 +79,12 @@ def test_a_scenario_file_tracks_the_csv_path_on_the_multibody_plant():
     (["--path", "figure8", "--radius", "2"], "--radius applies to --path circle, not figure8"),
     (["--path", "circle", "--lap-time", "9"], "--lap-time applies to --path figure8 or "
                                               "lissajous, not circle"),
-    (["--path", str(WAYPOINTS), "--speed", "1"], "--speed applies to a built-in path"),
+    (["--path", str(WAYPOINTS), "--speed", "1"],
+     f"--speed applies to --path circle, not the waypoints of {WAYPOINTS}"),
+    (["--path", "figure8", "--lap-time", "-1"], "--lap-time must be finite and > 0"),
+    (["--path", "lissajous", "--frequencies", "0", "2"], "--frequencies must be 2 whole"),
+    (["--path", "circle", "--duration", "0"], "--duration must be finite and > 0"),
+    (["--path", "circle", "--heading-angle", "inf"], "--heading-angle must be a finite"),
     (["--path", "spiral"], "waypoints: cannot read spiral"),
     (["--path", "circle", "--radius", "-1"], "--radius must be finite and > 0"),
     (["--path", "circle", "--heading", "file"], "heading must be one of tangent, fixed"),

@@ -1,0 +1,455 @@
+"""The command line's run options, each declared once: its flag, the field of the run it
+sets, its type, its unit and range (in its help) and its documented default.
+
+The tables:
+
+- :data:`LAW_OPTIONS`, :data:`START_OPTIONS`, :data:`MOTOR_OPTIONS` and
+  :data:`OBSERVER_OPTIONS` set fields of :class:`~fwmr_drake.core.config.SimulationConfig`,
+  where a dotted field reaches into the config's gains or observer options
+  (``gains.alpha``, ``observer_options.time_constant``);
+- :data:`PLANT` (``--plant``) picks a spec of :data:`~fwmr_drake.core.config.PLANTS`, and
+  :data:`PLANT_OPTIONS` holds each spec type's own options, the fields of that spec they
+  set. Every run command offers them all, each applying to the specs of its type, so a new
+  spec adds its options with one entry there; a controller or a sensor spec would get a
+  picking option and a table of the same kind;
+- :data:`HUMP_OPTIONS` move the hump of a case that crosses one;
+- :data:`PATH_OPTIONS`, one entry per built-in path type of ``track --path``.
+
+Every time is in seconds, and every help gives its unit in brackets. :func:`run_config`
+builds a command's run from the options given, and an error that names the field an
+option sets (``time_step must divide ...``) names the option instead
+(``--plant-step must divide ...``).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+from collections.abc import Callable, Mapping, Sequence
+from contextlib import contextmanager
+from dataclasses import MISSING, dataclass, fields, replace
+
+from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_PERIOD, MAX_ROLLERS,
+                                    MIN_ROLLERS, MOTOR_MODES, PLANTS, WHEEL_MODELS,
+                                    MultibodyRobotPlant, PlantSpec, SimulationConfig,
+                                    plant_spec)
+from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
+from fwmr_drake.core.model import DcMotorParameters
+from fwmr_drake.core.observer import (DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS,
+                                      ObserverOptions)
+from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
+                                          LissajousReference, PlanarPath, WaypointReference)
+from fwmr_drake.drake.multibody.contact import require_contact_approximation
+
+
+@dataclass(frozen=True)
+class RunOption:
+    """One command-line option and the field of the run that it sets.
+
+    Attributes:
+        flag: the option, ``--observer-time``; argparse keeps its value as :attr:`dest`.
+        field: the field it sets: of the run's SimulationConfig, dotted into the config's
+            dataclasses (``observer_options.time_constant``), or of the spec whose table
+            holds the option (``time_step`` of a MultibodyRobotPlant).
+        help: what it sets, with its unit in brackets and its allowed range.
+        type: reads one command-line word (float, int or str).
+        nargs: how many values it takes; ``None`` for one.
+        metavar: the name of the value, or of each value, in the help.
+        choices: the words it accepts, when they are a fixed set.
+        default: the value the run has without the option, for the help; ``None`` when
+            the command gives it (:func:`add_run_options`) or it is no one value.
+        default_text: the default in words, where it is no one value (``2 periods``).
+        convert: turns the value read into the field's value (the spec of a plant
+            name), or checks it against what this installation offers; raises
+            ValueError naming the field.
+        needs: ``(flag, value)``: the option means something only with that other option
+            given that value, so without it the option is an error.
+    """
+
+    flag: str
+    field: str
+    help: str
+    type: Callable[[str], object] = float
+    nargs: int | None = None
+    metavar: str | tuple[str, ...] | None = None
+    choices: tuple[str, ...] | None = None
+    default: object = None
+    default_text: str | None = None
+    convert: Callable[[object], object] | None = None
+    needs: tuple[str, str] | None = None
+
+    @property
+    def dest(self) -> str:
+        """The name of the option's value in the parsed arguments, ``observer_time``."""
+        return dest_of(self.flag)
+
+    @property
+    def names(self) -> tuple[str, ...]:
+        """The names an error may give the value: the option's own and its field's."""
+        return tuple(dict.fromkeys((self.dest, self.field.rsplit(".", 1)[-1])))
+
+    def add_to(self, parser, default: str | None = None) -> None:
+        """Add the option to ``parser`` (a parser or an argument group); ``default``
+        shows the default where the command gives it."""
+        text = self.help
+        if self.needs is not None:
+            text += f"; needs {' '.join(self.needs)}"
+        if default is None:
+            default = self.default_text or (None if self.default is None
+                                            else shown(self.default))
+        if default is not None:
+            text += f" (default: {default})"
+        parser.add_argument(self.flag, type=self.type, nargs=self.nargs,
+                            metavar=self.metavar, choices=self.choices,
+                            help=text.replace("%", "%%"))
+
+    def given(self, args: argparse.Namespace) -> bool:
+        return getattr(args, self.dest) is not None
+
+    def value(self, args: argparse.Namespace):
+        """The field's value that the option gives in ``args``."""
+        value = getattr(args, self.dest)
+        if self.nargs is not None:
+            value = tuple(value)
+        return value if self.convert is None else self.convert(value)
+
+
+def dest_of(flag: str) -> str:
+    """The name of an option's value in the parsed arguments: ``--k-eta`` keeps
+    ``k_eta``."""
+    return flag.removeprefix("--").replace("-", "_")
+
+
+def shown(value) -> str:
+    """A default as the help shows it: numbers by ``:g``, a tuple's values spaced."""
+    if isinstance(value, tuple):
+        return " ".join(shown(item) for item in value)
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+# --------------------------------------------------------------------------- the tables
+
+_GAINS = ControlGains()
+
+
+def _diagonal(matrix) -> tuple[float, ...]:
+    return tuple(float(row[i]) for i, row in enumerate(matrix))
+
+
+LAW_OPTIONS = (
+    RunOption("--alpha", "gains.alpha", "finite-time exponent in (0.5, 1]; 1 is the "
+              "asymptotic controller", default=_GAINS.alpha),
+    RunOption("--k-eta", "gains.k_eta", "diagonal of K_eta, > 0", nargs=3,
+              metavar=("A", "B", "C"), default=_diagonal(_GAINS.k_eta)),
+    RunOption("--k-z", "gains.k_z", "diagonal of K_z, > 0", nargs=3,
+              metavar=("A", "B", "C"), default=_diagonal(_GAINS.k_z)),
+    RunOption("--period", "period", "the controller's sampling period [s], >= 0; 0 is "
+              "continuous control", metavar="SECONDS", default=DEFAULT_PERIOD),
+    RunOption("--discretization", "discretization", "how the sampled law evaluates "
+              "K sig: explicit (the paper's law) or implicit (its resolvent form, which "
+              "converges to machine precision under the hold); needs --period > 0",
+              type=str, choices=DISCRETIZATIONS, default="explicit"),
+    RunOption("--implicit-step", "implicit_step", "the implicit step lambda [s], > 0; "
+              "implicit only", metavar="LAMBDA", default_text="2 periods"),
+    RunOption("--prediction", "prediction", "none, or half-step: evaluate the law at the "
+              "state and reference half a period ahead; needs --period > 0", type=str,
+              choices=PREDICTIONS, default="none"),
+)
+
+START_OPTIONS = (
+    RunOption("--initial-error", "initial_error", "e(0) = eta(0) - eta_d(0) [m, m, rad]",
+              nargs=3, metavar=("EX", "EY", "ETH")),
+    RunOption("--initial-z2", "initial_z2", "z2(0) = nu(0) - Psi(0) [m/s, m/s, rad/s]",
+              nargs=3, metavar=("ZX", "ZY", "ZTH")),
+    RunOption("--duration", "duration", "simulated time [s], > 0", metavar="SECONDS"),
+)
+
+MOTOR_OPTIONS = (
+    RunOption("--motor", "motor", "DC-motor stage: ideal (torque = command) or limited "
+              f"({DcMotorParameters().supply_voltage:g} V saturation and back-EMF)",
+              type=str, choices=MOTOR_MODES),
+    RunOption("--velocity-noise", "velocity_noise", "standard deviation of the noise on "
+              "the measured body velocity [m/s, m/s, rad/s], >= 0", metavar="STD",
+              default=0.0),
+    RunOption("--noise-seed", "noise_seed", "seed of the velocity noise, >= 0", type=int,
+              default=0),
+)
+
+_OBSERVER = ObserverOptions()
+_DOB = ("--observer", "dob")
+
+OBSERVER_OPTIONS = (
+    RunOption("--observer", "observer", "none (the paper's law) or dob, the speed-gated "
+              "disturbance observer whose estimate the law cancels", type=str,
+              choices=OBSERVERS, default="none"),
+    RunOption("--observer-time", "observer_options.time_constant", "the observer's filter "
+              "time constant T_f [s], >= the period", metavar="T_F", needs=_DOB,
+              default_text=f"{DEFAULT_TIME_CONSTANT_SAMPLES:g} periods"),
+    RunOption("--observer-gate", "observer_options.gate_speed", "the rim speed [m/s], > 0, "
+              "at which the observer's gate halves its gain", metavar="S_C", needs=_DOB,
+              default=_OBSERVER.gate_speed),
+    RunOption("--observer-limit", "observer_options.limit", "bound of the estimate per "
+              "component [m/s^2, m/s^2, rad/s^2], > 0", nargs=3,
+              metavar=("DX", "DY", "DTH"), needs=_DOB, default=_OBSERVER.limit),
+)
+
+#: The options that set fields of the config, by the help's section.
+CONFIG_SECTIONS = {"the law": LAW_OPTIONS, "the start": START_OPTIONS,
+                   "the motors and the measurement": MOTOR_OPTIONS,
+                   "the disturbance observer": OBSERVER_OPTIONS}
+CONFIG_OPTIONS = tuple(option for options in CONFIG_SECTIONS.values() for option in options)
+
+PLANT = RunOption("--plant", "plant", f"plant model, one of {', '.join(PLANTS)}",
+                  type=str, convert=plant_spec)
+
+PLANT_OPTIONS: dict[type[PlantSpec], tuple[RunOption, ...]] = {
+    MultibodyRobotPlant: (
+        RunOption("--wheels", "wheels", "wheel model, carrier (roller-carrier joints) or "
+                  "rollers (explicit rollers)", type=str, choices=WHEEL_MODELS),
+        RunOption("--rollers", "rollers", f"rollers per wheel, in [{MIN_ROLLERS}, "
+                  f"{MAX_ROLLERS}]", type=int, metavar="N", needs=("--wheels", "rollers")),
+        RunOption("--contact", "contact_approximation", "Drake's discrete contact "
+                  "approximation: lagged, sap or similar (Drake's SAP solver), or tamsi on "
+                  "Drake before 1.57", type=str, choices=CONTACT_APPROXIMATIONS,
+                  convert=require_contact_approximation),
+        RunOption("--plant-step", "time_step", "the MultibodyPlant's discrete step [s], "
+                  "> 0, a whole number of them in the controller period",
+                  metavar="SECONDS"),
+    ),
+}
+
+HUMP_OPTIONS = (
+    RunOption("--hump-height", "height", "height of the hump [m], in (0, wheel radius)"),
+    RunOption("--hump-x", "x", "position of the hump's top along x [m]"),
+)
+
+_LAP_TIME = RunOption("--lap-time", "period", "time of one lap [s]", metavar="SECONDS")
+
+PATH_OPTIONS: dict[type, tuple[RunOption, ...]] = {
+    CircleReference: (RunOption("--radius", "radius", "radius [m]"),
+                      RunOption("--speed", "speed", "speed along it [m/s]")),
+    FigureEightReference: (RunOption("--size", "size", "length along x [m]"), _LAP_TIME),
+    LissajousReference: (
+        RunOption("--amplitude", "amplitude", "amplitudes [m]", nargs=2,
+                  metavar=("AX", "AY")),
+        RunOption("--frequencies", "frequencies", "whole frequencies of x and y",
+                  type=int, nargs=2, metavar=("A", "B")),
+        RunOption("--phase", "phase", "phase of x [rad]"),
+        _LAP_TIME),
+}
+
+#: The heading of any path, a built-in one or the waypoints of a CSV file.
+HEADING_OPTIONS = (
+    RunOption("--heading", "heading", "tangent: along the path; fixed: constant; file: "
+              "the CSV's theta column", type=str, choices=HEADINGS,
+              default_text="file if the CSV has one, else tangent"),
+    RunOption("--heading-angle", "heading_angle", "the fixed heading, or an offset to "
+              "the tangent's or the file's [rad]", default=0.0),
+)
+
+#: The built-in paths of ``track --path``, with their default fields.
+PATHS = {"circle": CircleReference(), "figure8": FigureEightReference(),
+         "lissajous": LissajousReference()}
+
+
+# --------------------------------------------------------------------------- the parser
+
+def add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: str,
+                    start: str) -> None:
+    """Add the options of one run to ``parser``, a section of the help for each table.
+
+    Args:
+        parser: the command's parser.
+        plant: the command's plant; with a hump, the hump's options are added too.
+        motor: the command's motor stage.
+        start: where the initial errors and the duration come from by default.
+    """
+    given_by_command = {"--initial-error": start, "--initial-z2": start,
+                        "--duration": start, "--motor": motor}
+    for title, options in CONFIG_SECTIONS.items():
+        section = parser.add_argument_group(title)
+        for option in options:
+            option.add_to(section, given_by_command.get(option.flag))
+    section = parser.add_argument_group("the plant")
+    PLANT.add_to(section, plant.name)
+    add_spec_options(section, PLANT_OPTIONS, PLANTS)
+    hump = getattr(plant, "hump", None)
+    if hump is not None:
+        for option in HUMP_OPTIONS:
+            option.add_to(section, shown(getattr(hump, option.field)))
+
+
+def add_spec_options(parser, table: Mapping[type, Sequence[RunOption]],
+                     specs: Mapping[str, object]) -> None:
+    """Add the options of every spec type in ``table``, each once: its help names the
+    specs of ``specs`` it applies to, and gives each one's default."""
+    for option in _unique(table):
+        applies = {name: spec for name, spec in specs.items()
+                   if option in table.get(type(spec), ())}
+        defaults = ", ".join(dict.fromkeys(shown(getattr(spec, option.field))
+                                           for spec in applies.values()))
+        replace(option, help=f"{', '.join(applies)}: {option.help}").add_to(
+            parser, defaults)
+
+
+def add_path_options(parser) -> None:
+    """Add the options of ``track``'s paths to ``parser``."""
+    add_spec_options(parser, PATH_OPTIONS, PATHS)
+    for option in HEADING_OPTIONS:
+        option.add_to(parser)
+
+
+def command_options(plant: PlantSpec) -> tuple[RunOption, ...]:
+    """Every option of a run command whose plant is ``plant``."""
+    hump = HUMP_OPTIONS if getattr(plant, "hump", None) is not None else ()
+    return (*CONFIG_OPTIONS, PLANT, *_unique(PLANT_OPTIONS), *hump)
+
+
+def _unique(table: Mapping[type, Sequence[RunOption]]) -> tuple[RunOption, ...]:
+    return tuple(dict.fromkeys(option for options in table.values() for option in options))
+
+
+# --------------------------------------------------------------------------- the run
+
+def run_config(args: argparse.Namespace, build: Callable[..., SimulationConfig],
+               plant: PlantSpec, command: str) -> SimulationConfig:
+    """The run of a command, from the run options given in ``args``.
+
+    Args:
+        args: the parsed command line.
+        build: makes the command's run from the SimulationConfig fields given
+            (``case_config`` of a case, say); ``gains`` and ``observer_options`` start
+            from their defaults.
+        plant: the command's plant, whose hump (if any) the run keeps on any plant.
+        command: the command's name, for the messages.
+
+    Raises:
+        ValueError: for an option without the option it needs, an option of another
+            plant than the run's, and any bad value; it names the option.
+    """
+    options = command_options(plant)
+    with naming_options(options):
+        for option in options:
+            require_needs(args, option)
+        return build(plant=_run_plant(args, plant, command),
+                     **_nested(given_fields(args, CONFIG_OPTIONS)))
+
+
+def path_reference(args: argparse.Namespace) -> PlanarPath:
+    """The reference of ``track --path``: a built-in path of :data:`PATHS` with its
+    options, or the waypoints of a CSV file.
+
+    Raises:
+        ValueError: for an option of another path than the one picked, a file that does
+            not read, and any bad value; it names the option.
+    """
+    path = PATHS.get(args.path)
+    with naming_options((*PATH_OPTIONS.get(type(path), ()), *HEADING_OPTIONS)):
+        heading = given_fields(args, HEADING_OPTIONS)
+        if path is None:
+            spec_fields(args, PATH_OPTIONS, PATHS, "--path", WaypointReference,
+                        f"the waypoints of {args.path}")
+            return WaypointReference.from_csv(args.path, **heading)
+        changes = spec_fields(args, PATH_OPTIONS, PATHS, "--path", type(path), args.path)
+        return replace(path, **changes, **heading)
+
+
+def require_needs(args: argparse.Namespace, option: RunOption) -> None:
+    """Refuse ``option`` given without the option value it needs."""
+    if option.needs is not None and option.given(args):
+        flag, value = option.needs
+        if getattr(args, dest_of(flag)) != value:
+            raise ValueError(f"{option.flag} needs {flag} {value}")
+
+
+def given_fields(args: argparse.Namespace, options: Sequence[RunOption]) -> dict:
+    """The fields that the ``options`` given in ``args`` set, with their values."""
+    return {option.field: option.value(args) for option in options if option.given(args)}
+
+
+def spec_fields(args: argparse.Namespace, table: Mapping[type, Sequence[RunOption]],
+                specs: Mapping[str, object], flag: str, kind: type, picked: str) -> dict:
+    """The fields that the options of ``table`` given in ``args`` set on a spec of type
+    ``kind``; an option of another type's is an error naming the specs it applies to.
+
+    Args:
+        flag: the option that picks the spec (``--plant``), and ``picked`` what it
+            picked, for the message.
+    """
+    own = tuple(table.get(kind, ()))
+    for option in _unique(table):
+        if option.given(args) and option not in own:
+            applies = [name for name, spec in specs.items()
+                       if option in table.get(type(spec), ())]
+            raise ValueError(f"{option.flag} applies to {flag} {' or '.join(applies)}, "
+                             f"not {picked}")
+    return given_fields(args, own)
+
+
+def _run_plant(args: argparse.Namespace, plant: PlantSpec, command: str) -> PlantSpec:
+    """The spec ``--plant`` picks (``plant`` by default) with its options, carrying
+    ``plant``'s hump, moved by the hump's options."""
+    spec = PLANT.value(args) if PLANT.given(args) else plant
+    changes = spec_fields(args, PLANT_OPTIONS, PLANTS, PLANT.flag, type(spec), spec.name)
+    hump = getattr(plant, "hump", None)
+    if hump is not None:
+        if not _has_field(spec, "hump"):
+            over = [name for name, other in PLANTS.items() if _has_field(other, "hump")]
+            raise ValueError(f"{command} crosses a hump, which needs plant "
+                             f"{' or '.join(map(repr, over))}, got plant {spec.name!r}")
+        changes["hump"] = replace(hump, **given_fields(args, HUMP_OPTIONS))
+    return replace(spec, **changes) if changes else spec
+
+
+def _has_field(instance, name: str) -> bool:
+    return name in {f.name for f in fields(instance)}
+
+
+def _nested(changes: Mapping[str, object]) -> dict:
+    """SimulationConfig fields from ``changes``, whose dotted keys set a field of a
+    config field's dataclass, which starts from its default."""
+    top, inner = {}, {}
+    for path, value in changes.items():
+        head, _, rest = path.partition(".")
+        if rest:
+            inner.setdefault(head, {})[rest] = value
+        else:
+            top[head] = value
+    for head, values in inner.items():
+        top[head] = replace(_field_default(SimulationConfig, head), **values)
+    return top
+
+
+def _field_default(cls: type, name: str):
+    field = next(f for f in fields(cls) if f.name == name)
+    return field.default if field.default_factory is MISSING else field.default_factory()
+
+
+# --------------------------------------------------------------------------- the errors
+
+def option_names(options: Sequence[RunOption]) -> dict[str, str]:
+    """The flag of each name an error may give an option's value (:attr:`RunOption.names`);
+    a name two options share stays the first's."""
+    names: dict[str, str] = {}
+    for option in options:
+        for name in option.names:
+            names.setdefault(name, option.flag)
+    return names
+
+
+def name_option(message: str, names: Mapping[str, str]) -> str:
+    """``message`` with the parameter it starts with (``k_eta must be ...``) turned into
+    its option (``--k-eta must be ...``), where ``names`` has it."""
+    match = re.match(r"([a-z][a-z0-9_]*)\b", message)
+    if match and match.group(1) in names:
+        return names[match.group(1)] + message[match.end():]
+    return message
+
+
+@contextmanager
+def naming_options(options: Sequence[RunOption]):
+    """A block whose ValueErrors name the option of ``options`` instead of the field."""
+    try:
+        yield
+    except ValueError as error:
+        raise ValueError(name_option(str(error), option_names(options))) from error
