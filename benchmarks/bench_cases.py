@@ -1,5 +1,5 @@
-"""Time the planar Cases 1 and 2: both controllers and both discretizations (issues 2 and
-8's speed targets), and what the disturbance observer adds to a run (issue 14's).
+"""Time the planar Cases 1 and 2: both controllers and both discretizations against their
+speed targets, and what the disturbance observer adds to a run.
 
 Usage: ``python benchmarks/bench_cases.py [--repeat N]``. Prints the best wall time of
 each run and exits 1 if any misses its target:

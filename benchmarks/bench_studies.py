@@ -1,10 +1,10 @@
-"""Time the studies and the full report (issue 5's speed targets), from a cold cache.
+"""Time the studies and the full report against their speed targets, from a cold cache.
 
 Usage: ``python benchmarks/bench_studies.py [--workers N] [--skip-paper]``. Prints the
 cost of one run on each driver, the wall time of each study at its default size, and
 of ``python run.py paper --no-cache`` in a temporary folder. Exits 1 if the 15 x 15 gain
 surface takes more than 20 s, the same surface with the implicit law more than twice the
-explicit one (issue 8), or the report more than 120 s.
+explicit one, or the report more than 120 s.
 """
 
 from __future__ import annotations

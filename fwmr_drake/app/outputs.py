@@ -141,7 +141,7 @@ def write_summary(records: list[RunRecord], path: Path) -> None:
         header = PAPER_COMPARISON_HEADER
         rows = paper_comparison_rows(finite.metrics,
                                      asymptotic.metrics if asymptotic else None, paper)
-        if implicit is not None:   # the same law discretized implicitly (issue 8)
+        if implicit is not None:   # the same law discretized implicitly
             header += ("ours, finite time, implicit",)
             rows = [row + (cell[1],) for row, cell in
                     zip(rows, paper_comparison_rows(implicit.metrics, None, paper))]

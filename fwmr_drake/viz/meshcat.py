@@ -13,9 +13,9 @@ The planar robot is drawn after the run, from the logged pose and the wheel angl
 integrated from the logged wheel speeds (:func:`wheel_angles`), rather than by a
 visualizer inside the closed loop. A visualizer's publish events split the fixed RK3
 steps of the planar simulation into steps that differ in round-off, and near the
-origin the non-Lipschitz finite-time law amplifies such differences: in Case 1 the
-total variation of tau_bar, which the chatter dominates once settled, moved by 10%.
-Drawn afterwards, a run's results do not depend on whether it was drawn. Playback can
+origin the non-Lipschitz finite-time law amplifies such differences: Case 1's total
+variation of tau_bar, which the chatter dominates once settled, would depend on whether
+the run was drawn. Drawn afterwards, a run's results do not. Playback can
 still be paced at real time for a live viewer.
 
 The multibody robot already lives in a SceneGraph with the ground and the hump, and its
