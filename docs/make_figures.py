@@ -1,5 +1,7 @@
 """Regenerate the README's figures: ``python docs/make_figures.py``.
 
+* ``docs/case1_pose_errors.png``: the pose errors of Case 1, as every run's
+  ``pose_errors.png``;
 * ``docs/closed_loop.svg``: the Case 1 closed loop, drawn by Graphviz from Drake's
   ``GetGraphvizString`` (needs ``dot``).
 * ``docs/meshcat_case2.png``: the Case 2 animation, exported to standalone HTML and
@@ -12,15 +14,20 @@ import tempfile
 from pathlib import Path
 
 from fwmr_drake.app.animation import offline_meshcat, simulate_with_meshcat, write_html
+from fwmr_drake.app.outputs import save_figure
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.drake.diagrams import build_closed_loop
+from fwmr_drake.drake.diagrams import build_closed_loop, simulate
 from fwmr_drake.viz.browser import screenshot
 from fwmr_drake.viz.diagram import diagram_svg
+from fwmr_drake.viz.plots import result_figures
 
 DOCS = Path(__file__).resolve().parent
+FIGURES = ("case1_pose_errors.png", "closed_loop.svg", "meshcat_case2.png")
 
 
 def main() -> None:
+    save_figure(result_figures(simulate(case_config("case1")))["pose_errors"],
+                DOCS / "case1_pose_errors.png")
     diagram = build_closed_loop(case_config("case1")).diagram
     diagram.set_name("closed_loop")
     (DOCS / "closed_loop.svg").write_text(diagram_svg(diagram))
@@ -30,7 +37,7 @@ def main() -> None:
         html = Path(folder) / "case2.html"
         write_html(meshcat, html)
         screenshot(html, DOCS / "meshcat_case2.png", size=(1000, 560))
-    print(f"wrote {DOCS / 'closed_loop.svg'} and {DOCS / 'meshcat_case2.png'}")
+    print(f"wrote {', '.join(str(DOCS / name) for name in FIGURES)}")
 
 
 if __name__ == "__main__":

@@ -146,7 +146,8 @@ def _add_track_command(commands) -> None:
                        metavar=f"{{{','.join(PATHS)},FILE.csv}}",
                        help="the path: a built-in one or a CSV file of waypoints")
     add_path_options(track.add_argument_group("the path"))
-    add_run_options(track, PlanarPlant(), "ideal", start="on the path, at rest, for one lap")
+    add_run_options(track, PlanarPlant(), "ideal",
+                    start="on the path, at rest, for one lap")
     _add_output_options(track)
     track.set_defaults(handler=_run_track)
 
