@@ -31,7 +31,8 @@ motor: ideal          # the DC-motor stage: ideal, or limited (12 V, back-EMF)
 # !GazeboPlant {...}, each with its own options (see case3.yaml).
 plant: !PlanarPlant {}
 
-# The robot (the Nexus 4WD mecanum robot the paper simulated) [kg, kg m^2, m, N m s/rad].
+# The robot, the Nexus 4WD mecanum robot the paper simulated (docs/parameters.md)
+# [kg, kg m^2, m, N m s/rad].
 robot:
   mass: 4.6016
   yaw_inertia: 0.153

@@ -59,6 +59,12 @@ def _anchor(heading: str) -> str:
     return re.sub(r"[^\w\- ]", "", heading.strip().lower()).replace(" ", "-")
 
 
+def _assert_quotes(text: str, fragments) -> None:
+    """Every fragment, each a number of the code in the page's words, is in ``text``."""
+    missing = [fragment for fragment in fragments if fragment not in text]
+    assert not missing, missing
+
+
 def _sci(value: float, digits: int) -> str:
     """``value`` as the pages write it: 4.80e-4."""
     mantissa, exponent = f"{value:.{digits}e}".split("e")
@@ -91,32 +97,31 @@ def test_the_parameters_page_quotes_the_code():
     assert 2.0 * (lyapunov(definition.initial_error, definition.initial_z2)
                   - printed_v0) == pytest.approx(3.0, abs=2e-3)
     assert round(_case_bound("case2", z2=(-1.0, 1.0, 1.0)), 4) == printed
-    for row in (f"| mass $m$ | {robot.mass:.4f} kg |",
-                f"| yaw inertia $I_z$ | {robot.yaw_inertia:.4f} kg m$^2$ |",
-                f"| wheel radius $r$ | {robot.wheel_radius:.3f} m |",
-                f"$(\\pm {robot.half_wheelbase:.3f}, \\pm {robot.half_track:.3f})$ m",
-                f"| wheel spin inertia $I_m$ | {_sci(robot.wheel_spin_inertia, 2)} "
-                "kg m$^2$ |",
-                f"$D$ = {_sci(robot.wheel_viscous_friction, 0)} N m s/rad",
-                f"one {motor.supply_voltage:g} V",
-                f"$R$ = {motor.armature_resistance:g} ohm",
-                f"$k_t$ = {1e3 * motor.torque_constant:g} mN m/A",
-                f"a {motor.gear_ratio:g}:1 gearbox",
-                f"of {100 * motor.gearbox_efficiency:g}% efficiency"):
-        assert row in text, row
+    _assert_quotes(text, (
+        f"| mass $m$ | {robot.mass:.4f} kg |",
+        f"| yaw inertia $I_z$ | {robot.yaw_inertia:.4f} kg m$^2$ |",
+        f"| wheel radius $r$ | {robot.wheel_radius:.3f} m |",
+        f"$(\\pm {robot.half_wheelbase:.3f}, \\pm {robot.half_track:.3f})$ m",
+        f"| wheel spin inertia $I_m$ | {_sci(robot.wheel_spin_inertia, 2)} "
+        "kg m$^2$ |",
+        f"$D$ = {_sci(robot.wheel_viscous_friction, 0)} N m s/rad",
+        f"one {motor.supply_voltage:g} V",
+        f"$R$ = {motor.armature_resistance:g} ohm",
+        f"$k_t$ = {1e3 * motor.torque_constant:g} mN m/A",
+        f"a {motor.gear_ratio:g}:1 gearbox",
+        f"of {100 * motor.gearbox_efficiency:g}% efficiency"))
 
 
 def test_the_gazebo_page_quotes_the_pipeline():
     text = _page("gazebo.md")
     plugin = GazeboParameters()
-    for fragment in (f"$k_{{xy}}$ = {plugin.velocity_gain_xy:g} N/(m/s)",
+    _assert_quotes(text, (f"$k_{{xy}}$ = {plugin.velocity_gain_xy:g} N/(m/s)",
                      f"$k_\\psi$ = {plugin.velocity_gain_yaw:g} N m/(rad/s)",
                      f"steps it at {1e3 * plugin.physics_step:g} ms",
                      f"at {plugin.max_velocity_xy:g} m/s along x and y and "
                      f"{plugin.max_yaw_rate:g} rad/s in yaw",
                      f"at {1.0 / plugin.odometry_period:g} Hz",
-                     f"every {DEFAULT_PERIOD:g} s"):
-        assert fragment in text, fragment
+                     f"every {DEFAULT_PERIOD:g} s"))
 
 
 def test_the_multibody_page_quotes_the_code():
@@ -124,15 +129,14 @@ def test_the_multibody_page_quotes_the_code():
     models = (ROOT / "models" / "mecanum_robot.sdf").read_text()
     assert "<drake:mu_dynamic>1.5</drake:mu_dynamic>" in models
     assert "<drake:point_contact_stiffness>1.0e6</drake:point_contact_stiffness>" in models
-    for fragment in (f"exceeds\n  {MAX_ROLLER_ANGLE:g} rad",
+    _assert_quotes(text, (f"exceeds\n  {MAX_ROLLER_ANGLE:g} rad",
                      f"$1 - \\cos {MAX_ROLLER_ANGLE:g}$",
                      f"at most {1e3 * MAX_RESET_INTERVAL:g} ms apart",
                      f"({MIN_ROLLERS} to {MAX_ROLLERS}, {DEFAULT_ROLLERS} by\ndefault)",
                      f"rollers of {1e3 * ROLLER_MASS:g} g",
                      f"`{DEFAULT_CONTACT_APPROXIMATION}` approximation by\n  default",
                      f"{1e3 * DEFAULT_PLANT_STEP:g} ms by default",
-                     "Coulomb friction 1.5", "1e6 N/m per wheel"):
-        assert fragment in text, fragment
+                     "Coulomb friction 1.5", "1e6 N/m per wheel"))
 
 
 def test_the_model_page_quotes_the_sampling_and_its_default_implicit_step():
