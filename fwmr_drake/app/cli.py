@@ -23,7 +23,8 @@ from fwmr_drake.app.files import RunFolder, prepare_directory, prepare_file
 from fwmr_drake.app.outputs import write_json, write_run, write_summary
 from fwmr_drake.app.progress import run_progress
 from fwmr_drake.app.run_options import (PATHS, add_path_options, add_run_options,
-                                        dest_of, name_option, path_reference, run_config)
+                                        command_options, dest_of, name_option,
+                                        naming_options, path_reference, run_config)
 from fwmr_drake.app.scenario import ScenarioError, load_scenario
 from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2,
                                    case_config)
@@ -51,10 +52,11 @@ class _Parser(argparse.ArgumentParser):
     """An ArgumentParser that takes no abbreviated options, reads negative numbers as
     values, and whose errors are one line on stderr and exit code 2.
 
-    It keeps the flag of each option added to it by the option's name
+    It keeps the flag of each option added to it directly by the option's name
     (``option_names["seed"] == "--seed"``), and the parsed arguments carry the names of
     the command that parsed them, so that :func:`main` can name the option in an error
-    that names the parameter (``seed must be ...``).
+    that names the parameter (``seed must be ...``). The run options, in the help's
+    sections, name their own errors (:func:`fwmr_drake.app.run_options.run_config`).
     """
 
     def __init__(self, *args, **kwargs):
@@ -381,9 +383,8 @@ def _check_output_flags(args) -> None:
 
 def _run_case(args) -> None:
     _check_output_flags(args)
-    plant = CASES[args.command].plant
-    _run_config(run_config(args, partial(case_config, args.command), plant, args.command),
-                args)
+    _run_with_options(args, partial(case_config, args.command),
+                      CASES[args.command].plant)
 
 
 def _run_track(args) -> None:
@@ -400,7 +401,15 @@ def _run_track(args) -> None:
         fields.setdefault("duration", trajectory.nominal_duration)
         return SimulationConfig(case=f"track_{name}", trajectory=trajectory, **fields)
 
-    _run_config(run_config(args, build, PlanarPlant(), "track"), args)
+    _run_with_options(args, build, PlanarPlant())
+
+
+def _run_with_options(args, build, plant) -> None:
+    """Run the config that the run options make (:func:`run_config`); an error of the
+    run itself that names a field (the duration a ground cannot hold, say) names its
+    option too."""
+    with naming_options(command_options(plant)):
+        _run_config(run_config(args, build, plant, args.command), args)
 
 
 def _run_scenario(args) -> None:
