@@ -33,7 +33,7 @@ MAY_IMPORT = {
     "studies": {"core", "drake", "batch", "viz", "studies"},
     "app": set(LAYERS),
 }
-CORE_EXTERNAL = {"numpy"}   # the core's only import beyond the standard library
+CORE_EXTERNAL = {"numpy", "scipy"}   # the core's only imports beyond the standard library
 
 
 def _layer_of(unit: str) -> str:

@@ -2,6 +2,7 @@
 spline through its waypoints, heading modes and the CSV reader."""
 
 import math
+import tracemalloc
 
 import numpy as np
 import pytest
@@ -132,14 +133,15 @@ def test_spline_passes_through_its_waypoints_with_a_continuous_fourth_derivative
     values = np.column_stack([WAYPOINTS["x"], WAYPOINTS["y"]])
     spline = QuinticSpline(knots, values)
     np.testing.assert_allclose(spline(knots)[0], values, atol=1e-12)
-    # Every derivative up to the fourth agrees from both sides of each interior knot.
-    coefficients, steps = spline.coefficients, spline.steps
-    for k in range(1, len(knots) - 1):
-        for order in range(5):
-            left = sum(math.perm(n, order) * coefficients[k - 1, n] * steps[k - 1] ** (n - order)
-                       for n in range(order, 6))
-            right = math.perm(order, order) * coefficients[k, order]
-            np.testing.assert_allclose(left, right, rtol=1e-9, atol=1e-9)
+    # Every derivative up to the fourth agrees from both sides of each interior knot:
+    # the left piece's polynomial at its right end against the right piece's at s = 0.
+    steps = np.diff(knots)
+    for order in range(5):
+        coefficients = spline.pieces.derivative(order).c    # highest power first
+        powers = np.arange(len(coefficients))[::-1]
+        for k in range(1, len(knots) - 1):
+            left = np.einsum("r...,r->...", coefficients[:, k - 1], steps[k - 1] ** powers)
+            np.testing.assert_allclose(left, coefficients[-1, k], rtol=1e-9, atol=1e-9)
     # p'' = p''' = 0 at both ends, and straight lines beyond them.
     _, slope, second, third = spline(knots[[0, -1]])
     np.testing.assert_allclose(second, 0.0, atol=1e-10)
@@ -147,6 +149,27 @@ def test_spline_passes_through_its_waypoints_with_a_continuous_fourth_derivative
     beyond = spline(knots[-1] + 3.0)
     np.testing.assert_allclose(beyond[0], values[-1] + 3.0 * slope[1], atol=1e-12)
     np.testing.assert_allclose(beyond[1], slope[1], atol=1e-12)
+    np.testing.assert_allclose(beyond[2:], 0.0, atol=0.0)
+
+
+def test_a_spline_through_ten_thousand_waypoints_takes_little_memory():
+    """The banded solve's memory grows linearly with N (a dense solve of the 2N x 3N
+    system would take about 5 GB here), and one time evaluates like many."""
+    count = 10_000
+    knots = np.arange(count, dtype=float)
+    values = np.column_stack([np.cos(knots / 50.0), np.sin(knots / 70.0)])
+    tracemalloc.start()
+    try:
+        spline = QuinticSpline(knots, values)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 100e6
+    times = np.array([-1.0, 0.0, 1234.5, 9998.25, 9999.0, 10_002.0])
+    for t, *row in zip(times, *spline(times)):
+        for one, many in zip(spline(float(t)), row):
+            np.testing.assert_allclose(one, many, rtol=1e-14, atol=1e-14)
+    np.testing.assert_allclose(spline(knots)[0], values, atol=1e-10)
 
 
 def test_spline_through_points_on_a_line_at_constant_speed_is_that_line():

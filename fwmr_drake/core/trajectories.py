@@ -17,7 +17,6 @@ The references:
 
 from __future__ import annotations
 
-import bisect
 import csv
 import math
 from abc import ABC, abstractmethod
@@ -26,6 +25,7 @@ from pathlib import Path
 from typing import ClassVar
 
 import numpy as np
+from scipy.interpolate import PPoly, make_interp_spline
 
 from fwmr_drake.core.components import arctan2, cos, pack, sin
 from fwmr_drake.core.validation import (require_finite, require_positive, require_vector,
@@ -61,10 +61,10 @@ class PointReference(Trajectory):
         object.__setattr__(self, "pose", require_vector("pose", self.pose, 3))
 
     def evaluate(self, t) -> Reference:
-        zero = 0.0 * np.asarray(t, dtype=float)
-        x, y, theta = self.pose
-        return pack(x + zero, y + zero, theta + zero), pack(zero, zero, zero), \
-            pack(zero, zero, zero)
+        if isinstance(t, float):   # one time, as the Drake source asks for
+            return np.array(self.pose), np.zeros(3), np.zeros(3)
+        zero = np.zeros(np.shape(t) + (3,))
+        return zero + self.pose, zero, zero.copy()
 
 
 @dataclass(frozen=True)
@@ -110,7 +110,8 @@ class PlanarPath(Trajectory):
         raise NotImplementedError(f"{type(self).__name__} has no heading of its own")
 
     def evaluate(self, t) -> Reference:
-        t = np.asarray(t, dtype=float)
+        if not isinstance(t, float):   # one time stays a float: scalar arithmetic
+            t = np.asarray(t, dtype=float)
         x, y, dx, dy, ddx, ddy, dddx, dddy = self.path(t)
         if self.heading == "tangent":
             speed_sq = dx * dx + dy * dy
@@ -301,130 +302,86 @@ class LissajousReference(PlanarPath):
                 -ay * wy**2 * sy, -ax * wx**3 * cx, -ay * wy**3 * cy)
 
 
-# The derivative of order d <= 4 of sum_k c_k s^k is sum_k FACTORS[d, k] s^POWERS[d, k] c_k.
-_FACTORS = np.array([[math.perm(k, d) for k in range(6)] for d in range(5)], dtype=float)
-_POWERS = np.maximum(np.arange(6)[None, :] - np.arange(5)[:, None], 0)
-
-
 class QuinticSpline:
     """A C^4 piecewise-quintic interpolating spline, continued linearly at its ends.
 
-    Each piece is the quintic Hermite polynomial of its end values, slopes and second
-    derivatives. The slopes and second derivatives at the knots solve one linear
-    system: the third and fourth derivatives are continuous at every interior knot, and
-    p'' = p''' = 0 at the first and last knot. Beyond the knots the spline continues as
-    the straight line of its end value and slope, so it is C^3 everywhere (and C^4
-    between the first and last knot). A cubic spline would not do: the tangent heading
-    of a path needs a continuous p'''.
+    It is scipy's ``make_interp_spline(knots, values, k=5)`` with p'' = p''' = 0 at the
+    first and last knot: the quintic B-spline with its knots at the interpolation knots,
+    so its pieces join with continuous derivatives up to the fourth (a banded solve:
+    time and memory grow linearly with N). Beyond the knots the spline continues as the
+    straight line of its end value and slope, so it is C^3 everywhere (and C^4 between
+    the first and last knot). A cubic spline would not do: the tangent heading of a path
+    needs a continuous p'''.
 
     Args:
         knots: N >= 2 strictly increasing, finite times.
         values: the values at the knots, shape ``(N, d)``.
+
+    Attributes:
+        knots: the knots, shape ``(N,)``.
+        pieces: the spline between the first and last knot as scipy's ``PPoly``: one
+            quintic per interval, in powers of the time since its left knot.
     """
 
     def __init__(self, knots, values):
         self.knots = np.asarray(knots, dtype=float)
-        values = np.asarray(values, dtype=float)
-        count = len(self.knots)
-        self.steps = np.diff(self.knots)
-        hermite = _hermite_coefficients(self.steps)           # (N-1, 6, 6)
-        rows = []                                              # over (y, y', y'') per knot
-        for k in range(1, count - 1):
-            for order in (3, 4):
-                row = np.zeros(3 * count)
-                row[3 * k - 3:3 * k + 3] += _derivative_row(order, self.steps[k - 1]) \
-                    @ hermite[k - 1]
-                row[3 * k:3 * k + 6] -= _derivative_row(order, 0.0) @ hermite[k]
-                rows.append(row)
-        for knot, piece, s in ((0, 0, 0.0), (count - 1, count - 2, self.steps[-1])):
-            second = np.zeros(3 * count)
-            second[3 * knot + 2] = 1.0
-            third = np.zeros(3 * count)
-            third[3 * piece:3 * piece + 6] = _derivative_row(3, s) @ hermite[piece]
-            rows.extend((second, third))
-        system = np.array(rows)
-        known = np.arange(0, 3 * count, 3)
-        unknown = np.setdiff1d(np.arange(3 * count), known)
-        slopes = np.linalg.solve(system[:, unknown], -system[:, known] @ values)
-        nodes = np.empty((3 * count, values.shape[1]))
-        nodes[known], nodes[unknown] = values, slopes
-        nodes = nodes.reshape(count, 3, -1)
-        ends = np.concatenate([nodes[:-1], nodes[1:]], axis=1)     # (N-1, 6, d)
-        self.coefficients = hermite @ ends                          # (N-1, 6, d)
-        self._knot_list, self._step_list = self.knots.tolist(), self.steps.tolist()
+        ends = [(2, 0.0), (3, 0.0)]   # p'' = p''' = 0
+        spline = make_interp_spline(self.knots, np.asarray(values, dtype=float), k=5,
+                                    bc_type=(ends, ends))
+        # The Taylor coefficients p^(j)(t_i) / j! of each piece at its left knot t_i
+        # (a B-spline is continuous from the right at its knots), highest power first.
+        left = self.knots[:-1]
+        self.pieces = PPoly(np.stack([spline(left, nu=order) / math.factorial(order)
+                                      for order in range(5, -1, -1)]), self.knots)
+        # p, p', p'' and p''' side by side, so that one evaluation gives all four.
+        self._derivatives = PPoly(np.concatenate(
+            [_padded(self.pieces.derivative(order).c, 6) for order in range(4)], axis=-1),
+            self.knots)
 
     def slowest_times(self) -> np.ndarray:
-        """The knots and, on each piece, the times where |p'|^2 is stationary: the
-        speed of the curve is smallest at one of them."""
-        times = [self.knots]
-        for start, step, coefficients in zip(self.knots, self.steps, self.coefficients):
-            slopes = (_FACTORS[1, 1:, None] * coefficients[1:])[::-1]    # highest first
-            speed_sq = sum(np.polymul(column, column) for column in slopes.T)
-            roots = np.roots(np.polyder(speed_sq)) if np.any(speed_sq) else np.array([])
-            real = roots.real[(np.abs(roots.imag) < 1e-9) & (roots.real > 0.0)
-                              & (roots.real < step)]
-            times.append(start + real)
-        return np.sort(np.concatenate(times))
+        """The knots and the times between them where |p'|^2 is stationary (the real
+        roots of p'.p'', by scipy's ``PPoly.roots``): the speed of the curve is smallest
+        at one of them."""
+        velocity, acceleration = (self.pieces.derivative(order).c for order in (1, 2))
+        product = np.zeros((len(velocity) + len(acceleration) - 1, len(self.knots) - 1))
+        for i, v in enumerate(velocity):            # p'.p'', highest power first
+            for j, a in enumerate(acceleration):
+                product[i + j] += np.sum(v * a, axis=-1)
+        stationary = PPoly(product, self.knots).roots(extrapolate=False)
+        # (a piece where p'.p'' vanishes identically, of constant speed, is reported as
+        # its left knot and a NaN)
+        return np.sort(np.concatenate([self.knots, stationary[np.isfinite(stationary)]]))
 
     def __call__(self, t) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """The spline and its first three derivatives at ``t``, each of shape
         ``t.shape + (d,)``."""
+        if isinstance(t, float):   # one time, as the Drake source asks for
+            inside = min(max(t, self.knots[0]), self.knots[-1])
+            value, slope, second, third = self._derivatives(inside).reshape(4, -1)
+            if t == inside:
+                return value, slope, second, third
+            return value + slope * (t - inside), slope, 0.0 * second, 0.0 * third
         t = np.asarray(t, dtype=float)
-        if t.ndim == 0:
-            return self._at(float(t))
-        piece = np.clip(np.searchsorted(self.knots, t, side="right") - 1,
-                        0, len(self.steps) - 1)
-        s = t - self.knots[piece]
-        inside = np.clip(s, 0.0, self.steps[piece])
-        basis = _FACTORS[:4] * inside[..., None, None] ** _POWERS[:4]  # (..., 4, 6)
+        inside = np.clip(t, self.knots[0], self.knots[-1])
         value, slope, second, third = np.moveaxis(
-            basis @ self.coefficients[piece], -2, 0)                  # (..., d) each
-        beyond = (s != inside)[..., None]
-        value = value + slope * (s - inside)[..., None]
+            self._derivatives(inside).reshape(t.shape + (4, -1)), -2, 0)
+        beyond = (t != inside)[..., None]
+        value = value + slope * (t - inside)[..., None]
         return value, slope, np.where(beyond, 0.0, second), np.where(beyond, 0.0, third)
 
 
-    def _at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-        """:meth:`__call__` at one time, with scalar arithmetic where it can (the Drake
-        source evaluates one time per step)."""
-        piece = min(max(bisect.bisect_right(self._knot_list, t) - 1, 0), len(self.steps) - 1)
-        s = t - self._knot_list[piece]
-        inside = min(max(s, 0.0), self._step_list[piece])
-        value, slope, second, third = (_FACTORS[:4] * inside ** _POWERS[:4]) \
-            @ self.coefficients[piece]
-        if s == inside:
-            return value, slope, second, third
-        return value + slope * (s - inside), slope, 0.0 * second, 0.0 * third
-
-
-def _hermite_coefficients(steps: np.ndarray) -> np.ndarray:
-    """The matrices that map (y0, y0', y0'', y1, y1', y1'') to the coefficients
-    c0..c5 of the quintic on [0, h] with those end values, one per step h."""
-    h = steps[:, None]
-    zero, one = np.zeros_like(h), np.ones_like(h)
-    rows = [
-        [one, zero, zero, zero, zero, zero],
-        [zero, one, zero, zero, zero, zero],
-        [zero, zero, 0.5 * one, zero, zero, zero],
-        [-10.0 / h**3, -6.0 / h**2, -1.5 / h, 10.0 / h**3, -4.0 / h**2, 0.5 / h],
-        [15.0 / h**4, 8.0 / h**3, 1.5 / h**2, -15.0 / h**4, 7.0 / h**3, -1.0 / h**2],
-        [-6.0 / h**5, -3.0 / h**4, -0.5 / h**3, 6.0 / h**5, -3.0 / h**4, 0.5 / h**3],
-    ]
-    return np.moveaxis(np.array([np.concatenate(row, axis=1) for row in rows]), 1, 0)
-
-
-def _derivative_row(order: int, s: float) -> np.ndarray:
-    """The row that takes quintic coefficients c0..c5 to the derivative of ``order``
-    at ``s``."""
-    return _FACTORS[order] * s ** _POWERS[order]
+def _padded(coefficients: np.ndarray, rows: int) -> np.ndarray:
+    """PPoly coefficients (highest power first) padded with zero rows to ``rows``."""
+    padding = np.zeros((rows - len(coefficients),) + coefficients.shape[1:])
+    return np.concatenate([padding, coefficients])
 
 
 @dataclass(frozen=True)
 class WaypointReference(PlanarPath):
     """A path through timed waypoints, interpolated by a C^4 quintic spline.
 
-    The interpolant is :class:`QuinticSpline` (pure numpy; Drake's PiecewisePolynomial
-    is not used, so the core stays free of Drake). The path starts and ends with
+    The interpolant is :class:`QuinticSpline` (scipy's; Drake's PiecewisePolynomial is
+    not used, so the core stays free of Drake). The path starts and ends with
     p'' = p''' = 0 and continues beyond the last waypoint (and before the first) along
     the straight line of its end velocity, so p is C^3 at every time: the tangent
     heading's theta_d'' (which takes p''') and the law's Psi' (which takes eta_d'') are
