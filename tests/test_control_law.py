@@ -9,8 +9,8 @@ from hypothesis import strategies as st
 
 from fwmr_drake.core.bounds import (disturbance_bound, lyapunov, lyapunov_rate_bound,
                                     settling_time_bound)
-from fwmr_drake.core.control_law import (ControlGains, control, sig, sig_rate,
-                                         tracking_errors, wrap_angle)
+from fwmr_drake.core.control_law import (EXPLICIT, ControlGains, Discretization, control,
+                                         sig, sig_rate, tracking_errors, wrap_angle)
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters, rotation, rotation_rate
 from fwmr_drake.core.trajectories import SCurveReference
 from strategies import alphas, spd_gains, vector3
@@ -52,8 +52,11 @@ def test_lyapunov_identity_holds_along_the_closed_loop(eta, nu, alpha, k_eta, k_
     assert expected < 0.0
 
 
-def test_psi_dot_matches_a_finite_difference_along_a_trajectory():
-    """Psi' from eq. tdpsi against d/dt Psi(eta(t), t) along a smooth eta(t)."""
+@pytest.mark.parametrize("discretization", [EXPLICIT, Discretization("implicit", 0.02)],
+                         ids=["explicit", "implicit"])
+def test_psi_dot_matches_a_finite_difference_along_a_trajectory(discretization):
+    """Psi' from eq. tdpsi against d/dt Psi(eta(t), t) along a smooth eta(t); for the
+    implicit law this holds its Ds_lambda(e) e' to the chain rule of s_lambda(e)."""
     trajectory = SCurveReference()
     for alpha in (0.6, 0.75, 1.0):
         gains = ControlGains(alpha=alpha, k_eta=[[2.0, 0.3, 0.0], [0.3, 1.5, 0.1],
@@ -65,11 +68,13 @@ def test_psi_dot_matches_a_finite_difference_along_a_trajectory():
         def psi(t, h=1e-6):
             eta_dot = (pose(t + h) - pose(t - h)) / (2 * h)
             nu = rotation(pose(t)[2]) @ eta_dot
-            return nu, tracking_errors(pose(t), nu, *trajectory.evaluate(t)[:2], gains)[2]
+            return nu, tracking_errors(pose(t), nu, *trajectory.evaluate(t)[:2], gains,
+                                       discretization)[2]
 
         for t in np.linspace(0.5, 8.0, 7):
             nu, _ = psi(t)
-            law = control(pose(t), nu, *trajectory.evaluate(t), gains, DYNAMICS)
+            law = control(pose(t), nu, *trajectory.evaluate(t), gains, DYNAMICS,
+                          discretization)
             h = 1e-4
             numeric = (psi(t + h)[1] - psi(t - h)[1]) / (2 * h)
             np.testing.assert_allclose(law.psi_dot, numeric, rtol=1e-5, atol=1e-6)

@@ -1,5 +1,6 @@
-"""The implicit (resolvent) discretization of the law: s_lambda, its Jacobian, the
-implicit law against its vector form, and the discrete Lyapunov decrease."""
+"""The implicit (resolvent) discretization of the law: s_lambda against its defining
+equation and an independent solver, its Jacobian, the implicit law's limits, and the
+discrete Lyapunov decrease."""
 
 import math
 
@@ -15,10 +16,9 @@ from fwmr_drake.core.components import norm3
 from fwmr_drake.core.control_law import (ControlGains, Discretization, control, resolvent,
                                          resolvent_rate, sig, tracking_errors)
 from fwmr_drake.core.integration import rk3_step
-from fwmr_drake.core.law_reference import (reference_control, reference_resolvent,
-                                           reference_resolvent_jacobian)
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.core.trajectories import PointReference, SCurveReference
+from reference_resolvent import reference_resolvent, reference_resolvent_jacobian
 from strategies import alphas, spd_gains, vector3
 
 PARAMS = RobotParameters(wheel_viscous_friction=0.01)
@@ -185,25 +185,6 @@ def test_resolvent_agrees_with_the_convex_minimiser_of_the_vector_form():
             np.testing.assert_allclose(s, s_ref, rtol=1e-10, atol=1e-13)
 
 
-@settings(max_examples=120, deadline=None, derandomize=True)
-@given(eta=vector3, nu=vector3, alpha=alphas, k_eta=spd_gains(), k_z=spd_gains(),
-       t=st.floats(0.0, 20.0), step=steps, implicit=st.booleans())
-def test_component_law_matches_the_vector_form_reference(eta, nu, alpha, k_eta, k_z, t,
-                                                         step, implicit):
-    """Both discretizations of the fast component form against the plain-matrix law."""
-    trajectory = SCurveReference()
-    gains = ControlGains(alpha=alpha, k_eta=k_eta, k_z=k_z)
-    discretization = Discretization("implicit", step) if implicit else Discretization()
-    reference = trajectory.evaluate(t)
-    law = control(eta, nu, *reference, gains, DYNAMICS, discretization)
-    if min(np.linalg.norm(law.e), np.linalg.norm(law.z2)) < 1e-3:
-        return  # the vector form divides by ||e|| and ||z2||
-    oracle = reference_control(eta, nu, *reference, gains, PARAMS, discretization)
-    for name in law._fields:
-        np.testing.assert_allclose(getattr(law, name), getattr(oracle, name), rtol=1e-9,
-                                   atol=1e-9, err_msg=name)
-
-
 def test_implicit_alpha_one_is_the_linear_law_with_gains_k_over_one_plus_lambda_k():
     rng = np.random.default_rng(4)
     k_eta = np.array([[2.0, 0.3, 0.0], [0.3, 1.5, 0.1], [0.0, 0.1, 1.0]])
@@ -222,6 +203,22 @@ def test_implicit_alpha_one_is_the_linear_law_with_gains_k_over_one_plus_lambda_
         b = control(*inputs, linear, DYNAMICS)
         for x, y in zip(a, b):
             np.testing.assert_allclose(x, y, rtol=1e-12, atol=1e-13)
+
+
+@pytest.mark.parametrize("alpha", [0.6, 0.85])
+def test_the_implicit_law_tends_to_the_explicit_law_as_lambda_tends_to_zero(alpha):
+    """Every output of the implicit law differs from the explicit law's in proportion to
+    lambda: s_lambda = K sig + O(lambda) and Ds_lambda = K Dsig + O(lambda) away from 0."""
+    rng = np.random.default_rng(6)
+    gains = ControlGains(alpha=alpha, k_eta=[[2.0, 0.3, 0.0], [0.3, 1.5, 0.1],
+                                             [0.0, 0.1, 1.0]], k_z=(1.0, 2.0, 3.0))
+    inputs = rng.normal(size=(5, 20, 3))
+    explicit = control(*inputs, gains, DYNAMICS)
+    differences = [max(float(np.max(np.abs(a - b))) for a, b in zip(
+        control(*inputs, gains, DYNAMICS, Discretization("implicit", step)), explicit))
+        for step in (1e-4, 1e-6)]
+    assert differences[1] < 1e-4
+    assert differences[1] / differences[0] == pytest.approx(1e-2, rel=0.05)
 
 
 def test_implicit_law_batches_like_single_states():

@@ -34,7 +34,8 @@ def test_printed_inertia_is_ours_with_wheels_3_and_4_swapped():
 
 
 def test_printed_inertia_with_printed_jacobian_is_not_isotropic():
-    """Used with J, the printed M gives different masses along x and y (DESIGN.md)."""
+    """Used with J, the printed M (wheels 3 and 4 swapped) gives different masses along x
+    and y, where the M of the kinetic energy gives one mass."""
     jac = wheel_jacobian(PARAMS)
     effective = np.linalg.inv(jac @ np.linalg.inv(paper_printed_wheel_space_inertia(PARAMS))
                               @ jac.T)

@@ -31,8 +31,10 @@ def lyapunov_rate_bound(e, z2, gains: ControlGains):
 def settling_time_bound(v0: float, gains: ControlGains) -> float:
     """Guaranteed settling time T <= V0^(1-beta) / (c (1-beta)) (eq. ``time``).
 
-    beta = (1 + alpha)/2 and c = 2^beta min(lambda_min(K_eta), lambda_min(K_z)). The
-    bound is infinite for the asymptotic law (alpha = 1) and 0 when V0 = 0.
+    beta = (1 + alpha)/2 and c = 2^beta min(lambda_min(K_eta), lambda_min(K_z)): since
+    x^T K sig(x) >= lambda_min(K) ||x||^(1+alpha), V' <= -c V^beta, whose solution
+    reaches V = 0 by that time. The bound is infinite for the asymptotic law
+    (alpha = 1) and 0 when V0 = 0.
     """
     if v0 <= 0.0:
         return 0.0

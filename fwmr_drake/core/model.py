@@ -1,6 +1,6 @@
 """Planar model of the four-wheeled mecanum robot and its DC motors (pure numpy, no Drake).
 
-Conventions (DESIGN.md section 2):
+Conventions (the paper's, with its printed equations corrected where noted):
 
 * ``eta = (x, y, theta)`` is the pose in the inertial frame and ``nu = (u, v, omega)``
   the velocity in the body frame, with ``nu = Q(theta) eta'`` (paper eq.
@@ -13,8 +13,13 @@ Conventions (DESIGN.md section 2):
 
       M_q nu' = J+^T (tau + tau_d - D rho') + m omega (v, -u, 0)
 
-  where ``M_q = diag(m, m, Iz) + Im J+^T J+``. The last term is the rotating-frame
-  (Coriolis) term of the chassis mass; the wheel spin inertia does not carry it.
+  where ``M_q = diag(m, m, Iz) + Im J+^T J+ = diag(m_eff, m_eff, Iz_eff)``. The last term
+  is the rotating-frame (Coriolis) term of the chassis mass, which the paper's eq.
+  ``final dynamics`` leaves out; the wheel spin inertia does not carry it. Solved for
+  nu' (:meth:`MecanumDynamics.state_rate`)::
+
+      eta' = Q^T nu
+      nu'  = M_q^-1 J+^T (tau + tau_d - D J+ nu) + omega (m / m_eff) (v, -u, 0)
 
 Every function broadcasts over leading batch dimensions: ``theta`` of shape ``(...)``
 gives ``Q`` of shape ``(..., 3, 3)``, and ``nu`` of shape ``(..., 3)`` gives the drift of
@@ -28,7 +33,7 @@ from functools import cached_property
 
 import numpy as np
 
-from fwmr_drake.core.components import cos, matvec, pack, rotate, rotate_back, sin, unpack
+from fwmr_drake.core.components import Vector3, cos, pack, sin, unpack
 from fwmr_drake.core.validation import (require_instance, require_non_negative,
                                         require_positive, set_checked)
 
@@ -39,7 +44,7 @@ NUM_WHEELS = 4   # the columns of J: front-left, rear-left, rear-right, front-ri
 class RobotParameters:
     """Physical parameters of the robot, defaulting to the Nexus 4WD mecanum robot.
 
-    The values come from the Nexus description (DESIGN.md section 4). The centre of mass
+    The values come from the Nexus robot's published description. The centre of mass
     sits 6.8 mm behind the geometric centre on the real robot; the planar model places it
     at the centre, which changes no kinematics and shifts yaw inertia by m d^2 ~ 2e-4.
 
@@ -81,48 +86,74 @@ class RobotParameters:
         return self.mass + 4.0 * self.wheel_spin_inertia / self.wheel_radius**2
 
 
-def rotation(theta):
-    """Q(theta), the inertial-to-body rotation: nu = Q eta' (eq. ``relation in speeds``).
+class YawMatrix(tuple):
+    """A 3x3 matrix of the form ``[[a, b, 0], [-b, a, 0], [0, 0, c]]`` as ``(a, b, c)``,
+    applied to a :class:`~fwmr_drake.core.components.Vector3` with ``@``.
 
-    Args:
-        theta: yaw angle(s), shape ``(...)``.
-
-    Returns:
-        array of shape ``(..., 3, 3)``.
+    The yaw rotation and its relatives have this form: ``Q(theta)`` (:meth:`rotation`)
+    is ``(cos theta, sin theta, 1)``, its transpose ``(cos theta, -sin theta, 1)`` and its
+    rate ``Q' = omega dQ/dtheta`` (:meth:`rate`) ``(-omega sin theta, omega cos theta,
+    0)``. The entries are floats for one angle, arrays of shape ``(...)`` for a batch of
+    angles, or Drake's scalars.
     """
-    theta = np.asarray(theta, dtype=float)
-    c, s = np.cos(theta), np.sin(theta)
-    zero, one = np.zeros_like(theta), np.ones_like(theta)
-    return np.stack([np.stack([c, s, zero], -1),
-                     np.stack([-s, c, zero], -1),
-                     np.stack([zero, zero, one], -1)], -2)
+
+    __slots__ = ()
+
+    @classmethod
+    def rotation(cls, theta) -> "YawMatrix":
+        """Q(theta), the inertial-to-body rotation: nu = Q eta' (eq. ``relation in
+        speeds``)."""
+        return cls((cos(theta), sin(theta), 1.0))
+
+    @property
+    def T(self) -> "YawMatrix":
+        """The transpose (for Q, the body-to-inertial rotation Q^T)."""
+        a, b, c = self
+        return YawMatrix((a, -b, c))
+
+    def rate(self, omega) -> "YawMatrix":
+        """Q' = omega dQ/dtheta, for this matrix Q = Q(theta) turning at the yaw rate
+        ``omega``."""
+        a, b, _ = self
+        return YawMatrix((-omega * b, omega * a, 0.0))
+
+    def __matmul__(self, vector: Vector3) -> Vector3:
+        a, b, c = self
+        x, y, z = vector
+        return Vector3((a * x + b * y, a * y - b * x, c * z))
+
+    def matrix(self) -> np.ndarray:
+        """The matrix itself, shape ``(..., 3, 3)``."""
+        a, b, c = np.broadcast_arrays(*(np.asarray(entry, dtype=float) for entry in self))
+        zero = np.zeros_like(a)
+        return np.stack([np.stack([a, b, zero], -1), np.stack([-b, a, zero], -1),
+                         np.stack([zero, zero, c], -1)], -2)
+
+
+def rotation(theta):
+    """Q(theta) (:meth:`YawMatrix.rotation`) as a matrix, shape ``(..., 3, 3)`` for
+    yaw angles of shape ``(...)``."""
+    return YawMatrix.rotation(np.asarray(theta, dtype=float)).matrix()
 
 
 def rotation_rate(theta, omega):
-    """Q'(theta, omega) = dQ/dtheta * omega, shape ``(..., 3, 3)``."""
-    theta = np.asarray(theta, dtype=float)
-    omega = np.asarray(omega, dtype=float)
-    c, s = np.cos(theta) * omega, np.sin(theta) * omega
-    zero = np.zeros_like(c)
-    return np.stack([np.stack([-s, c, zero], -1),
-                     np.stack([-c, -s, zero], -1),
-                     np.stack([zero, zero, zero], -1)], -2)
+    """Q'(theta, omega) = omega dQ/dtheta as a matrix, shape ``(..., 3, 3)``."""
+    return YawMatrix.rotation(np.asarray(theta, dtype=float)).rate(omega).matrix()
 
 
 def to_body(theta, vector):
-    """Q(theta) vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    return pack(*rotate(cos(theta), sin(theta), *unpack(vector)))
+    """Q(theta) vector; shapes ``(...)`` and ``(..., 3)``."""
+    return (YawMatrix.rotation(theta) @ Vector3.of(vector)).array()
 
 
 def to_inertial(theta, vector):
-    """Q(theta)^T vector, without forming Q; shapes ``(...)`` and ``(..., 3)``."""
-    return pack(*rotate_back(cos(theta), sin(theta), *unpack(vector)))
+    """Q(theta)^T vector; shapes ``(...)`` and ``(..., 3)``."""
+    return (YawMatrix.rotation(theta).T @ Vector3.of(vector)).array()
 
 
 def rotation_rate_times(theta, omega, vector):
-    """Q'(theta, omega) vector = omega dQ/dtheta vector; the last row of Q' is zero."""
-    x, y, z = rotate(cos(theta), sin(theta), *unpack(vector))
-    return pack(omega * y, -omega * x, 0.0 * z)
+    """Q'(theta, omega) vector = omega dQ/dtheta vector."""
+    return (YawMatrix.rotation(theta).rate(omega) @ Vector3.of(vector)).array()
 
 
 def wheel_jacobian(params: RobotParameters) -> np.ndarray:
@@ -200,7 +231,8 @@ class MecanumDynamics:
 
     ``f`` is the drift, the paper's ``F nu`` with the rotating-frame term added, and
     ``B = M_q^-1 J+^T`` maps wheel torques to body accelerations, so that the paper's
-    ``tau_bar = J M^-1 tau`` equals ``B tau`` (DESIGN.md section 2).
+    ``tau_bar = J M^-1 tau`` equals ``B tau`` (with M the wheel-space inertia of
+    :func:`wheel_space_inertia`).
 
     The controller and the plant both use this class, so the model cancellation in the
     control law is exact when the parameters match.
@@ -228,14 +260,15 @@ class MecanumDynamics:
 
     @cached_property
     def damping_map(self) -> tuple:
-        """-M_q^-1 J+^T D J+ (3 x 3, as nested floats), the viscous part of the drift."""
+        """-M_q^-1 J+^T D J+ (3 x 3, as nested rows), the viscous part of the drift."""
         matrix = -self.params.wheel_viscous_friction * self.torque_map @ self.wheel_speed_map
-        return tuple(tuple(float(x) for x in row) for row in matrix)
+        return tuple(map(tuple, matrix.tolist()))
 
     @cached_property
-    def coriolis_gain(self) -> tuple:
-        """m / m_eff along body x and y: the rotating-frame term's weight."""
-        return tuple(float(x) for x in self.params.mass / np.diag(self.inertia)[:2])
+    def coriolis_gain(self) -> float:
+        """m / m_eff, the rotating-frame term's weight (M_q is diagonal, with m_eff in
+        its first two entries)."""
+        return self.params.mass / self.params.effective_mass
 
     @cached_property
     def torque_allocation(self) -> np.ndarray:
@@ -243,36 +276,55 @@ class MecanumDynamics:
         return wheel_jacobian(self.params).T @ self.inertia
 
     def drift(self, nu):
-        """f(nu): the body acceleration with zero wheel torque, shape ``(..., 3)``.
+        """f(nu), the body acceleration with zero wheel torque (:meth:`drift_components`),
+        for ``nu`` a :class:`~fwmr_drake.core.components.Vector3` or an array of shape
+        ``(..., 3)`` (then so is f)."""
+        if not isinstance(nu, Vector3):
+            return self.drift(Vector3.of(nu)).array()
+        return Vector3(self.drift_components(*nu))
 
-        f(nu) = -M_q^-1 J+^T D J+ nu + omega (m / m_eff) (v, -u, 0).
+    def drift_components(self, u, v, omega) -> tuple:
+        """The components of the drift at nu = (u, v, omega)::
+
+            f(nu) = -M_q^-1 J+^T D J+ nu + omega (m / m_eff) (v, -u, 0)
         """
-        return pack(*self.drift_components(*unpack(nu)))
+        (a, b, c), (d, e, f), (g, h, i) = self.damping_map
+        rotating = self.coriolis_gain * omega
+        return (a * u + b * v + c * omega + rotating * v,
+                d * u + e * v + f * omega - rotating * u,
+                g * u + h * v + i * omega)
 
-    def drift_components(self, u, v, omega):
-        """:meth:`drift` on the components of nu; returns its three components."""
-        damp_u, damp_v, damp_omega = matvec(self.damping_map, u, v, omega)
-        gain_u, gain_v = self.coriolis_gain
-        return damp_u + gain_u * omega * v, damp_v - gain_v * omega * u, damp_omega
+    def acceleration(self, nu, wheel_torque) -> np.ndarray:
+        """nu' = M_q^-1 J+^T tau + f(nu) for wheel torques ``tau`` of shape ``(..., 4)``,
+        shape ``(..., 3)``."""
+        return (self._actuation(wheel_torque) + self.drift(Vector3.of(nu))).array()
 
-    def acceleration(self, nu, wheel_torque):
-        """nu' = f(nu) + B tau for wheel torques ``tau`` of shape ``(..., 4)``."""
-        return pack(*self._acceleration_components(*unpack(nu), wheel_torque))
+    def state_rate(self, state, wheel_torque) -> np.ndarray:
+        """The derivative of the state ``(eta, nu)`` (shape ``(..., 6)``) under the wheel
+        torques ``tau`` (shape ``(..., 4)``), on its components::
 
-    def state_rate(self, state, wheel_torque):
-        """The derivative of the state ``(eta, nu)`` (shape ``(..., 6)``): the kinematics
-        eta' = Q^T nu and the dynamics nu' = f(nu) + B tau together."""
-        theta, u, v, omega = unpack(state)[2:]
-        return pack(*rotate_back(cos(theta), sin(theta), u, v, omega),
-                    *self._acceleration_components(u, v, omega, wheel_torque))
+            eta' = Q^T nu
+            nu'  = M_q^-1 J+^T (tau - D J+ nu) + omega (m / m_eff) (v, -u, 0)
+                 = M_q^-1 J+^T tau + f(nu)
 
-    def _acceleration_components(self, u, v, omega, wheel_torque):
-        drift = self.drift_components(u, v, omega)
-        actuation = unpack(np.asarray(wheel_torque) @ self.torque_map.T)
-        return tuple(a + b for a, b in zip(drift, actuation))
+        (Drake's plant evaluates it at every stage of every step: written on the
+        components, it builds no vector between its input and its output.)
+        """
+        _, _, theta, u, v, omega = unpack(state)
+        cos_theta, sin_theta = cos(theta), sin(theta)
+        actuation_u, actuation_v, actuation_omega = self._actuation(wheel_torque)
+        drift_u, drift_v, drift_omega = self.drift_components(u, v, omega)
+        return pack(cos_theta * u - sin_theta * v, sin_theta * u + cos_theta * v, omega,
+                    actuation_u + drift_u, actuation_v + drift_v,
+                    actuation_omega + drift_omega)
+
+    def _actuation(self, wheel_torque) -> Vector3:
+        """M_q^-1 J+^T tau."""
+        return Vector3.of(np.asarray(wheel_torque) @ self.torque_map.T)
 
     def wheel_torques(self, tau_bar):
-        """tau = J^T M_q tau_bar, the minimum-norm solution of B tau = tau_bar."""
+        """tau = J^T M_q tau_bar, the minimum-norm solution of B tau = tau_bar, shape
+        ``(..., 4)``."""
         return np.asarray(tau_bar, dtype=float) @ self.torque_allocation.T
 
     def wheel_speeds(self, nu):
@@ -281,7 +333,7 @@ class MecanumDynamics:
 
     def pose_rate(self, eta, nu):
         """eta' = Q(theta)^T nu, shape ``(..., 3)``."""
-        return to_inertial(np.asarray(eta, dtype=float)[..., 2], nu)
+        return to_inertial(np.asarray(eta)[..., 2], nu)
 
     def kinetic_energy(self, nu):
         """0.5 nu^T M_q nu, shape ``(...)``."""
