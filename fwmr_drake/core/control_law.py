@@ -52,9 +52,11 @@ from fwmr_drake.core.resolvent import Resolvent, resolvent, resolvent_rate
 from fwmr_drake.core.validation import (require_alpha, require_choice, require_positive,
                                         require_spd)
 
-__all__ = ["ControlGains", "DISCRETIZATIONS", "Discretization", "EXPLICIT", "LawOutput",
-           "PREDICTIONS", "PREDICTION_PASSES", "control", "predicted_control", "resolvent",
-           "resolvent_rate", "sig", "sig_rate", "tracking_errors", "wrap_angle"]
+# The public names, the resolvent's among them (it is the law's implicit feedback).
+__all__ = ["ControlGains", "DEFAULT_IMPLICIT_STEP_PERIODS", "DISCRETIZATIONS",
+           "Discretization", "EXPLICIT", "ExplicitFeedback", "LawOutput", "PAPER_GAIN",
+           "PREDICTIONS", "PREDICTION_PASSES", "control", "feedback", "predicted_control",
+           "resolvent", "resolvent_rate", "sig", "sig_rate", "tracking_errors", "wrap_angle"]
 
 PAPER_GAIN = (2.0, 2.0, 1.0)
 
