@@ -265,10 +265,10 @@ class MecanumDynamics:
         return tuple(map(tuple, matrix.tolist()))
 
     @cached_property
-    def coriolis_gain(self) -> float:
-        """m / m_eff, the rotating-frame term's weight (M_q is diagonal, with m_eff in
-        its first two entries)."""
-        return self.params.mass / self.params.effective_mass
+    def coriolis_gain(self) -> tuple:
+        """m / m_eff along body x and y (M_q's first two entries are m_eff): the
+        rotating-frame term's weights."""
+        return tuple(float(x) for x in self.params.mass / np.diag(self.inertia)[:2])
 
     @cached_property
     def torque_allocation(self) -> np.ndarray:
@@ -289,9 +289,9 @@ class MecanumDynamics:
             f(nu) = -M_q^-1 J+^T D J+ nu + omega (m / m_eff) (v, -u, 0)
         """
         (a, b, c), (d, e, f), (g, h, i) = self.damping_map
-        rotating = self.coriolis_gain * omega
-        return (a * u + b * v + c * omega + rotating * v,
-                d * u + e * v + f * omega - rotating * u,
+        gain_u, gain_v = self.coriolis_gain
+        return (a * u + b * v + c * omega + gain_u * omega * v,
+                d * u + e * v + f * omega - gain_v * omega * u,
                 g * u + h * v + i * omega)
 
     def acceleration(self, nu, wheel_torque) -> np.ndarray:
