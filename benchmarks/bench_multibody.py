@@ -12,9 +12,9 @@ installed.
    approximation keeps both figures within :data:`TOLERANCE` of SAP's at 1 ms. (Tests
    (a) to (c) of ``tests/test_multibody.py`` run at the default step.)
 3. The roller reset at the default step and approximation: Case 3 with the reset as it
-   runs, with
-   a reset every plant step, and without any (the guard lifted: wrong sideways physics,
-   but Case 3 drives forward, where the rollers hardly turn), in wall and CPU time.
+   runs (adaptive), with a reset every plant step, and without any (the adapter's
+   wind-up check lifted: wrong sideways physics, but Case 3 drives forward, where the
+   rollers hardly turn), in wall and CPU time.
 4. The other runs on the MultibodyPlant: Case 3 with alpha = 1, Cases 1 and 2.
 
 Exits 1 if the default approximation or "sap" runs Case 3 below
@@ -94,10 +94,12 @@ def reset_cost(repeat: int) -> dict:
         for way, interval in ways.items():
             loop = build_closed_loop(config)
             if interval == "none":
-                loop.plant.advance = None
-                loop.diagram.GetSubsystemByName("roller_reset_guard").limit = float("inf")
+                loop.plant.roller_reset = None
+                loop.diagram.GetSubsystemByName(
+                    "multibody_to_planar").roller_wind_up_limit = float("inf")
             elif interval is not None:
-                loop.plant.advance = partial(loop.plant.advance, max_interval=interval)
+                loop.plant.roller_reset = partial(loop.plant.roller_reset,
+                                                  max_interval=interval)
             cpu = time.process_time()
             result = run_closed_loop(loop)
             cpu = time.process_time() - cpu

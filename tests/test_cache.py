@@ -22,7 +22,7 @@ from fwmr_drake.app.outputs import json_ready
 from fwmr_drake.app.report import CaseRun
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
-from fwmr_drake.drake.multibody import robot
+from fwmr_drake.drake.multibody import models
 from fwmr_drake.studies.base import SamplingStudy, run_study
 
 ROOT = Path(__file__).parent.parent
@@ -180,15 +180,15 @@ def test_the_key_holds_the_drake_and_numpy_versions(tmp_path, monkeypatch):
 def test_an_edited_model_file_is_not_served_from_the_cache(tmp_path, monkeypatch):
     """Case 3's multibody run from a copy of models/, cached; lowering the ground's
     friction in the copy makes the next run recompute, and its result differs."""
-    models = tmp_path / "models"
-    shutil.copytree(robot.MODELS_PACKAGE_XML.parent, models)
-    monkeypatch.setattr(robot, "MODELS_PACKAGE_XML", models / "package.xml")
+    copy = tmp_path / "models"
+    shutil.copytree(models.MODELS_PACKAGE_XML.parent, copy)
+    monkeypatch.setattr(models, "MODELS_PACKAGE_XML", copy / "package.xml")
     task = CaseRun(case_config("case2", plant=MultibodyRobotPlant(), duration=0.6))
     first = _cached(tmp_path / "cache").map([task])[0]
     again = _cached(tmp_path / "cache").map([task])[0]
     assert again.wall_time == first.wall_time          # served from the cache
     np.testing.assert_array_equal(again.eta, first.eta)
-    ground = models / "ground.sdf"
+    ground = copy / "ground.sdf"
     ground.write_text(ground.read_text().replace("1.5</drake:mu", "0.05</drake:mu"))
     edited = _cached(tmp_path / "cache").map([task])[0]
     assert edited.wall_time != first.wall_time         # recomputed ...

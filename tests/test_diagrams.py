@@ -8,6 +8,7 @@ from pydrake.systems.primitives import ZeroOrderHold
 from fwmr_drake.core.bounds import lyapunov, lyapunov_rate_bound
 from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import plant_substeps
+from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
 from fwmr_drake.drake.diagrams import build_closed_loop, plant_step, simulate
 
@@ -25,12 +26,36 @@ def test_the_run_starts_at_the_configured_errors(case1_runs):
 
 def test_logged_torques_are_the_law_held_over_each_period(case1_runs):
     """The (ideal) motor torque logged at t_k is the command the ZeroOrderHold took at
-    t_(k-1): the law evaluated at the state logged then, which proves the hold's timing;
-    at t_0 the hold already carries the law at the initial state."""
+    t_(k-1), as logged then, which proves the hold's timing; at t_0 the hold already
+    carries the command at the initial state."""
     result = case1_runs[0.75]
-    np.testing.assert_allclose(result.wheel_torque[1:], result.wheel_torque_command[:-1],
-                               atol=1e-12)
-    np.testing.assert_allclose(result.wheel_torque[0], result.wheel_torque_command[0],
+    np.testing.assert_array_equal(result.wheel_torque[1:], result.wheel_torque_command[:-1])
+    np.testing.assert_array_equal(result.wheel_torque[0], result.wheel_torque_command[0])
+
+
+@pytest.mark.parametrize("overrides", [
+    {}, {"discretization": "implicit"}, {"prediction": "half-step"}, {"period": 0.0},
+    {"observer": "dob", "disturbance_torque": (0.05, -0.02, 0.03, 0.01)},
+    {"observer": "dob", "velocity_noise": 1e-4}])
+def test_the_logged_command_is_the_law_at_what_the_controller_read(overrides):
+    """tau_bar and the wheel torques are logged as the controller sent them; they are the
+    law evaluated afresh at what it read at each sample (the measured state, the
+    reference, the estimate, the held command), to rounding."""
+    config = case_config("case1", duration=2.0, **overrides)
+    result = simulate(config)
+    measured = result.extra.get("measured_state", np.hstack([result.eta, result.nu]))
+    model = MecanumDynamics(config.model_robot)
+    if config.prediction == "half-step":   # the ideal motors apply the held command
+        law = predicted_control(
+            measured, result.wheel_torque,
+            config.trajectory.evaluate(result.t + config.period / 2), config.gains, model,
+            config.law_discretization, config.period / 2)
+    else:
+        law = control(measured[:, :3], measured[:, 3:],
+                      *config.trajectory.evaluate(result.t), config.gains, model,
+                      config.law_discretization, result.extra.get("d_hat"))
+    np.testing.assert_allclose(result.tau_bar, law.tau_bar, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(result.wheel_torque_command, law.wheel_torque, rtol=1e-12,
                                atol=1e-12)
 
 
@@ -43,7 +68,8 @@ def test_case1_finite_time_settles_near_4_s_within_the_bound(case1_runs):
 
 
 def test_case1_z2_ends_in_a_limit_cycle_under_the_hold(case1_runs):
-    """Near the origin the sampled finite-time law chatters (DESIGN.md section 3)."""
+    """Near the origin the sampled finite-time law chatters: its slope grows like
+    |z2|^(alpha - 1), and a hold of fixed period cannot follow it to the origin."""
     metrics = case1_runs[0.75].metrics
     assert metrics.settling_time_z2 is None
     assert 1e-6 < metrics.steady_band_z2 < 1e-4
@@ -122,6 +148,26 @@ def test_the_diagram_has_no_algebraic_loop_and_names_its_blocks():
              for n in ("plant", "controller", "motors", "reference")}
     assert names == {"plant", "controller", "motors", "reference"}
     assert "controller" in loop.diagram.GetGraphvizString()
+
+
+def test_the_observer_keeps_its_memory_in_its_own_discrete_state():
+    """With the observer the loop gains two systems, the observer and the gain B that
+    gives it the held tau_bar; the observer's memory is its own state, sampled with the
+    controller's period."""
+    plain = build_closed_loop(case_config("case1"))
+    observed = build_closed_loop(case_config("case1", observer="dob"))
+
+    def names(loop):
+        return {system.get_name() for system in loop.diagram.GetSystems()}
+
+    assert names(observed) - names(plain) == {"observer", "held_tau_bar", "log_d_hat"}
+    observer = observed.diagram.GetSubsystemByName("observer")
+    assert observer.num_input_ports() == 2
+    context = observer.CreateDefaultContext()
+    assert context.num_discrete_state_groups() == 1
+    assert context.get_discrete_state_vector().size() == 7
+    sampling = observer.GetUniquePeriodicDiscreteUpdateAttribute()
+    assert (sampling.period_sec(), sampling.offset_sec()) == (0.01, 0.0)
 
 
 def test_the_wiring_holds_the_sampled_law_in_a_drake_zero_order_hold():

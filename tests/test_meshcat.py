@@ -17,7 +17,7 @@ from fwmr_drake.app.cli import main
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.drake.multibody.robot import WHEEL_PREFIXES
+from fwmr_drake.drake.multibody.models import WHEEL_PREFIXES
 from fwmr_drake.viz.browser import find_chromium, screenshot
 from fwmr_drake.viz.meshcat import TRAIL_PERIOD, PlanarRobotView, wheel_angles
 

@@ -27,14 +27,15 @@ from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPR
 from fwmr_drake.core.metrics import SLIP_SPEED_THRESHOLD, wheel_slip_speed
 from fwmr_drake.core.model import (MecanumDynamics, RobotParameters, wheel_jacobian,
                                    wheel_jacobian_pinv)
-from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.drake.diagrams import (SimulationFailed, build_closed_loop, run_closed_loop,
+                                       simulate)
 from fwmr_drake.drake.multibody import (add_multibody_robot, add_wheel_speed_servo,
                                         advance_with_roller_reset,
                                         available_contact_approximations)
 from fwmr_drake.drake.multibody.contact import drake_version
 from fwmr_drake.drake.multibody.explicit_rollers import (add_explicit_roller_robot,
                                                          sideways_speed_deficit)
-from fwmr_drake.drake.multibody.robot import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
+from fwmr_drake.drake.multibody.roller_reset import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
 from fwmr_drake.drake.multibody.slip import add_wheel_slip
 
 PARAMS = RobotParameters()
@@ -168,18 +169,19 @@ def _sideways_without_reset():
     return _build(torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ nu_target)
 
 
-def test_a_plain_advance_to_fails_loudly_on_the_roller_reset_guard():
+def test_a_plain_advance_to_fails_loudly_on_the_wound_up_rollers():
     simulator = _sideways_without_reset()[0]
-    with pytest.raises(RuntimeError, match="RollerResetGuard: a roller angle wound up"):
+    with pytest.raises(RuntimeError, match="MultibodyToPlanarAdapter: a roller angle "
+                                           "wound up"):
         simulator.AdvanceTo(3.0)
     assert simulator.get_context().get_time() < 0.2   # it stops early, not at the end
 
 
 def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
-    """Without the reset (the guard's limit lifted) the roller angle grows, the axle tilts
-    and sideways motion goes more than 10% wrong: what the guard prevents."""
+    """Without the reset (the adapter's wind-up check lifted) the roller angle grows, the
+    axle tilts and sideways motion goes more than 10% wrong: what the check prevents."""
     simulator, robot, state_log, speed_log, _, _ = _sideways_without_reset()
-    simulator.get_system().GetSubsystemByName("roller_reset_guard").limit = np.inf
+    robot.adapter.roller_wind_up_limit = np.inf
     simulator.AdvanceTo(3.0)
     context = simulator.get_context()
     state = state_log.FindLog(context).data().T
@@ -188,6 +190,29 @@ def test_roller_reset_is_what_keeps_sideways_motion_kinematic():
     nu = state[steady, 3:].mean(axis=0)
     kinematic = (wheel_jacobian(PARAMS) @ speed[steady].T).T.mean(axis=0)
     assert np.linalg.norm(nu - kinematic) > 0.1 * np.linalg.norm(kinematic)
+
+
+def test_the_closed_loops_monitor_resets_the_rollers_and_a_loop_without_it_fails():
+    """run_closed_loop stops the simulator for each reset its monitor finds due; with
+    the plant's roller reset removed the same run fails on the wound-up rollers."""
+    config = case_config("case1-realisable", duration=1.0)
+    loop = build_closed_loop(config)
+    resets = []
+    loop.plant.roller_reset = partial(_recorded_reset, loop.plant.roller_reset, resets)
+    result = run_closed_loop(loop)
+    assert len(resets) == 1 and len(resets[0].cleared) > 1.0 / MAX_RESET_INTERVAL
+    assert 0.0 < max(resets[0].cleared) < MAX_ROLLER_ANGLE
+    assert np.max(np.abs(result.e[-1])) < np.max(np.abs(result.e[0]))
+    unreset = build_closed_loop(config)
+    unreset.plant.roller_reset = None
+    with pytest.raises(SimulationFailed, match="a roller angle wound up"):
+        run_closed_loop(unreset)
+
+
+def _recorded_reset(make_reset, made, start_time):
+    """The plant's RollerReset for a run, kept in ``made``."""
+    made.append(make_reset(start_time))
+    return made[-1]
 
 
 @pytest.mark.parametrize("motion, yaw", [("body_x", 0.0), ("body_y", -np.pi / 2)])
@@ -369,16 +394,7 @@ def _cleared_roller_angles(motion, duration):
     """The largest roller angle that each reset cleared, in a servo run."""
     simulator, robot, *_ = _build(
         torque_source=None, servo_speeds=wheel_jacobian_pinv(PARAMS) @ MOTIONS[motion])
-    cleared = []
-    reset = robot.reset_rollers
-
-    def recording_reset(plant_context):
-        cleared.append(reset(plant_context))
-        return cleared[-1]
-
-    robot.reset_rollers = recording_reset
-    advance_with_roller_reset(simulator, robot, duration)
-    return np.array(cleared)
+    return np.array(advance_with_roller_reset(simulator, robot, duration).cleared)
 
 
 def test_roller_reset_runs_only_as_often_as_the_roller_angle_needs():

@@ -3,15 +3,16 @@
 from __future__ import annotations
 
 import numpy as np
+import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from pydrake.common.eigen_geometry import Quaternion
 from pydrake.math import RollPitchYaw, RotationMatrix
 
 from fwmr_drake.core.config import Hump
 from fwmr_drake.core.model import RobotParameters, wheel_jacobian_pinv, wheel_positions
-from fwmr_drake.drake.multibody.kinematics import (planar_state, quaternion_to_rotation,
-                                                   roller_axes, rolling_joint_rates,
-                                                   spin_axes)
+from fwmr_drake.drake.multibody.kinematics import (planar_state, roller_axes,
+                                                   rolling_joint_rates, spin_axes)
 
 PARAMS = RobotParameters()
 finite = st.floats(-2.0, 2.0)
@@ -40,12 +41,20 @@ def test_rolling_rates_are_jplus_nu_and_leave_the_contact_at_rest(u, v, omega):
 
 
 @settings(max_examples=50, deadline=None, derandomize=True)
-@given(st.floats(-3.1, 3.1), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3))
-def test_quaternion_to_rotation_matches_drake(yaw, pitch, roll):
-    rotation = RotationMatrix(RollPitchYaw(roll, pitch, yaw))
-    quaternion = rotation.ToQuaternion().wxyz()
-    np.testing.assert_allclose(quaternion_to_rotation(quaternion), rotation.matrix(),
-                               atol=1e-12)
+@given(st.floats(-3.1, 3.1), st.floats(-0.3, 0.3), st.floats(-0.3, 0.3),
+       st.floats(0.5, 2.0))
+def test_planar_state_heading_is_that_of_drakes_rotation_of_the_normalized_quaternion(
+        yaw, pitch, roll, scale):
+    """theta = atan2(R_10, R_00) with R = RotationMatrix(Quaternion(q / |q|)): planar_state
+    normalizes a quaternion that is not of unit length, as Drake's rotation needs."""
+    attitude = RotationMatrix(RollPitchYaw(roll, pitch, yaw))
+    quaternion = scale * attitude.ToQuaternion().wxyz()
+    rotation = RotationMatrix(Quaternion(quaternion / np.linalg.norm(quaternion))).matrix()
+    theta = planar_state(quaternion, np.zeros(3), np.zeros(3), np.zeros(3))[2]
+    assert theta == pytest.approx(np.arctan2(rotation[1, 0], rotation[0, 0]), abs=1e-12)
+    if abs(scale - 1.0) > 1e-3:
+        with pytest.raises((RuntimeError, ValueError), match="not normalized"):
+            Quaternion(quaternion)
 
 
 @settings(max_examples=50, deadline=None, derandomize=True)

@@ -15,7 +15,7 @@ DISTURBANCE = (0.08, -0.05, 0.08, -0.05)   # [N m] at the four wheels
 
 
 def test_a_run_whose_reference_leaves_the_ground_is_refused_up_front():
-    """The issue's case3 --duration 100 fell off a 40 m ground to z = -5142 m; the
+    """case3 --duration 100 once fell off a 40 m ground to z = -5142 m; the
     ground is larger now, and a run longer than it covers is refused before it runs."""
     config = case_config("case2", plant=MultibodyRobotPlant(), duration=1000.0)
     with pytest.raises(ValueError, match=r"duration 1000 s takes the robot off the "

@@ -3,7 +3,9 @@ inf or -inf in one entry, makes the system raise NonFiniteSignal wherever it use
 port (its outputs, derivatives, discrete updates and publish events); where it does not
 use the port, what it computes stays finite."""
 
+import importlib
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -13,8 +15,8 @@ from pydrake.systems.framework import DiagramBuilder
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.trajectories import SCurveReference
 from fwmr_drake.core.validation import NonFiniteSignal
-from fwmr_drake.drake.multibody.robot import (MultibodyToPlanarAdapter, RollerResetGuard,
-                                              add_multibody_robot)
+from fwmr_drake.drake.multibody.adapter import MultibodyToPlanarAdapter
+from fwmr_drake.drake.multibody.robot import add_multibody_robot
 from fwmr_drake.drake.multibody.slip import WheelSlip
 from fwmr_drake.drake.systems.controller import FiniteTimeController
 from fwmr_drake.drake.systems.gazebo import ForceBasedMoveBody, VelocityCommandConverter
@@ -23,6 +25,7 @@ from fwmr_drake.drake.systems.observer import DisturbanceObserver
 from fwmr_drake.drake.systems.plant import MecanumPlant
 from fwmr_drake.drake.systems.reference import ReferenceSource
 
+PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
 BAD = (math.nan, math.inf, -math.inf)
 MULTIBODY_STATE: list = []   # the multibody robot's default [q; v]
 
@@ -32,15 +35,10 @@ def _multibody_systems():
     their valid input."""
     builder = DiagramBuilder()
     robot = add_multibody_robot(builder, RobotParameters())
-    n = robot.plant.num_multibody_states()
     MULTIBODY_STATE[:] = robot.plant.GetPositionsAndVelocities(
         robot.plant.CreateDefaultContext())
-    return {
-        "MultibodyToPlanarAdapter": MultibodyToPlanarAdapter(robot.plant,
-                                                             robot.model_instance),
-        "RollerResetGuard": RollerResetGuard(n, robot.roller_positions,
-                                             robot.roller_velocities, robot.time_step),
-    }
+    return {"MultibodyToPlanarAdapter": MultibodyToPlanarAdapter(robot.plant,
+                                                                 robot.model_instance)}
 
 
 def _systems():
@@ -65,7 +63,7 @@ PORTS = [(name, system.get_input_port(i).get_name())
 
 def _valid_value(system, port):
     """A finite input that every system takes: zeros, or the robot's default state."""
-    if isinstance(system, (MultibodyToPlanarAdapter, RollerResetGuard)):
+    if isinstance(system, MultibodyToPlanarAdapter):
         return np.array(MULTIBODY_STATE)
     return np.zeros(port.size())
 
@@ -128,16 +126,11 @@ def test_the_sweep_covers_every_leaf_system_of_the_package():
     contact results, which hold no vector to make non-finite; its output is checked)."""
     from pydrake.systems.framework import LeafSystem
 
-    import fwmr_drake.drake.multibody.robot as robot
-    import fwmr_drake.drake.multibody.slip as slip
-    import fwmr_drake.drake.systems.controller as controller
-    import fwmr_drake.drake.systems.gazebo as gazebo
-    import fwmr_drake.drake.systems.motor as motor
-    import fwmr_drake.drake.systems.observer as observer
-    import fwmr_drake.drake.systems.plant as plant
-    import fwmr_drake.drake.systems.reference as reference
-    classes = {value for module in (robot, slip, controller, gazebo, motor, observer, plant,
-                                    reference)
+    modules = [importlib.import_module(f"fwmr_drake.drake.{folder}.{path.stem}")
+               for folder in ("systems", "multibody")
+               for path in sorted((PACKAGE / "drake" / folder).glob("*.py"))
+               if path.stem != "__init__"]
+    classes = {value for module in modules
                for value in vars(module).values()
                if isinstance(value, type) and issubclass(value, LeafSystem)
                and value.__module__ == module.__name__}

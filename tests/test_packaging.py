@@ -59,8 +59,8 @@ def test_an_installed_wheel_runs_case3_outside_the_source_tree(wheel, tmp_path):
     borrowed = {sysconfig.get_paths()["purelib"], sysconfig.get_paths()["platlib"]}
     (Path(site) / "borrowed_dependencies.pth").write_text("\n".join(sorted(borrowed)) + "\n")
     where = subprocess.run(
-        [str(python), "-c", "import fwmr_drake.drake.multibody.robot as robot; "
-         "print(robot.__file__); print(robot.MODELS_PACKAGE_XML)"],
+        [str(python), "-c", "import fwmr_drake.drake.multibody.models as models; "
+         "print(models.__file__); print(models.MODELS_PACKAGE_XML)"],
         capture_output=True, text=True, check=True, cwd=tmp_path, env=env, timeout=300)
     module, package_xml = where.stdout.split()
     assert Path(module).is_relative_to(venv)           # the wheel's copy, not the tree's

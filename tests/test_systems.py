@@ -229,8 +229,7 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
     from pydrake.systems.primitives import LogVectorOutput, MatrixGain, ZeroOrderHold
 
     from fwmr_drake.core.observer import DisturbanceFilter
-    from fwmr_drake.drake.systems.observer import (DisturbanceObserver,
-                                                   add_disturbance_observer)
+    from fwmr_drake.drake.systems.observer import DisturbanceObserver
 
     period, dynamics = 0.01, MecanumDynamics(RobotParameters())
     tau_bar, tau_d = np.array([0.2, -0.1, 0.3]), np.array([0.05, -0.02, 0.03, 0.01])
@@ -244,8 +243,9 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
     builder.Connect(allocation.get_output_port(), plant.GetInputPort("wheel_torque"))
     builder.Connect(builder.AddSystem(ConstantVectorSource(tau_d)).get_output_port(),
                     plant.GetInputPort("disturbance_torque"))
-    observer = add_disturbance_observer(builder, DisturbanceObserver(period=period),
-                                        plant.GetOutputPort("state"), hold.get_output_port())
+    observer = builder.AddSystem(DisturbanceObserver(period=period))
+    builder.Connect(plant.GetOutputPort("state"), observer.GetInputPort("state"))
+    builder.Connect(hold.get_output_port(), observer.GetInputPort("tau_bar"))
     state_log = LogVectorOutput(plant.GetOutputPort("state"), builder, period)
     d_hat_log = LogVectorOutput(observer.GetOutputPort("d_hat"), builder, period)
     diagram = builder.Build()
@@ -263,4 +263,8 @@ def test_observer_samples_the_filter_without_delay_and_finds_a_torque_disturbanc
         expected.append(core.update(expected[-1], nu[k - 1], nu[k], tau_bar))
     np.testing.assert_allclose(logged, expected, rtol=1e-9, atol=1e-12)
     np.testing.assert_allclose(logged[-1], dynamics.torque_map @ tau_d, rtol=1e-4)
-    assert all(observer.HasDirectFeedthrough(i, 0) for i in range(3))
+    assert all(observer.HasDirectFeedthrough(i, 0) for i in range(2))
+    # Its memory is its own discrete state: nu and d_hat of the last sample taken (the
+    # update at t = 1 s comes at the start of the next step), and the flag that one was.
+    memory = observer.GetMyContextFromRoot(context).get_discrete_state_vector().value()
+    np.testing.assert_array_equal(memory, np.concatenate([nu[-2], logged[-2], [1.0]]))

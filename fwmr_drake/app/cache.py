@@ -35,7 +35,7 @@ from tqdm import tqdm
 
 import fwmr_drake
 from fwmr_drake.app.files import atomic_file, private_directory
-from fwmr_drake.drake.multibody import robot
+from fwmr_drake.drake.multibody import models
 
 FORMAT = 1                    # the entry layout; bump it when the layout changes
 ARRAY = "__array__"           # the JSON object {"__array__": member} stands for an array
@@ -73,7 +73,7 @@ def code_version() -> str:
 def models_version(directory: Path | None = None) -> str:
     """A hash of every file of the model package (the SDF files and ``package.xml``),
     ``directory`` defaulting to the one the multibody parser loads."""
-    root = Path(directory) if directory is not None else robot.MODELS_PACKAGE_XML.parent
+    root = Path(directory) if directory is not None else models.MODELS_PACKAGE_XML.parent
     return _tree_digest(root, (path for path in root.rglob("*")
                                if path.is_file() and "__pycache__" not in path.parts))
 

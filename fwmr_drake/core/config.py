@@ -42,8 +42,8 @@ DEFAULT_CONTACT_APPROXIMATION = "lagged"
 # tests/test_multibody.py passing (benchmarks/bench_multibody.py applies the rule).
 DEFAULT_PLANT_STEP = 2.5e-3
 # The multibody robot's wheel models: roller-carrier wheels (a passive joint about the
-# contact roller's axis, reset every step) or N explicit rollers per wheel. More than
-# MAX_ROLLERS rollers of 10 g would carry more spin inertia than the whole wheel has.
+# contact roller's axis, reset before it winds up) or N explicit rollers per wheel. More
+# than MAX_ROLLERS rollers of 10 g would carry more spin inertia than the whole wheel has.
 WHEEL_MODELS = ("carrier", "rollers")
 DEFAULT_ROLLERS = 12
 MIN_ROLLERS, MAX_ROLLERS = 3, 30

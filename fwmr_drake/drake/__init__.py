@@ -1,1 +1,2 @@
-"""The Drake layer: thin LeafSystems, the MultibodyPlant robot and the wiring of the closed loop."""
+"""The Drake layer: thin LeafSystems, the MultibodyPlant robot and the wiring of the
+closed loop."""

@@ -10,20 +10,23 @@ Closed loop::
 With the disturbance observer (``config.observer == "dob"``)::
 
     ZeroOrderHold --> MatrixGain B --held tau_bar--> DisturbanceObserver --d_hat-->
-        FiniteTimeController,   plant --state--> DisturbanceObserver,
-    DisturbanceObserver <--previous_sample-- ZeroOrderHold <-- (state, d_hat, 1)
+        FiniteTimeController,   plant --state--> DisturbanceObserver
 
 (B, the model's torque map, takes the held wheel torques back to the held tau_bar; the
-observer's memory is wired by :func:`fwmr_drake.drake.systems.observer.add_disturbance_observer`).
-
-and with velocity-measurement noise, controller and observer read the plant's state
-plus the noise of :func:`fwmr_drake.core.measurement.run_velocity_noise`, held over each
-sample (a piecewise-constant ``TrajectorySource`` and an ``Adder``).
+observer keeps its last sample in its own discrete state), and with velocity-measurement
+noise, controller and observer read the plant's state plus the noise of
+:func:`fwmr_drake.core.measurement.run_velocity_noise`, held over each sample (a
+piecewise-constant ``TrajectorySource`` and an ``Adder``).
 
 The controller is a feedthrough law; for a period > 0 this module puts Drake's
 ``ZeroOrderHold`` after it (for period 0 the command goes straight to the motors). The
 plant is built from the config's plant spec by :data:`PLANT_ADDERS`; every plant offers
 the ports of :class:`fwmr_drake.drake.systems.plant.MecanumPlant` (:class:`PlantPorts`).
+
+Loggers sample, every period, the plant's state, the controller's ``tau_bar`` and the
+command the hold takes (the controller's ``wheel_torque_command``), the motors' torque
+and the observer's estimate: the :class:`Result` holds what the loop computed, and only
+its errors e and z2 are evaluated afterwards, at the logged (true) states.
 """
 
 from __future__ import annotations
@@ -41,7 +44,7 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.core.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
                                     PlanarPlant, SimulationConfig, plant_substeps)
-from fwmr_drake.core.control_law import control, predicted_control
+from fwmr_drake.core.control_law import tracking_errors
 from fwmr_drake.core.divergence import (CHECK_INTERVAL, DivergenceError, check_state,
                                         divergence_error, divergence_limit, state_norm)
 from fwmr_drake.core.measurement import run_velocity_noise
@@ -49,11 +52,12 @@ from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics
 from fwmr_drake.core.results import Result, initial_state
 from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.multibody.plant import add_multibody_plant
+from fwmr_drake.drake.multibody.roller_reset import advance_with_resets
 from fwmr_drake.drake.systems.controller import FiniteTimeController
 from fwmr_drake.drake.systems.gazebo import add_gazebo_plant
 from fwmr_drake.drake.systems.motor import DcMotorStage
-from fwmr_drake.drake.systems.observer import DisturbanceObserver, add_disturbance_observer
-from fwmr_drake.drake.systems.plant import PlantPorts, add_planar_plant
+from fwmr_drake.drake.systems.observer import DisturbanceObserver
+from fwmr_drake.drake.systems.plant import PlanarState, PlantPorts, add_planar_plant
 from fwmr_drake.drake.systems.reference import ReferenceSource
 
 # Sampled control: fixed-step RK3, plant_substeps(period) equal steps per period (one at
@@ -109,9 +113,10 @@ class ClosedLoop:
                                      self.hold.get_input_port().Eval(hold_context))
 
 
-def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None = None,
-                      visualize: Callable[[DiagramBuilder, PlantPorts], object] | None = None
-                      ) -> ClosedLoop:
+def build_closed_loop(
+        config: SimulationConfig, builder: DiagramBuilder | None = None,
+        visualize: Callable[[DiagramBuilder, PlantPorts], object] | None = None,
+) -> ClosedLoop:
     """Build plant, motor stage, controller (and its hold), reference and loggers for
     ``config``.
 
@@ -141,11 +146,12 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
     if config.velocity_noise > 0.0:
         measured = _add_velocity_noise(builder, config, plant.state)
     builder.Connect(measured, controller.GetInputPort("state"))
-    command = controller.GetOutputPort("wheel_torque_command")
+    # sent: the command as the controller sends it; command: as the motors receive it.
+    sent = command = controller.GetOutputPort("wheel_torque_command")
     hold = None
     if config.period > 0.0:
         hold = builder.AddNamedSystem("hold", ZeroOrderHold(config.period, NUM_WHEELS))
-        builder.Connect(command, hold.get_input_port())
+        builder.Connect(sent, hold.get_input_port())
         command = hold.get_output_port()
         if predicting:
             builder.Connect(command, controller.GetInputPort("held_command"))
@@ -160,14 +166,11 @@ def build_closed_loop(config: SimulationConfig, builder: DiagramBuilder | None =
         builder.Connect(disturbance.get_output_port(), plant.disturbance_torque)
 
     log_period = config.period or DEFAULT_PERIOD
-    loggers = {
-        "state": LogVectorOutput(plant.state, builder, log_period),
-        "wheel_torque": LogVectorOutput(motors.GetOutputPort("wheel_torque"), builder,
-                                        log_period),
-    }
-    if predicting:   # the previous command, which the predicted law reads
-        loggers["held_command"] = LogVectorOutput(hold.get_output_port(), builder,
-                                                  log_period)
+    # The command logged at t_k is the one the hold takes then.
+    loggers = {name: LogVectorOutput(port, builder, log_period) for name, port in (
+        ("state", plant.state), ("tau_bar", controller.GetOutputPort("tau_bar")),
+        ("wheel_torque_command", sent),
+        ("wheel_torque", motors.GetOutputPort("wheel_torque")))}
     extra_outputs = dict(plant.extra_outputs)
     if config.velocity_noise > 0.0:
         extra_outputs["measured_state"] = measured
@@ -204,10 +207,11 @@ def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
     law."""
     held_tau_bar = builder.AddNamedSystem("held_tau_bar", MatrixGain(
         MecanumDynamics(config.model_robot).torque_map))
+    observer = builder.AddNamedSystem("observer", DisturbanceObserver(
+        config.model_robot, config.period, config.observer_options))
     builder.Connect(hold.get_output_port(), held_tau_bar.get_input_port())
-    observer = add_disturbance_observer(builder, DisturbanceObserver(
-        config.model_robot, config.period, config.observer_options), measured,
-        held_tau_bar.get_output_port())
+    builder.Connect(held_tau_bar.get_output_port(), observer.GetInputPort("tau_bar"))
+    builder.Connect(measured, observer.GetInputPort("state"))
     builder.Connect(observer.GetOutputPort("d_hat"), controller.GetInputPort("d_hat"))
     return observer
 
@@ -220,32 +224,44 @@ def simulate(config: SimulationConfig,
 
 
 class _Watch:
-    """The simulator's monitor: it reports the simulated time to ``progress`` after
-    every step, and every :data:`~fwmr_drake.core.divergence.CHECK_INTERVAL` of simulated
-    time it checks the plant's state (:func:`~fwmr_drake.core.divergence.check_state` and the
-    plant's own :attr:`PlantPorts.check`). It only watches: the steps, and so the run,
-    are those without it."""
+    """The simulator's monitor, one per run.
 
-    def __init__(self, loop: ClosedLoop, progress: Callable[[float], None] | None) -> None:
+    After every step it reports the simulated time to ``progress``; every
+    :data:`~fwmr_drake.core.divergence.CHECK_INTERVAL` of simulated time it checks the
+    plant's state (:func:`~fwmr_drake.core.divergence.check_state` and the plant's own
+    :attr:`PlantPorts.check`); and for a plant with a
+    :attr:`~PlantPorts.roller_reset` it stops the simulator when a reset is due
+    (``EventStatus.ReachedTermination``), for :func:`advance_with_resets` to make it
+    between two steps. Otherwise it only watches: the steps, and so the run, are those
+    without it.
+    """
+
+    def __init__(self, loop: ClosedLoop, progress: Callable[[float], None] | None,
+                 start_time: float) -> None:
         self.config, self.port, self.progress = loop.config, loop.plant.state, progress
         self.plant_check = loop.plant.check
+        self.roller_reset = (None if loop.plant.roller_reset is None
+                             else loop.plant.roller_reset(start_time))
         self.limit = divergence_limit(loop.config)
-        self.next_check = 0.0
+        self.next_check = start_time
 
-    def state(self, root_context) -> np.ndarray:
-        return self.port.Eval(self.port.get_system().GetMyContextFromRoot(root_context))
+    def state(self, root_context) -> PlanarState:
+        return PlanarState(self.port.Eval(
+            self.port.get_system().GetMyContextFromRoot(root_context)))
 
     def __call__(self, root_context) -> EventStatus:
         now = root_context.get_time()
         if now >= self.next_check:
             self.next_check = now + CHECK_INTERVAL
             state = self.state(root_context)
-            check_state(self.config, self.limit, now, state[:3], state[3:],
+            check_state(self.config, self.limit, now, state.eta, state.nu,
                         self.config.trajectory.evaluate(now)[0])
             if self.plant_check is not None:
                 self.plant_check(root_context)
         if self.progress is not None:
             self.progress(now)
+        if self.roller_reset is not None:
+            return self.roller_reset.status(now)
         return EventStatus.Succeeded()
 
 
@@ -277,7 +293,7 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         integrator.set_requested_minimum_step_size(CONTINUOUS_CONTROL_MIN_STEP)
         integrator.set_throw_on_minimum_step_size_violation(False)
     context = simulator.get_mutable_context()
-    watch = _Watch(loop, progress)
+    watch = _Watch(loop, progress, context.get_time())
     simulator.set_monitor(watch)
     start = time.perf_counter()
     try:
@@ -285,14 +301,11 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         with np.errstate(over="ignore", invalid="ignore"):
             loop.set_initial_state(context)
             simulator.Initialize()
-            if loop.plant.advance is None:
-                simulator.AdvanceTo(config.duration)
-            else:
-                loop.plant.advance(simulator, config.duration)
+            advance_with_resets(simulator, config.duration, watch.roller_reset)
     except NonFiniteSignal:
         state = watch.state(context)
         raise divergence_error(config, context.get_time(), state_norm(
-            state[:3], state[3:], config.trajectory.evaluate(context.get_time())[0])
+            state.eta, state.nu, config.trajectory.evaluate(context.get_time())[0])
         ) from None
     except DivergenceError:
         raise
@@ -316,29 +329,19 @@ class SimulationFailed(RuntimeError):
 
 
 def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
+    """The :class:`Result` from the loop's logs: e and z2 of the logged (true) state
+    (:func:`~fwmr_drake.core.control_law.tracking_errors`), everything else as logged."""
     config = loop.config
     logs = {name: logger.FindLog(context) for name, logger in loop.loggers.items()}
     t = logs["state"].sample_times()
-    state = logs["state"].data().T
-    eta, nu = state[:, :3], state[:, 3:]
-    model = MecanumDynamics(config.model_robot)
-    reference = config.trajectory.evaluate(t)
-    law = control(eta, nu, *reference, config.gains, model, config.law_discretization)
-    extra = {name: logs[name].data().T for name in loop.loggers
-             if name not in ("state", "wheel_torque", "held_command")}
-    measured = extra.get("measured_state", state)
-    if "held_command" in logs:
-        command = predicted_control(
-            measured, logs["held_command"].data().T,
-            config.trajectory.evaluate(t + config.period / 2), config.gains, model,
-            config.law_discretization, config.period / 2)
-    elif "measured_state" in extra or "d_hat" in extra:
-        command = control(measured[:, :3], measured[:, 3:], *reference, config.gains, model,
-                          config.law_discretization, extra.get("d_hat"))
-    else:
-        command = law
-    tau_bar, wheel_torque_command = command.tau_bar, command.wheel_torque
-    return Result(config=config, t=t, eta=eta, nu=nu, eta_d=reference[0], e=law.e,
-                  z2=law.z2, tau_bar=tau_bar, wheel_torque_command=wheel_torque_command,
-                  wheel_torque=logs["wheel_torque"].data().T, wall_time=wall_time,
-                  extra=extra)
+    state = PlanarState(logs.pop("state").data())   # each field a row of samples
+    eta, nu = state.eta.T, state.nu.T
+    eta_d, eta_d_dot, _ = config.trajectory.evaluate(t)
+    e, z2, _ = tracking_errors(eta, nu, eta_d, eta_d_dot, config.gains,
+                               config.law_discretization)
+    series = {name: log.data().T for name, log in logs.items()}
+    return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=e, z2=z2,
+                  tau_bar=series.pop("tau_bar"),
+                  wheel_torque_command=series.pop("wheel_torque_command"),
+                  wheel_torque=series.pop("wheel_torque"), wall_time=wall_time,
+                  extra=series)

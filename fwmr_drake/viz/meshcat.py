@@ -43,7 +43,7 @@ from pydrake.systems.framework import DiagramBuilder
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.core.trajectories import Trajectory
 from fwmr_drake.core.validation import require_positive
-from fwmr_drake.drake.multibody.robot import ROBOT_URL, WHEEL_PREFIXES, make_parser
+from fwmr_drake.drake.multibody.models import ROBOT_URL, WHEEL_PREFIXES, make_parser
 
 if TYPE_CHECKING:
     from fwmr_drake.core.results import Result

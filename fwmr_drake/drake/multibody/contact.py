@@ -12,8 +12,8 @@ code meets a difference, it asks this module:
   ``__version__``.
 
 The default, the SAP solver's "lagged" approximation
-(:data:`fwmr_drake.core.config.DEFAULT_CONTACT_APPROXIMATION`), runs on every version without
-a deprecation warning.
+(:data:`fwmr_drake.core.config.DEFAULT_CONTACT_APPROXIMATION`), runs on every version
+without a deprecation warning.
 """
 
 from __future__ import annotations
@@ -48,7 +48,8 @@ def available_contact_approximations() -> tuple[str, ...]:
     return tuple(name for name in CONTACT_APPROXIMATIONS if name in members)
 
 
-def require_contact_approximation(name: str, parameter: str = "contact_approximation") -> str:
+def require_contact_approximation(name: str,
+                                  parameter: str = "contact_approximation") -> str:
     """Return ``name`` if the installed Drake offers that contact approximation.
 
     Args:

@@ -28,7 +28,7 @@ away from 45 degrees: the no-slip condition along it reads
 sideways speed is r rho' sin(pi / N) / (pi / N), short of J rho' by
 :func:`sideways_speed_deficit` ~ (pi / N)^2 / 6; forward motion has no such deficit, and
 rotation about half of it. ``benchmarks/bench_rollers.py`` measures the wheel against
-this limit for N = 8 to 24; ``tests/test_explicit_rollers.py`` checks it at N = 12.
+this limit for N = 8 to 24; ``tests/test_multibody.py`` checks it at N = 12.
 
 Masses and inertias: the chassis is the roller-carrier model's (read from its SDFormat
 file), less the transverse inertia that file lumps into it for the wheels, which here
@@ -59,10 +59,10 @@ from fwmr_drake.core.model import MecanumDynamics, RobotParameters, wheel_positi
 from fwmr_drake.core.validation import require_positive
 from fwmr_drake.drake.multibody.kinematics import (roller_axes, rolling_joint_rates,
                                                    spin_axes)
-from fwmr_drake.drake.multibody.robot import (ROBOT_URL, WHEEL_PREFIXES, MultibodyRobot,
-                                              add_plant_and_terrain,
-                                              check_rigid_body_matches, finish_robot,
-                                              make_parser)
+from fwmr_drake.drake.multibody.models import (ROBOT_URL, WHEEL_PREFIXES,
+                                               check_rigid_body_matches, make_parser)
+from fwmr_drake.drake.multibody.robot import (MultibodyRobot, add_plant_and_terrain,
+                                              finish_robot)
 
 ROLLER_MASS = 0.010   # kg, each
 DEFAULT_ROLLER_RADIUS = 0.0125   # m, b
@@ -153,7 +153,8 @@ def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
                               time_step: float = DEFAULT_PLANT_STEP,
                               contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION,
                               rollers_per_wheel: int = DEFAULT_ROLLERS,
-                              roller_radius: float = DEFAULT_ROLLER_RADIUS) -> MultibodyRobot:
+                              roller_radius: float = DEFAULT_ROLLER_RADIUS,
+                              ) -> MultibodyRobot:
     """Add the explicit-roller robot on flat ground (and an optional hump) to ``builder``.
 
     Args:
@@ -168,7 +169,8 @@ def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
     """
     params = params or RobotParameters()
     if int(rollers_per_wheel) != rollers_per_wheel or rollers_per_wheel < 3:
-        raise ValueError(f"rollers_per_wheel must be an integer >= 3, got {rollers_per_wheel!r}")
+        raise ValueError(f"rollers_per_wheel must be an integer >= 3, "
+                         f"got {rollers_per_wheel!r}")
     require_positive("roller_radius", roller_radius)
     if roller_radius > 0.5 * params.wheel_radius:
         raise ValueError(f"roller_radius must lie in (0, {0.5 * params.wheel_radius:g}] m, "
@@ -192,7 +194,7 @@ def add_explicit_roller_robot(builder, params: RobotParameters | None = None,
                                                  spin_axes())):
         hub = plant.AddRigidBody(f"{name}_hub", robot, hub_inertia)
         mount = plant.AddFrame(FixedOffsetFrame(f"{name}_mount", chassis.body_frame(),
-                                                RigidTransform([centre[0], centre[1], 0.0])))
+                                                RigidTransform([*centre, 0.0])))
         spin = plant.AddJoint(RevoluteJoint(f"{name}_spin", mount, hub.body_frame(), axle,
                                             params.wheel_viscous_friction))
         plant.AddJointActuator(f"{name}_spin", spin)
@@ -327,20 +329,22 @@ def measure_breakaway_acceleration(motion: int, params: RobotParameters | None =
     """
     params = params or RobotParameters()
     if motion not in (0, 1, 2):
-        raise ValueError(f"motion must be 0 (forward), 1 (sideways) or 2 (yaw), got {motion!r}")
+        raise ValueError(f"motion must be 0 (forward), 1 (sideways) or 2 (yaw), "
+                         f"got {motion!r}")
     predicted = breakaway_acceleration(params, rollers_per_wheel, roller_radius)[motion]
     rate = BREAKAWAY_RAMP_RATE * predicted
     duration = BREAKAWAY_SETTLE_TIME + 2.0 / BREAKAWAY_RAMP_RATE   # up to 2x predicted
     direction = np.zeros(3)
     direction[motion] = 1.0
-    torque = MecanumDynamics(params).wheel_torques(direction * rate * (duration -
-                                                                       BREAKAWAY_SETTLE_TIME))
+    ramp_time = duration - BREAKAWAY_SETTLE_TIME
+    torque = MecanumDynamics(params).wheel_torques(direction * rate * ramp_time)
     builder = DiagramBuilder()
     robot = add_explicit_roller_robot(builder, params, rollers_per_wheel=rollers_per_wheel,
                                       roller_radius=roller_radius,
                                       contact_approximation=contact_approximation)
     ramp = builder.AddSystem(TrajectorySource(PiecewisePolynomial.FirstOrderHold(
-        [0.0, BREAKAWAY_SETTLE_TIME, duration], np.stack([np.zeros(4), np.zeros(4), torque], 1))))
+        [0.0, BREAKAWAY_SETTLE_TIME, duration],
+        np.stack([np.zeros(4), np.zeros(4), torque], 1))))
     builder.Connect(ramp.get_output_port(), robot.wheel_torque_input_port())
     simulator = Simulator(builder.Build())
     plant_context = robot.plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
@@ -358,6 +362,7 @@ def measure_breakaway_acceleration(motion: int, params: RobotParameters | None =
         simulator.AdvanceTo(simulator.get_context().get_time() + step)
         turned = np.array([joint.get_angle(plant_context) for joint in spins]) - rest
         if np.max(np.abs(turned)) >= 0.5 * half_pitch:
-            return float(rate * (simulator.get_context().get_time() - BREAKAWAY_SETTLE_TIME))
+            ramped = simulator.get_context().get_time() - BREAKAWAY_SETTLE_TIME
+            return float(rate * ramped)
     raise RuntimeError(f"no breakaway up to {2.0 * predicted:g}, twice the quasi-static "
                        f"prediction")

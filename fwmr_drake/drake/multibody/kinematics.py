@@ -15,7 +15,8 @@ point at rest, which on flat ground reads, for the hub velocity h_i in the plane
     h_i = r rho'_i (a_i x z) + r phi'_i (s_i x z).
 
 The component along s_i is the mecanum constraint r rho'_i = sqrt(2) s_i . h_i, row i
-of r J+; the component across s_i is taken up by the free roller.
+of r J+ (paper eq. ``rho dot``, rho' = J+ nu); the component across s_i is taken up by
+the free roller.
 """
 
 from __future__ import annotations
@@ -26,8 +27,9 @@ from fwmr_drake.core.components import pack, unpack
 from fwmr_drake.core.model import RobotParameters, roller_axis_directions, wheel_positions
 
 #: Sign of each wheel's spin axis along body y (front-left, rear-left, rear-right,
-#: front-right). With the roller axes of :func:`fwmr_drake.core.model.roller_axis_directions`
-#: these make s_i . (a_i x z) = +1/sqrt(2), so that the spin rates are rho' = J+ nu.
+#: front-right). With the roller axes of
+#: :func:`fwmr_drake.core.model.roller_axis_directions` these make
+#: s_i . (a_i x z) = +1/sqrt(2), so that the spin rates are rho' = J+ nu.
 SPIN_AXIS_SIGNS = np.array([-1.0, 1.0, -1.0, 1.0])
 
 
@@ -45,21 +47,6 @@ def roller_axes(params: RobotParameters) -> np.ndarray:
     return axes
 
 
-def quaternion_to_rotation(quaternion) -> np.ndarray:
-    """Rotation matrices (..., 3, 3) from quaternions (..., 4) in the order (w, x, y, z).
-
-    The quaternion need not be normalized.
-    """
-    q = np.asarray(quaternion, dtype=float)
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = q[..., 0], q[..., 1], q[..., 2], q[..., 3]
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
-
-
 def planar_state(quaternion, position, angular_velocity, velocity) -> np.ndarray:
     """The planar state (x, y, theta, u, v, omega) of the chassis, shape (..., 6).
 
@@ -75,9 +62,13 @@ def planar_state(quaternion, position, angular_velocity, velocity) -> np.ndarray
         frame. On level ground ``omega`` is the yaw rate and ``(u, v)`` the body
         velocity.
 
-    Written on components (see :mod:`fwmr_drake.core.components`): the adapter calls it for
-    one state twice per control period, where stacking small arrays would cost more
-    than the rest of the adapter.
+    The heading is that of the first column c = R e_x of the chassis rotation R, which
+    is Drake's ``RotationMatrix(Quaternion(q / |q|))`` (pydrake's ``Quaternion`` takes
+    only a unit q; here q need not be one). Only c and its rate w x c are needed, so
+    they are written out on components (see :mod:`fwmr_drake.core.components`): the
+    adapter calls this for one state several times per control period, where building
+    Drake's rotation, or stacking small arrays, would cost more than the rest of the
+    adapter; and it broadcasts over logged states.
     """
     qw, qx, qy, qz = unpack(quaternion)
     scale = 2.0 / (qw * qw + qx * qx + qy * qy + qz * qz)

@@ -3,6 +3,8 @@ wheels (roller-carrier or explicit rollers) and terrain, with its wheels' slip l
 
 from __future__ import annotations
 
+from functools import partial
+
 from pydrake.systems.primitives import Adder
 
 from fwmr_drake.core.config import SimulationConfig
@@ -10,6 +12,7 @@ from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.model import NUM_WHEELS
 from fwmr_drake.drake.multibody.explicit_rollers import add_explicit_roller_robot
 from fwmr_drake.drake.multibody.robot import add_multibody_robot
+from fwmr_drake.drake.multibody.roller_reset import RollerReset
 from fwmr_drake.drake.multibody.slip import add_wheel_slip
 from fwmr_drake.drake.multibody.terrain import ground_extent, require_path_on_ground
 from fwmr_drake.drake.systems.plant import PlantPorts
@@ -22,9 +25,10 @@ def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
     """Add the MultibodyPlant robot of the config's spec, on its terrain.
 
     ``spec.wheels`` picks the wheel model: ``carrier``
-    (:func:`fwmr_drake.drake.multibody.robot.add_multibody_robot`, advanced with its roller
-    reset) or ``rollers`` (:func:`fwmr_drake.drake.multibody.explicit_rollers.add_explicit_roller_robot`
-    with ``spec.rollers`` rollers per wheel, advanced plainly). Besides
+    (:func:`fwmr_drake.drake.multibody.robot.add_multibody_robot`, whose rollers the run
+    resets, :class:`~fwmr_drake.drake.multibody.roller_reset.RollerReset`) or ``rollers``
+    (:func:`fwmr_drake.drake.multibody.explicit_rollers.add_explicit_roller_robot` with
+    ``spec.rollers`` rollers per wheel, which need no reset). Besides
     ``chassis_position``, the plant logs ``slip_velocity``
     (:class:`fwmr_drake.drake.multibody.slip.WheelSlip`), which ``Result.slip`` summarizes.
 
@@ -69,7 +73,7 @@ def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
 
     return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
                       wheel_torque, disturbance, set_initial_state,
-                      robot.advance,
+                      partial(RollerReset, robot) if robot.roller_carrier else None,
                       robot.scene_graph,
                       {"chassis_position": robot.chassis_position_output_port(),
                        "slip_velocity": add_wheel_slip(builder, robot)}, check)

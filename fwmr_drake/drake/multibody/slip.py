@@ -36,7 +36,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.core.model import NUM_WHEELS
 from fwmr_drake.core.validation import require_finite_signal
-from fwmr_drake.drake.multibody.robot import WHEEL_PREFIXES
+from fwmr_drake.drake.multibody.models import WHEEL_PREFIXES
 
 #: How close to the Coulomb bound mu f_n a contact's friction force must come for the
 #: contact to count as sliding.

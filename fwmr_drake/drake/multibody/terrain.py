@@ -3,8 +3,9 @@ path. Its data is :class:`fwmr_drake.core.config.Hump`.
 
 The ground itself is ``models/ground.sdf``, a box whose top face is the plane z = 0;
 :func:`require_path_on_ground` refuses, before a run, a reference that leaves it. The
-hump's size and position are run-time parameters, so its geometry is registered here, on the world body, with the ground's
-own contact properties (read back from SceneGraph, so the numbers live in one place).
+hump's size and position are run-time parameters, so its geometry is registered here,
+on the world body, with the ground's own contact properties (read back from SceneGraph,
+so the numbers live in one place).
 
 The hump is the part above the ground of a cylinder whose axis is parallel to the world
 y axis: a circular segment of chord ``length`` and height ``height`` centred at ``x``.
@@ -72,6 +73,7 @@ def require_path_on_ground(scene_graph, ground_geometry, config) -> None:
         x, y = path[first]
         raise ValueError(
             f"duration {config.duration:g} s takes the robot off the multibody ground "
-            f"(|x - {centre[0]:g}| <= {half[0]:g} m, |y - {centre[1]:g}| <= {half[1]:g} m): "
+            f"(|x - {centre[0]:g}| <= {half[0]:g} m, "
+            f"|y - {centre[1]:g}| <= {half[1]:g} m): "
             f"its reference reaches ({x:.1f}, {y:.1f}) m at t = {t[first]:.1f} s; use a "
             f"duration of at most {t[max(first - 1, 0)]:.1f} s")

@@ -11,6 +11,7 @@ from fwmr_drake.core.control_law import (EXPLICIT, PREDICTIONS, ControlGains,
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_instance,
                                         require_non_negative)
+from fwmr_drake.drake.systems.plant import PlanarState
 
 
 class FiniteTimeController(LeafSystem):
@@ -30,29 +31,38 @@ class FiniteTimeController(LeafSystem):
         - tau_bar
         - wheel_torque_command
 
-    ``state`` is the plant's ``(x, y, theta, u, v, omega)``; the reference inputs are
-    eta_d and its first two derivatives (3 each). ``tau_bar`` is the commanded body
-    acceleration (eq. ``actual controller``) and ``wheel_torque_command`` is
-    tau = J^T M_q tau_bar [N m] (4). When ``d_hat``, a disturbance estimate of the
-    :class:`~fwmr_drake.drake.systems.observer.DisturbanceObserver` [m/s^2, m/s^2, rad/s^2],
-    is connected, the law cancels it: tau_bar = tau_bar_nominal - d_hat
-    (the ``d_hat`` argument of :func:`~fwmr_drake.core.control_law.control`); unconnected,
-    the law is the paper's.
+    ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`
+    ``(x, y, theta, u, v, omega)`` (as measured); the reference inputs are eta_d and its
+    first two derivatives (3 each). ``tau_bar`` is the commanded body acceleration, the
+    paper's law (eqs. ``virtualc``, ``tdpsi``, ``actual controller``)
+
+        e = eta - eta_d,   Psi = Q (eta_d' - K_eta sig(e)),   z2 = nu - Psi,
+        tau_bar = -Q e - f(nu) + Psi' - K_z sig(z2),
+
+    with sig(x) = x ||x||^(alpha - 1) and f the model's drift, and
+    ``wheel_torque_command`` is tau = J^T M_q tau_bar [N m] (4 wheels), the
+    minimum-norm wheel torques with B tau = tau_bar (the paper's tau_bar = J M^-1 tau, B
+    the model's torque map). When ``d_hat``, a disturbance estimate of the
+    :class:`~fwmr_drake.drake.systems.observer.DisturbanceObserver`
+    [m/s^2, m/s^2, rad/s^2], is connected, the law cancels it too:
+    tau_bar = tau_bar_nominal - d_hat (the ``d_hat`` argument of
+    :func:`~fwmr_drake.core.control_law.control`); unconnected, the law is the paper's.
 
     The law is evaluated continuously: both outputs depend on every input and share one
     cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after
-    ``wheel_torque_command``, as :func:`fwmr_drake.drake.diagrams.build_closed_loop` does for a
-    period > 0. A non-finite command raises
+    ``wheel_torque_command``, as :func:`fwmr_drake.drake.diagrams.build_closed_loop`
+    does for a period > 0. A non-finite command raises
     :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
 
     For a sampled controller (``period > 0``) the law can be discretized implicitly
-    (``discretization``: s_lambda replaces K sig in both layers) and evaluated half a
-    period ahead (``prediction="half-step"``, :func:`fwmr_drake.core.control_law.predicted_control`):
-    then the reference inputs must carry eta_d(t + period/2) and its derivatives, and
-    ``held_command`` the hold's output, the wheel torques held over the last period.
-    Continuous control (``period = 0``) ignores both options and evaluates the paper's
-    explicit law: the implicit form is a discretization for a hold, and with no hold
-    there is nothing to predict.
+    (``discretization``: the resolvent s_lambda replaces K sig in both layers) and
+    evaluated half a period ahead (``prediction="half-step"``,
+    :func:`fwmr_drake.core.control_law.predicted_control`): then the reference inputs
+    must carry eta_d(t + period/2) and its derivatives, and ``held_command`` the hold's
+    output, the wheel torques held over the last period. Continuous control
+    (``period = 0``) ignores both options and evaluates the paper's explicit law: the
+    implicit form is a discretization for a hold, and with no hold there is nothing to
+    predict.
 
     Args:
         gains: alpha, K_eta and K_z (alpha = 1 is the asymptotic controller).
@@ -94,13 +104,14 @@ class FiniteTimeController(LeafSystem):
                                      prerequisites_of_calc=prerequisites)
 
     def _calc_law(self, context, value):
-        """The law at the inputs, as one vector (tau_bar, wheel_torque_command)."""
+        """The law at the inputs, as :class:`~fwmr_drake.core.control_law.LawOutput`."""
         state = self.state_input.Eval(context)
         reference = [port.Eval(context) for port in self.reference_inputs]
         d_hat = (self.d_hat_input.Eval(context) if self.d_hat_input.HasValue(context)
                  else None)
         if self.held_command_input is None:
-            law = control(state[:3], state[3:], *reference, self.gains, self.dynamics,
+            measured = PlanarState(state)
+            law = control(measured.eta, measured.nu, *reference, self.gains, self.dynamics,
                           self.discretization, d_hat)
         elif d_hat is not None:
             raise ValueError("FiniteTimeController: a connected d_hat does not combine "
@@ -110,15 +121,14 @@ class FiniteTimeController(LeafSystem):
             law = predicted_control(state, self.held_command_input.Eval(context), reference,
                                     self.gains, self.dynamics, self.discretization,
                                     self.period / 2)
-        command = np.concatenate([law.tau_bar, law.wheel_torque])
-        if not np.all(np.isfinite(command)):
+        if not (np.all(np.isfinite(law.tau_bar)) and np.all(np.isfinite(law.wheel_torque))):
             raise NonFiniteSignal(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "
                 f"from state {state.tolist()}")
-        value.set_value(command)
+        value.set_value(law)
 
     def _calc_tau_bar(self, context, output: BasicVector):
-        output.SetFromVector(self._law.Eval(context)[:3])
+        output.SetFromVector(self._law.Eval(context).tau_bar)
 
     def _calc_wheel_torque_command(self, context, output: BasicVector):
-        output.SetFromVector(self._law.Eval(context)[3:])
+        output.SetFromVector(self._law.Eval(context).wheel_torque)

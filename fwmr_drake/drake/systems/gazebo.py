@@ -1,4 +1,5 @@
-"""The paper's Gazebo pipeline as Drake systems (DESIGN.md section 4).
+"""The paper's Gazebo pipeline as Drake systems: how the paper's own simulation moved the
+robot, for comparison with the plants that move it through its wheels.
 
 In the paper's Gazebo-ROS set-up the robot is not driven through its wheels: the wheels
 are frictionless and the ``nexus_ros_force_based_move`` plugin pushes the base link
@@ -28,6 +29,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector, LeafSystem
 from pydrake.systems.primitives import ZeroOrderHold
 
@@ -37,7 +39,7 @@ from fwmr_drake.core.model import (NUM_WHEELS, MecanumDynamics, RobotParameters,
 from fwmr_drake.core.validation import (require_finite_signal, require_flag,
                                         require_non_negative, require_positive,
                                         require_vector, set_checked)
-from fwmr_drake.drake.systems.plant import PlantPorts
+from fwmr_drake.drake.systems.plant import PlanarState, PlantPorts
 
 
 @dataclass(frozen=True)
@@ -122,7 +124,8 @@ class VelocityCommandConverter(LeafSystem):
         - velocity_command
 
     The discrete state is the base velocity s_k, initialised to the measured velocity
-    in ``state`` (``(x, y, theta, u, v, omega)``). ``velocity_command`` =
+    nu of ``state`` (a :class:`~fwmr_drake.drake.systems.plant.PlanarState`).
+    ``velocity_command`` =
     s_k + h (f(s_k) + B tau) with tau the present ``wheel_torque`` [N m] (4), which the
     controller holds over the period; it depends on ``wheel_torque`` and the discrete
     state only. At t = h, 2h, ... the base becomes the command (``integrate``) or, at
@@ -151,8 +154,9 @@ class VelocityCommandConverter(LeafSystem):
 
     def _sample(self, context, discrete_state):
         state = self.state_input.Eval(context)
-        require_finite_signal("VelocityCommandConverter", "state", state, context.get_time())
-        discrete_state.get_mutable_vector().SetFromVector(state[3:])
+        require_finite_signal("VelocityCommandConverter", "state", state,
+                              context.get_time())
+        discrete_state.get_mutable_vector().SetFromVector(PlanarState(state).nu)
 
     def _integrate(self, context, discrete_state):
         discrete_state.get_mutable_vector().SetFromVector(
@@ -165,6 +169,21 @@ class VelocityCommandConverter(LeafSystem):
         output.SetFromVector(euler_velocity_command(
             context.get_discrete_state(self._base_index).value(), torque, self.dynamics,
             self.period))
+
+
+class BodyState(namedview("BodyState", ("x", "y", "theta", "x_dot", "y_dot", "theta_dot"))):
+    """A named view of :class:`ForceBasedMoveBody`'s discrete state: the pose (x, y, theta)
+    and its rate (x', y', theta') in the inertial frame, as Gazebo's world holds a body."""
+
+    @property
+    def pose(self):
+        """(x, y, theta)."""
+        return self[:3]
+
+    @property
+    def velocity(self):
+        """(x', y', theta')."""
+        return self[3:]
 
 
 class ForceBasedMoveBody(LeafSystem):
@@ -180,10 +199,14 @@ class ForceBasedMoveBody(LeafSystem):
         - wheel_speed
 
     ``velocity_command`` is the body velocity (u, v, omega) the plugin tracks. ``state``
-    is ``(x, y, theta, u, v, omega)`` like the planar plant's, and ``wheel_speed`` is
-    the kinematic rho' = J+ nu [rad/s] (the wheels are frictionless in Gazebo, so they
-    carry no load). The discrete state is the pose and the inertial-frame velocity.
-    Neither output depends on the input.
+    is the :class:`~fwmr_drake.drake.systems.plant.PlanarState` like the planar
+    plant's, and ``wheel_speed`` is the kinematic rho' = J+ nu [rad/s] (the wheels are
+    frictionless in Gazebo, so they carry no load). The discrete state is the
+    :class:`BodyState`, stepped every ``plugin.physics_step`` by
+    :func:`force_based_move_step`: the body acceleration
+    (k_xy (u_cmd - u) / m, k_xy (v_cmd - v) / m, k_yaw (w_cmd - w) / Iz), rotated into
+    the inertial frame, updates the velocity first and the pose with the new velocity
+    (semi-implicit Euler). Neither output depends on the input.
 
     Args:
         params: the robot (its mass and yaw inertia).
@@ -211,32 +234,36 @@ class ForceBasedMoveBody(LeafSystem):
         context.SetDiscreteState(self._state_index,
                                  np.concatenate([eta, to_inertial(eta[2], nu)]))
 
-    def _body_state(self, context) -> np.ndarray:
-        x = context.get_discrete_state(self._state_index).value()
-        return np.concatenate([x[:3], to_body(x[2], x[3:])])
+    def _body(self, context) -> BodyState:
+        return BodyState(context.get_discrete_state(self._state_index).value())
+
+    def _planar_state(self, context) -> np.ndarray:
+        body = self._body(context)
+        return np.concatenate([body.pose, to_body(body.theta, body.velocity)])
 
     def _step(self, context, discrete_state):
-        x = context.get_discrete_state(self._state_index).value()
+        body = self._body(context)
         command = self.command_input.Eval(context)
         require_finite_signal("ForceBasedMoveBody", "velocity_command", command,
                               context.get_time())
-        pose, velocity = force_based_move_step(x[:3], x[3:], command, self.params,
-                                               self.plugin)
+        pose, velocity = force_based_move_step(body.pose, body.velocity, command,
+                                               self.params, self.plugin)
         discrete_state.get_mutable_vector(self._state_index).SetFromVector(
             np.concatenate([pose, velocity]))
 
     def _calc_state(self, context, output: BasicVector):
-        output.SetFromVector(self._body_state(context))
+        output.SetFromVector(self._planar_state(context))
 
     def _calc_wheel_speed(self, context, output: BasicVector):
-        output.SetFromVector(self.kinematics.wheel_speeds(self._body_state(context)[3:]))
+        state = PlanarState(self._planar_state(context))
+        output.SetFromVector(self.kinematics.wheel_speeds(state.nu))
 
 
 def add_gazebo_plant(builder, config: SimulationConfig) -> PlantPorts:
-    """Add the paper's Gazebo pipeline (DESIGN.md section 4, this module's systems):
-    the wheel torques become a velocity command by an Euler step of the controller's
-    model, and a plugin-driven rigid body follows it; the controller measures the body
-    through odometry held at the pipeline's rate. It has no disturbance input.
+    """Add the paper's Gazebo pipeline (this module's systems): the wheel torques become
+    a velocity command by an Euler step of the controller's model, and a plugin-driven
+    rigid body follows it; the controller measures the body through odometry held at the
+    pipeline's rate. It has no disturbance input.
 
     Args:
         builder: the DiagramBuilder to add to.

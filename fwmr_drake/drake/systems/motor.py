@@ -36,7 +36,8 @@ class DcMotorStage(LeafSystem):
                              f"got {mode!r}")
         self.mode = mode
         self.parameters = parameters or DcMotorParameters()
-        self.torque_command_input = self.DeclareVectorInputPort("torque_command", NUM_WHEELS)
+        self.torque_command_input = self.DeclareVectorInputPort("torque_command",
+                                                                NUM_WHEELS)
         self.wheel_speed_input = self.DeclareVectorInputPort("wheel_speed", NUM_WHEELS)
         if mode == "ideal":
             self.DeclareVectorOutputPort(

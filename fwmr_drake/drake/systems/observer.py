@@ -1,20 +1,40 @@
-"""DisturbanceObserver: the speed-gated disturbance observer of :mod:`fwmr_drake.core.observer`
-as a feedthrough LeafSystem, sampled by Drake's ``ZeroOrderHold`` as the controller is."""
+"""DisturbanceObserver: the speed-gated disturbance observer of
+:mod:`fwmr_drake.core.observer` as a LeafSystem with its own sampled memory."""
 
 from __future__ import annotations
 
 import math
 
-from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, OutputPort
-from pydrake.systems.primitives import ConstantVectorSource, Multiplexer, ZeroOrderHold
+import numpy as np
+from pydrake.common.containers import namedview
+from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.core.model import MecanumDynamics, RobotParameters
 from fwmr_drake.core.observer import DisturbanceFilter, ObserverOptions
 from fwmr_drake.core.validation import NonFiniteSignal
+from fwmr_drake.drake.systems.plant import PlanarState
 
-# The sample the observer's memory holds: the state (6), d_hat (3) and a 1 (0 before the
-# first sample, the hold's initial value).
-_SAMPLE_SIZES = (6, 3, 1)
+
+class ObserverMemory(namedview("ObserverMemory", (
+        "u", "v", "omega", "d_hat_u", "d_hat_v", "d_hat_omega", "sampled"))):
+    """A named view of the observer's discrete state, what it keeps of the last sample
+    t_(k-1): the velocity nu_(k-1) = (u, v, omega), the estimate d_hat_(k-1) and
+    ``sampled``, 1 once a sample has been taken (0 before the first)."""
+
+    @property
+    def nu(self):
+        """nu_(k-1)."""
+        return self[:3]
+
+    @property
+    def d_hat(self):
+        """d_hat_(k-1)."""
+        return self[3:6]
+
+    @staticmethod
+    def of_sample(nu, d_hat) -> np.ndarray:
+        """The memory of a sample with velocity ``nu`` and estimate ``d_hat``."""
+        return np.concatenate((nu, d_hat, (1.0,)))
 
 
 class DisturbanceObserver(LeafSystem):
@@ -26,30 +46,32 @@ class DisturbanceObserver(LeafSystem):
         input_ports:
         - state
         - tau_bar
-        - previous_sample
         output_ports:
         - d_hat
 
-    ``state`` is the plant's ``(x, y, theta, u, v, omega)``, of which the observer reads
-    nu; ``tau_bar`` is the controller's command held over the last sample. In the closed
-    loop of :func:`fwmr_drake.drake.diagrams.build_closed_loop` it is B times the output of the
-    zero-order hold before the motors (a ``MatrixGain``), B the model's torque map: the
-    wheel torques tau = J^T M_q tau_bar are the minimum-norm solution of B tau = tau_bar,
-    so the one hold holds both. ``previous_sample`` is the observer's memory, the
-    ``(state, d_hat, 1)`` of the last sample, held by a ``ZeroOrderHold`` that
-    :func:`add_disturbance_observer` wires around the observer; before the first sample
-    it holds zeros. ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the
-    controller subtracts from its nominal tau_bar.
+    ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`, of
+    which the observer reads nu; ``tau_bar`` is the controller's command held over the
+    last sample. In the closed loop of :func:`fwmr_drake.drake.diagrams.build_closed_loop`
+    it is B times the output of the zero-order hold before the motors (a
+    ``MatrixGain``), B the model's torque map: the wheel torques tau = J^T M_q tau_bar
+    are the minimum-norm solution of B tau = tau_bar, so the one hold holds both.
+    ``d_hat`` is the estimate [m/s^2, m/s^2, rad/s^2] that the controller subtracts from
+    its nominal tau_bar.
 
-    The observer is a feedthrough system, like the controller: ``d_hat`` is
-    :meth:`DisturbanceFilter.update` over one period from the held sample to the current
-    inputs. Sampled by the hold at t_k, with the controller's period, it is d_hat_k: the
-    controller samples its law at the same instant, so the estimate enters the command
-    without a sample's delay. Before the first sample (a memory whose last entry is 0)
-    it is 0. The hold breaks the loop d_hat -> memory -> d_hat, and the plant's state and
-    the motors' hold do not depend on their inputs, so no input reaches ``d_hat``
-    through an algebraic loop. A non-finite input raises
-    :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
+    The discrete state is the :class:`ObserverMemory` of the last sample, zero at
+    first. ``d_hat`` is the filter's step (:meth:`DisturbanceFilter.update`) from the
+    memory to the present inputs,
+
+        d_hat = clip(d_hat_(k-1) + gamma (d_raw - d_hat_(k-1)), -d_max, d_max),
+        d_raw = (nu - nu_(k-1)) / h - (f(nu) + f(nu_(k-1))) / 2 - tau_bar,
+
+    and 0 before the first sample. A periodic update at t_k = k h, the controller's
+    sampling instants, stores nu_k and d_hat_k, the output at t_k. At t_k the hold
+    before the motors samples the law with that same output (the updates at one instant
+    all read the state before any of them), so d_hat_k enters the command u_k without a
+    sample's delay. ``d_hat`` depends on both inputs (direct feedthrough), but no loop
+    closes through them: the plant's state and the motors' hold do not depend on their
+    inputs. A non-finite input raises :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
 
     Args:
         params: the controller's model of the robot, whose drift the estimate removes.
@@ -64,55 +86,29 @@ class DisturbanceObserver(LeafSystem):
                                         period, options or ObserverOptions())
         self.state_input = self.DeclareVectorInputPort("state", 6)
         self.tau_bar_input = self.DeclareVectorInputPort("tau_bar", 3)
-        self.previous_input = self.DeclareVectorInputPort("previous_sample",
-                                                          sum(_SAMPLE_SIZES))
+        self.DeclareDiscreteState(len(ObserverMemory.get_fields()))
+        self.DeclarePeriodicDiscreteUpdateEvent(self.filter.period, 0.0, self._sample)
         self.d_hat_output = self.DeclareVectorOutputPort(
             "d_hat", 3, self._calc_d_hat,
-            prerequisites_of_calc={self.all_input_ports_ticket()})
+            prerequisites_of_calc={self.xd_ticket(), self.state_input.ticket(),
+                                   self.tau_bar_input.ticket()})
 
     def _calc_d_hat(self, context, output: BasicVector) -> None:
-        previous = self.previous_input.Eval(context).tolist()
-        nu = self.state_input.Eval(context)[3:].tolist()
+        memory = ObserverMemory(context.get_discrete_state_vector().value().tolist())
+        nu = PlanarState(self.state_input.Eval(context).tolist()).nu
         tau_bar = self.tau_bar_input.Eval(context).tolist()
         # The clip of d_hat would hide an infinite input, so the inputs are checked.
-        if not math.isfinite(sum(previous) + sum(nu) + sum(tau_bar)):
+        if not math.isfinite(sum(nu) + sum(tau_bar)):
             raise NonFiniteSignal(f"DisturbanceObserver: non-finite input at "
-                                  f"t = {context.get_time()}: nu {nu}, tau_bar {tau_bar}, "
-                                  f"previous sample {previous}")
-        if previous[-1] == 0.0:   # no sample yet
+                                  f"t = {context.get_time()}: nu {nu}, tau_bar {tau_bar}")
+        if memory.sampled == 0.0:   # no sample yet
             output.SetZero()
             return
         output.SetFromVector(self.filter.update_components(
-            previous[6:9], previous[3:6], nu, tau_bar, self.filter.period))
+            memory.d_hat, memory.nu, nu, tau_bar, self.filter.period))
 
-
-def add_disturbance_observer(builder: DiagramBuilder, observer: DisturbanceObserver,
-                             state: OutputPort, tau_bar: OutputPort,
-                             name: str = "observer") -> DisturbanceObserver:
-    """Add ``observer`` to ``builder`` with its memory, and connect its inputs.
-
-    The memory is a ``ZeroOrderHold`` with the observer's period, fed by a
-    ``Multiplexer`` of ``state``, the observer's own ``d_hat`` and a constant 1; its
-    systems are named ``<name>_sample`` and ``<name>_memory``. The caller connects
-    ``d_hat`` onwards.
-
-    Args:
-        builder: the diagram builder.
-        observer: the observer, not yet in a builder.
-        state: the (measured) state the observer reads.
-        tau_bar: the held tau_bar.
-        name: the observer's name in the diagram.
-    """
-    builder.AddNamedSystem(name, observer)
-    started = builder.AddNamedSystem(f"{name}_started", ConstantVectorSource([1.0]))
-    sample = builder.AddNamedSystem(f"{name}_sample", Multiplexer(list(_SAMPLE_SIZES)))
-    memory = builder.AddNamedSystem(f"{name}_memory", ZeroOrderHold(
-        observer.filter.period, sum(_SAMPLE_SIZES)))
-    builder.Connect(state, sample.get_input_port(0))
-    builder.Connect(observer.d_hat_output, sample.get_input_port(1))
-    builder.Connect(started.get_output_port(), sample.get_input_port(2))
-    builder.Connect(sample.get_output_port(), memory.get_input_port())
-    builder.Connect(memory.get_output_port(), observer.previous_input)
-    builder.Connect(state, observer.state_input)
-    builder.Connect(tau_bar, observer.tau_bar_input)
-    return observer
+    def _sample(self, context, discrete_state) -> None:
+        """The periodic update at t_k: the memory becomes (nu_k, d_hat_k, 1)."""
+        nu = PlanarState(self.state_input.Eval(context)).nu
+        d_hat = self.d_hat_output.Eval(context)
+        discrete_state.set_value(ObserverMemory.of_sample(nu, d_hat))

@@ -1,5 +1,6 @@
-"""MecanumPlant: the planar rigid-body model of the robot as a continuous LeafSystem, and
-the ports every plant offers the closed loop (:class:`PlantPorts`)."""
+"""MecanumPlant: the planar rigid-body model of the robot as a continuous LeafSystem; the
+state every plant outputs (:class:`PlanarState`) and the ports every plant offers the
+closed loop (:class:`PlantPorts`)."""
 
 from __future__ import annotations
 
@@ -7,12 +8,33 @@ from dataclasses import dataclass, field
 from typing import Callable
 
 import numpy as np
+from pydrake.common.containers import namedview
 from pydrake.systems.framework import BasicVector_, DiagramBuilder, LeafSystem_
 from pydrake.systems.scalar_conversion import TemplateSystem
 
 from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, RobotParameters
 from fwmr_drake.core.validation import require_finite_signal, require_vector
+
+
+class PlanarState(namedview("PlanarState", ("x", "y", "theta", "u", "v", "omega"))):
+    """A named view of the planar state ``(x, y, theta, u, v, omega)``, which every plant
+    outputs on its ``state`` port: the pose eta = (x, y, theta) in the inertial frame
+    [m, m, rad] and the velocity nu = (u, v, omega) in the body frame [m/s, m/s, rad/s].
+
+    ``PlanarState(vector)`` aliases ``vector``; ``eta`` and ``nu`` are views of its two
+    halves.
+    """
+
+    @property
+    def eta(self):
+        """The pose (x, y, theta)."""
+        return self[:3]
+
+    @property
+    def nu(self):
+        """The body velocity (u, v, omega)."""
+        return self[3:]
 
 
 @TemplateSystem.define("MecanumPlant_")
@@ -24,10 +46,16 @@ def MecanumPlant_(T):
     class Impl(LeafSystem_[T]):
         """Planar mecanum robot: eta' = Q^T nu, nu' = f(nu) + M_q^-1 J+^T (tau + tau_d).
 
-        The continuous state is ``(x, y, theta, u, v, omega)``: the pose in the inertial
-        frame and the velocity in the body frame. The dynamics are those of
-        :class:`fwmr_drake.core.model.MecanumDynamics`, the complete Lagrange-d'Alembert model
-        (paper eq. ``final dynamics`` with the rotating-frame term restored).
+        The continuous state is the :class:`PlanarState` ``(x, y, theta, u, v, omega)``:
+        the pose in the inertial frame and the velocity in the body frame. The dynamics
+        are those of :class:`fwmr_drake.core.model.MecanumDynamics`, the complete
+        Lagrange-d'Alembert model (paper eq. ``final dynamics`` with the rotating-frame
+        term restored):
+
+            M_q nu' = J+^T (tau + tau_d - D rho') + m omega (v, -u, 0),   rho' = J+ nu,
+
+        M_q = diag(m, m, Iz) + Im J+^T J+, which is nu' = f(nu) + B (tau + tau_d) with
+        B = M_q^-1 J+^T.
 
         .. pydrake_system::
 
@@ -53,8 +81,9 @@ def MecanumPlant_(T):
         def _construct(self, params: RobotParameters | None = None, converter=None):
             LeafSystem_[T].__init__(self, converter)
             self.dynamics = MecanumDynamics(params or RobotParameters())
-            state_index = self.DeclareContinuousState(3, 3, 0)
-            self.wheel_torque_input = self.DeclareVectorInputPort("wheel_torque", NUM_WHEELS)
+            state_index = self.DeclareContinuousState(3, 3, 0)   # q = eta, v = nu
+            self.wheel_torque_input = self.DeclareVectorInputPort("wheel_torque",
+                                                                  NUM_WHEELS)
             self.disturbance_input = self.DeclareVectorInputPort(
                 "disturbance_torque", NUM_WHEELS)
             self.DeclareStateOutputPort("state", state_index)
@@ -82,8 +111,8 @@ def MecanumPlant_(T):
             derivatives.SetFromVector(self.dynamics.state_rate(x, torque))
 
         def _calc_wheel_speed(self, context, output: BasicVector_[T]):
-            nu = context.get_continuous_state_vector().CopyToVector()[3:]
-            output.SetFromVector(self.dynamics.wheel_speeds(nu))
+            state = PlanarState(context.get_continuous_state_vector().CopyToVector())
+            output.SetFromVector(self.dynamics.wheel_speeds(state.nu))
 
     return Impl
 
@@ -96,13 +125,16 @@ class PlantPorts:
     """What the closed loop needs of a plant, whatever its spec.
 
     Attributes:
-        state: output port of ``(x, y, theta, u, v, omega)``.
+        state: output port of the :class:`PlanarState` ``(x, y, theta, u, v, omega)``.
         wheel_speed: output port of the four wheel speeds.
         wheel_torque: input port of the four applied wheel torques.
         disturbance_torque: input port of a wheel-torque disturbance, or ``None``.
         set_initial_state: ``f(root_context, eta, nu)`` that sets the plant's state.
-        advance: ``f(simulator, t_final)`` for a plant that must act between steps (the
-            multibody robot resets its roller angles); ``None`` means ``AdvanceTo``.
+        roller_reset: for a plant whose state must be changed between simulator steps
+            (the roller-carrier robot's roller angles), ``f(start_time)`` that makes the
+            :class:`~fwmr_drake.drake.multibody.roller_reset.RollerReset` of a run
+            starting then; the run's monitor asks it when to stop for a reset. ``None``
+            for a plant that needs none.
         scene_graph: the SceneGraph that holds the plant's own geometry (to draw it),
             or ``None`` for a plant without geometry.
         extra_outputs: further output ports of the plant to log, by name; they appear
@@ -118,7 +150,7 @@ class PlantPorts:
     wheel_torque: object
     disturbance_torque: object | None
     set_initial_state: Callable
-    advance: Callable | None = None
+    roller_reset: Callable | None = None
     scene_graph: object | None = None
     extra_outputs: dict = field(default_factory=dict)
     check: Callable | None = None

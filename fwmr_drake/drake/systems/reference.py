@@ -28,7 +28,8 @@ class ReferenceSource(LeafSystem):
 
     Each output is a 3-vector (x, y, theta) in the inertial frame, at time t + lead.
     The three share one cache entry that depends on time only. A trajectory that
-    evaluates to a non-finite value raises :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
+    evaluates to a non-finite value raises
+    :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
 
     Args:
         trajectory: any :class:`fwmr_drake.core.trajectories.Trajectory`.
