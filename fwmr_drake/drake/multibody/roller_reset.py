@@ -75,7 +75,7 @@ class RollerReset:
         """A simulator monitor's status at ``time``: ``ReachedTermination`` once the
         next reset is due, which stops ``AdvanceTo`` there; ``Succeeded`` before."""
         if time >= self.due_time:
-            return EventStatus.ReachedTermination(None, "roller reset due")
+            return EventStatus.ReachedTermination(self.plant, "roller reset due")
         return EventStatus.Succeeded()
 
     def __call__(self, root_context) -> None:

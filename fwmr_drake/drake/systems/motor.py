@@ -23,10 +23,16 @@ class DcMotorStage(LeafSystem):
 
     In ``ideal`` mode the output equals ``torque_command`` and does not depend on
     ``wheel_speed`` (which may stay unconnected). In ``limited`` mode the output is
-    :meth:`DcMotorParameters.delivered_torque`: supply-voltage saturation and back-EMF.
-    All ports are 4-vectors in the wheel order front-left, rear-left, rear-right,
-    front-right; torques in N m, speeds in rad/s. A non-finite input raises
-    ``RuntimeError``.
+    :meth:`DcMotorParameters.delivered_torque`, supply-voltage saturation and back-EMF:
+    the drive applies the voltage of the commanded torque clipped to the supply,
+
+        V = clip(R tau_cmd / (eta_g N k_t) + N k_t rho', -V_s, V_s),
+        tau = eta_g N k_t (V - N k_t rho') / R,
+
+    so below saturation the command passes unchanged. All ports are 4-vectors in the
+    wheel order front-left, rear-left, rear-right, front-right; torques in N m, speeds
+    in rad/s. A non-finite input raises
+    :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
     """
 
     def __init__(self, mode: str = "ideal", parameters: DcMotorParameters | None = None):

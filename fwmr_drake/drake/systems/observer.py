@@ -64,6 +64,7 @@ class DisturbanceObserver(LeafSystem):
 
         d_hat = clip(d_hat_(k-1) + gamma (d_raw - d_hat_(k-1)), -d_max, d_max),
         d_raw = (nu - nu_(k-1)) / h - (f(nu) + f(nu_(k-1))) / 2 - tau_bar,
+        gamma = (h / T_f) / (1 + (s / s_c)^2),   s = r max_i |(J+ nu)_i|,
 
     and 0 before the first sample. A periodic update at t_k = k h, the controller's
     sampling instants, stores nu_k and d_hat_k, the output at t_k. At t_k the hold
