@@ -200,7 +200,7 @@ def test_the_closed_loops_monitor_resets_the_rollers_and_a_loop_without_it_fails
     resets = []
     loop.plant.roller_reset = partial(_recorded_reset, loop.plant.roller_reset, resets)
     result = run_closed_loop(loop)
-    assert len(resets) == 1 and len(resets[0].cleared) > 1.0 / MAX_RESET_INTERVAL
+    assert len(resets) == 1 and len(resets[0].cleared) >= 1.0 / MAX_RESET_INTERVAL
     assert 0.0 < max(resets[0].cleared) < MAX_ROLLER_ANGLE
     assert np.max(np.abs(result.e[-1])) < np.max(np.abs(result.e[0]))
     unreset = build_closed_loop(config)

@@ -84,12 +84,13 @@ class MultibodyToPlanarAdapter(LeafSystem):
                                      prerequisites_of_calc=prerequisite)
 
     def _multibody_state(self, context) -> np.ndarray:
+        """The input, checked: finite, and no roller wound up."""
         x = self.multibody_state_input.Eval(context)
         require_finite_signal("MultibodyToPlanarAdapter", "multibody_state", x,
                               context.get_time())
         if self._roller_angles.size:
-            wind_up = np.max(np.abs(x[self._roller_angles])
-                             - self._time_step * np.abs(x[self._roller_rates]))
+            wind_up = max(abs(angle) - self._time_step * abs(rate) for angle, rate in zip(
+                x[self._roller_angles].tolist(), x[self._roller_rates].tolist()))
             if wind_up > self.roller_wind_up_limit:
                 raise RuntimeError(
                     f"MultibodyToPlanarAdapter: a roller angle wound up by {wind_up:.3f} "

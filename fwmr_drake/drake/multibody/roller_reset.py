@@ -34,6 +34,7 @@ from pydrake.systems.framework import EventStatus
 MAX_ROLLER_ANGLE = 0.05
 #: The longest interval between two resets [s], whatever the roller rates.
 MAX_RESET_INTERVAL = 0.02
+_SUCCEEDED = EventStatus.Succeeded()
 
 
 class RollerReset:
@@ -52,6 +53,10 @@ class RollerReset:
         start_time: the time the run starts at [s].
         max_interval: the longest interval between two resets [s]; one plant step or
             less resets every step.
+
+    Attributes:
+        due_time: the time of the next reset [s], a multiple of the plant step.
+        cleared: the largest |roller angle| [rad] that each reset so far cleared.
     """
 
     def __init__(self, robot, start_time: float = 0.0,
@@ -64,24 +69,19 @@ class RollerReset:
         self.stride = 1
         self.next_step = int(np.floor((start_time + 0.5 * self.time_step)
                                       / self.time_step)) + 1
+        self.due_time = self.next_step * self.time_step
         self.cleared: list[float] = []
-
-    @property
-    def due_time(self) -> float:
-        """The time of the next reset [s], a multiple of the plant step."""
-        return self.next_step * self.time_step
 
     def status(self, time: float) -> EventStatus:
         """A simulator monitor's status at ``time``: ``ReachedTermination`` once the
         next reset is due, which stops ``AdvanceTo`` there; ``Succeeded`` before."""
         if time >= self.due_time:
             return EventStatus.ReachedTermination(self.plant, "roller reset due")
-        return EventStatus.Succeeded()
+        return _SUCCEEDED
 
     def __call__(self, root_context) -> None:
         """Reset the four roller angles to zero, keeping every rate, if a reset is due at
-        the context's time, and schedule the next; record the largest |angle| it cleared
-        [rad] in :attr:`cleared`."""
+        the context's time, and schedule the next."""
         if root_context.get_time() < self.due_time:
             return
         plant_context = self.plant.GetMyMutableContextFromRoot(root_context)
@@ -94,6 +94,7 @@ class RollerReset:
                 else int(0.5 * self.stride * MAX_ROLLER_ANGLE / cleared))
         self.stride = max(1, min(room, 2 * self.stride, self.max_stride))
         self.next_step += self.stride
+        self.due_time = self.next_step * self.time_step
 
 
 def advance_with_resets(simulator, t_final: float, reset: RollerReset | None) -> None:

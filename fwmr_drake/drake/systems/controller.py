@@ -2,7 +2,8 @@
 
 from __future__ import annotations
 
-import numpy as np
+import math
+
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
@@ -121,7 +122,9 @@ class FiniteTimeController(LeafSystem):
             law = predicted_control(state, self.held_command_input.Eval(context), reference,
                                     self.gains, self.dynamics, self.discretization,
                                     self.period / 2)
-        if not (np.all(np.isfinite(law.tau_bar)) and np.all(np.isfinite(law.wheel_torque))):
+        # A sum of the values is finite exactly when they all are (barring overflow),
+        # and is much cheaper than numpy's test on so few.
+        if not math.isfinite(sum(law.tau_bar.tolist()) + sum(law.wheel_torque.tolist())):
             raise NonFiniteSignal(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "
                 f"from state {state.tolist()}")
