@@ -23,10 +23,13 @@ The controller is a feedthrough law; for a period > 0 this module puts Drake's
 plant is built from the config's plant spec by :data:`PLANT_ADDERS`; every plant offers
 the ports of :class:`fwmr_drake.drake.systems.plant.MecanumPlant` (:class:`PlantPorts`).
 
-Loggers sample, every period, the plant's state, the controller's ``tau_bar`` and the
-command the hold takes (the controller's ``wheel_torque_command``), the motors' torque
-and the observer's estimate: the :class:`Result` holds what the loop computed, and only
-its errors e and z2 are evaluated afterwards, at the logged (true) states.
+Loggers sample, every period, the plant's state, the command the hold takes (what the
+controller sends on ``wheel_torque_command``), the motors' torque and the observer's
+estimate: the :class:`Result` holds what the loop computed. Afterwards come only the
+errors e and z2 of the logged (true) states and tau_bar = B tau, the body acceleration
+that the sent torques tau command (B the model's torque map): the controller's tau_bar,
+since its tau = J^T M_q tau_bar solves B tau = tau_bar, without a second Python call per
+sample to log it.
 """
 
 from __future__ import annotations
@@ -168,8 +171,7 @@ def build_closed_loop(
     log_period = config.period or DEFAULT_PERIOD
     # The command logged at t_k is the one the hold takes then.
     loggers = {name: LogVectorOutput(port, builder, log_period) for name, port in (
-        ("state", plant.state), ("tau_bar", controller.GetOutputPort("tau_bar")),
-        ("wheel_torque_command", sent),
+        ("state", plant.state), ("wheel_torque_command", sent),
         ("wheel_torque", motors.GetOutputPort("wheel_torque")))}
     extra_outputs = dict(plant.extra_outputs)
     if config.velocity_noise > 0.0:
@@ -330,7 +332,8 @@ class SimulationFailed(RuntimeError):
 
 def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     """The :class:`Result` from the loop's logs: e and z2 of the logged (true) state
-    (:func:`~fwmr_drake.core.control_law.tracking_errors`), everything else as logged."""
+    (:func:`~fwmr_drake.core.control_law.tracking_errors`), tau_bar = B tau of the logged
+    command, everything else as logged."""
     config = loop.config
     logs = {name: logger.FindLog(context) for name, logger in loop.loggers.items()}
     t = logs["state"].sample_times()
@@ -340,8 +343,9 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     e, z2, _ = tracking_errors(eta, nu, eta_d, eta_d_dot, config.gains,
                                config.law_discretization)
     series = {name: log.data().T for name, log in logs.items()}
+    command = series.pop("wheel_torque_command")
+    tau_bar = command @ MecanumDynamics(config.model_robot).torque_map.T
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=e, z2=z2,
-                  tau_bar=series.pop("tau_bar"),
-                  wheel_torque_command=series.pop("wheel_torque_command"),
+                  tau_bar=tau_bar, wheel_torque_command=command,
                   wheel_torque=series.pop("wheel_torque"), wall_time=wall_time,
                   extra=series)

@@ -175,15 +175,8 @@ class BodyState(namedview("BodyState", ("x", "y", "theta", "x_dot", "y_dot", "th
     """A named view of :class:`ForceBasedMoveBody`'s discrete state: the pose (x, y, theta)
     and its rate (x', y', theta') in the inertial frame, as Gazebo's world holds a body."""
 
-    @property
-    def pose(self):
-        """(x, y, theta)."""
-        return self[:3]
-
-    @property
-    def velocity(self):
-        """(x', y', theta')."""
-        return self[3:]
+    pose = property(lambda self: self._value[:3], doc="(x, y, theta).")
+    velocity = property(lambda self: self._value[3:], doc="(x', y', theta').")
 
 
 class ForceBasedMoveBody(LeafSystem):

@@ -21,15 +21,8 @@ class ObserverMemory(namedview("ObserverMemory", (
     t_(k-1): the velocity nu_(k-1) = (u, v, omega), the estimate d_hat_(k-1) and
     ``sampled``, 1 once a sample has been taken (0 before the first)."""
 
-    @property
-    def nu(self):
-        """nu_(k-1)."""
-        return self[:3]
-
-    @property
-    def d_hat(self):
-        """d_hat_(k-1)."""
-        return self[3:6]
+    nu = property(lambda self: self._value[:3], doc="nu_(k-1).")
+    d_hat = property(lambda self: self._value[3:6], doc="d_hat_(k-1).")
 
     @staticmethod
     def of_sample(nu, d_hat) -> np.ndarray:

@@ -26,15 +26,10 @@ class PlanarState(namedview("PlanarState", ("x", "y", "theta", "u", "v", "omega"
     halves.
     """
 
-    @property
-    def eta(self):
-        """The pose (x, y, theta)."""
-        return self[:3]
-
-    @property
-    def nu(self):
-        """The body velocity (u, v, omega)."""
-        return self[3:]
+    # Straight from the viewed vector: the controller and the observer read these at
+    # every sample.
+    eta = property(lambda self: self._value[:3], doc="The pose (x, y, theta).")
+    nu = property(lambda self: self._value[3:], doc="The body velocity (u, v, omega).")
 
 
 @TemplateSystem.define("MecanumPlant_")
