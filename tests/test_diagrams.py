@@ -38,10 +38,9 @@ def test_logged_torques_are_the_law_held_over_each_period(case1_runs):
     {"observer": "dob", "disturbance_torque": (0.05, -0.02, 0.03, 0.01)},
     {"observer": "dob", "velocity_noise": 1e-4}])
 def test_the_logged_command_is_the_law_at_what_the_controller_read(overrides):
-    """The wheel torques are logged as the controller sent them, and tau_bar is the body
-    acceleration they command; both are the law evaluated afresh at what it read at each
-    sample (the measured state, the reference, the estimate, the held command), to
-    rounding."""
+    """tau_bar and the wheel torques are logged as the controller sent them; they are the
+    law evaluated afresh at what it read at each sample (the measured state, the
+    reference, the estimate, the held command), to rounding."""
     config = case_config("case1", duration=2.0, **overrides)
     result = simulate(config)
     measured = result.extra.get("measured_state", np.hstack([result.eta, result.nu]))

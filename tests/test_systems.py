@@ -106,7 +106,11 @@ def test_controller_evaluates_the_law_at_the_current_time():
                                _law_at(1.234).tau_bar)
     np.testing.assert_allclose(controller.GetOutputPort("wheel_torque_command").Eval(sub),
                                _law_at(1.234).wheel_torque)
-    assert controller.HasDirectFeedthrough(0, 0) and controller.HasDirectFeedthrough(0, 1)
+    together = [controller.GetOutputPort(name).Eval(sub)
+                for name in ("tau_bar", "wheel_torque_command")]
+    np.testing.assert_array_equal(controller.GetOutputPort("command").Eval(sub),
+                                  np.concatenate(together))
+    assert all(controller.HasDirectFeedthrough(0, port) for port in range(3))
 
 
 def test_controller_refuses_to_output_non_finite_commands():

@@ -4,7 +4,8 @@ diagram, simulates it, and returns a :class:`~fwmr_drake.core.results.Result`.
 Closed loop::
 
     ReferenceSource --(eta_d, eta_d', eta_d'')--> FiniteTimeController
-        --wheel_torque_command--> ZeroOrderHold --> DcMotorStage --wheel_torque--> plant
+        --command--> Demultiplexer --wheel torques--> ZeroOrderHold --> DcMotorStage
+        --wheel_torque--> plant
     plant --state--> FiniteTimeController,  plant --wheel_speed--> DcMotorStage
 
 With the disturbance observer (``config.observer == "dob"``)::
@@ -23,13 +24,11 @@ The controller is a feedthrough law; for a period > 0 this module puts Drake's
 plant is built from the config's plant spec by :data:`PLANT_ADDERS`; every plant offers
 the ports of :class:`fwmr_drake.drake.systems.plant.MecanumPlant` (:class:`PlantPorts`).
 
-Loggers sample, every period, the plant's state, the command the hold takes (what the
-controller sends on ``wheel_torque_command``), the motors' torque and the observer's
-estimate: the :class:`Result` holds what the loop computed. Afterwards come only the
-errors e and z2 of the logged (true) states and tau_bar = B tau, the body acceleration
-that the sent torques tau command (B the model's torque map): the controller's tau_bar,
-since its tau = J^T M_q tau_bar solves B tau = tau_bar, without a second Python call per
-sample to log it.
+The controller's ``command`` port gives tau_bar and the wheel torques together, and the
+``Demultiplexer`` passes the torques on. Loggers sample, every period, the plant's
+state, that command (at t_k, the one the hold takes then), the motors' torque and the
+observer's estimate: the :class:`Result` holds what the loop computed, and only its
+errors e and z2 are evaluated afterwards, at the logged (true) states.
 """
 
 from __future__ import annotations
@@ -41,8 +40,9 @@ from typing import Callable
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput,
-                                        MatrixGain, TrajectorySource, ZeroOrderHold)
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplexer,
+                                        LogVectorOutput, MatrixGain, TrajectorySource,
+                                        ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.core.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
@@ -150,7 +150,9 @@ def build_closed_loop(
         measured = _add_velocity_noise(builder, config, plant.state)
     builder.Connect(measured, controller.GetInputPort("state"))
     # sent: the command as the controller sends it; command: as the motors receive it.
-    sent = command = controller.GetOutputPort("wheel_torque_command")
+    split = builder.AddNamedSystem("command_split", Demultiplexer([3, NUM_WHEELS]))
+    builder.Connect(controller.GetOutputPort("command"), split.get_input_port())
+    sent = command = split.get_output_port(1)
     hold = None
     if config.period > 0.0:
         hold = builder.AddNamedSystem("hold", ZeroOrderHold(config.period, NUM_WHEELS))
@@ -171,7 +173,7 @@ def build_closed_loop(
     log_period = config.period or DEFAULT_PERIOD
     # The command logged at t_k is the one the hold takes then.
     loggers = {name: LogVectorOutput(port, builder, log_period) for name, port in (
-        ("state", plant.state), ("wheel_torque_command", sent),
+        ("state", plant.state), ("command", controller.GetOutputPort("command")),
         ("wheel_torque", motors.GetOutputPort("wheel_torque")))}
     extra_outputs = dict(plant.extra_outputs)
     if config.velocity_noise > 0.0:
@@ -332,8 +334,7 @@ class SimulationFailed(RuntimeError):
 
 def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     """The :class:`Result` from the loop's logs: e and z2 of the logged (true) state
-    (:func:`~fwmr_drake.core.control_law.tracking_errors`), tau_bar = B tau of the logged
-    command, everything else as logged."""
+    (:func:`~fwmr_drake.core.control_law.tracking_errors`), everything else as logged."""
     config = loop.config
     logs = {name: logger.FindLog(context) for name, logger in loop.loggers.items()}
     t = logs["state"].sample_times()
@@ -343,9 +344,8 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     e, z2, _ = tracking_errors(eta, nu, eta_d, eta_d_dot, config.gains,
                                config.law_discretization)
     series = {name: log.data().T for name, log in logs.items()}
-    command = series.pop("wheel_torque_command")
-    tau_bar = command @ MecanumDynamics(config.model_robot).torque_map.T
+    tau_bar, wheel_torque_command = np.split(series.pop("command"), [3], axis=1)
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=e, z2=z2,
-                  tau_bar=tau_bar, wheel_torque_command=command,
+                  tau_bar=tau_bar, wheel_torque_command=wheel_torque_command,
                   wheel_torque=series.pop("wheel_torque"), wall_time=wall_time,
                   extra=series)

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from pydrake.common.value import Value
 from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
@@ -31,6 +32,7 @@ class FiniteTimeController(LeafSystem):
         output_ports:
         - tau_bar
         - wheel_torque_command
+        - command
 
     ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`
     ``(x, y, theta, u, v, omega)`` (as measured); the reference inputs are eta_d and its
@@ -43,16 +45,18 @@ class FiniteTimeController(LeafSystem):
     with sig(x) = x ||x||^(alpha - 1) and f the model's drift, and
     ``wheel_torque_command`` is tau = J^T M_q tau_bar [N m] (4 wheels), the
     minimum-norm wheel torques with B tau = tau_bar (the paper's tau_bar = J M^-1 tau, B
-    the model's torque map). When ``d_hat``, a disturbance estimate of the
+    the model's torque map). ``command`` is the two together, tau_bar then the wheel
+    torques (7): what the closed loop takes and logs, both in one Python call a sample.
+    When ``d_hat``, a disturbance estimate of the
     :class:`~fwmr_drake.drake.systems.observer.DisturbanceObserver`
     [m/s^2, m/s^2, rad/s^2], is connected, the law cancels it too:
     tau_bar = tau_bar_nominal - d_hat (the ``d_hat`` argument of
     :func:`~fwmr_drake.core.control_law.control`); unconnected, the law is the paper's.
 
-    The law is evaluated continuously: both outputs depend on every input and share one
-    cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after
-    ``wheel_torque_command``, as :func:`fwmr_drake.drake.diagrams.build_closed_loop`
-    does for a period > 0. A non-finite command raises
+    The law is evaluated continuously: the outputs depend on every input and share one
+    cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after the wheel
+    torques, as :func:`fwmr_drake.drake.diagrams.build_closed_loop` does for a
+    period > 0. A non-finite command raises
     :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
 
     For a sampled controller (``period > 0``) the law can be discretized implicitly
@@ -94,18 +98,21 @@ class FiniteTimeController(LeafSystem):
         self.held_command_input = (
             self.DeclareVectorInputPort("held_command", NUM_WHEELS)
             if self.prediction == "half-step" else None)
-        self._law = self.DeclareCacheEntry(
-            "law", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_law),
+        self._command = self.DeclareCacheEntry(
+            "command", ValueProducer(allocate=Value[object]().Clone,
+                                     calc=self._calc_command),
             {self.all_input_ports_ticket()})
-        prerequisites = {self._law.ticket()}
+        prerequisites = {self._command.ticket()}
         self.DeclareVectorOutputPort("tau_bar", 3, self._calc_tau_bar,
                                      prerequisites_of_calc=prerequisites)
         self.DeclareVectorOutputPort("wheel_torque_command", NUM_WHEELS,
                                      self._calc_wheel_torque_command,
                                      prerequisites_of_calc=prerequisites)
+        self.DeclareVectorOutputPort("command", 3 + NUM_WHEELS, self._calc_both,
+                                     prerequisites_of_calc=prerequisites)
 
-    def _calc_law(self, context, value):
-        """The law at the inputs, as :class:`~fwmr_drake.core.control_law.LawOutput`."""
+    def _calc_command(self, context, value):
+        """The law at the inputs, as one vector (tau_bar, wheel torques)."""
         state = self.state_input.Eval(context)
         reference = [port.Eval(context) for port in self.reference_inputs]
         d_hat = (self.d_hat_input.Eval(context) if self.d_hat_input.HasValue(context)
@@ -122,16 +129,20 @@ class FiniteTimeController(LeafSystem):
             law = predicted_control(state, self.held_command_input.Eval(context), reference,
                                     self.gains, self.dynamics, self.discretization,
                                     self.period / 2)
+        command = np.concatenate((law.tau_bar, law.wheel_torque))
         # A sum of the values is finite exactly when they all are (barring overflow),
         # and is much cheaper than numpy's test on so few.
-        if not math.isfinite(sum(law.tau_bar.tolist()) + sum(law.wheel_torque.tolist())):
+        if not math.isfinite(sum(command.tolist())):
             raise NonFiniteSignal(
                 f"FiniteTimeController: non-finite command at t = {context.get_time()} "
                 f"from state {state.tolist()}")
-        value.set_value(law)
+        value.set_value(command)
 
     def _calc_tau_bar(self, context, output: BasicVector):
-        output.SetFromVector(self._law.Eval(context).tau_bar)
+        output.SetFromVector(self._command.Eval(context)[:3])
 
     def _calc_wheel_torque_command(self, context, output: BasicVector):
-        output.SetFromVector(self._law.Eval(context).wheel_torque)
+        output.SetFromVector(self._command.Eval(context)[3:])
+
+    def _calc_both(self, context, output: BasicVector):
+        output.SetFromVector(self._command.Eval(context))
