@@ -15,7 +15,7 @@ from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIO
 from fwmr_drake.core.control_law import DEFAULT_IMPLICIT_STEP_PERIODS, ControlGains
 from fwmr_drake.core.model import DcMotorParameters, RobotParameters
 from fwmr_drake.drake.multibody.explicit_rollers import ROLLER_MASS
-from fwmr_drake.drake.multibody.robot import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
+from fwmr_drake.drake.multibody.roller_reset import MAX_RESET_INTERVAL, MAX_ROLLER_ANGLE
 from fwmr_drake.drake.systems.gazebo import GazeboParameters
 
 ROOT = Path(__file__).resolve().parents[1]
