@@ -1,10 +1,10 @@
-"""Time the studies and the full report (issue 5's speed targets), from a cold cache.
+"""Time the studies and the full report against their speed targets, from a cold cache.
 
 Usage: ``python benchmarks/bench_studies.py [--workers N] [--skip-paper]``. Prints the
 cost of one run on each driver, the wall time of each study at its default size, and
 of ``python run.py paper --no-cache`` in a temporary folder. Exits 1 if the 15 x 15 gain
 surface takes more than 20 s, the same surface with the implicit law more than twice the
-explicit one (issue 8), or the report more than 120 s.
+explicit one, or the report more than 120 s.
 """
 
 from __future__ import annotations
@@ -21,7 +21,9 @@ from fwmr_drake.app.report import report_studies
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.studies.base import GainStudy, run_study
+from fwmr_drake.studies.gains import GainStudy
+from fwmr_drake.studies.robustness import RobustnessStudy
+from fwmr_drake.studies.runs import run_study
 
 GAINS_TARGET = 20.0   # s, the 15 x 15 gain surface
 IMPLICIT_GAINS_RATIO = 2.0   # the implicit gain surface's wall time over the explicit's
@@ -55,7 +57,13 @@ def main() -> int:
     failed = False
     print("studies at their default sizes, no cache:")
     walls = {}
-    studies = {**report_studies(), "gains, implicit": GainStudy(discretization="implicit")}
+    studies = {}
+    for name, study in report_studies().items():   # the parameter studies, batched
+        if isinstance(study, RobustnessStudy):
+            studies.update(study.parts())
+        elif name != "cases":
+            studies[name] = study
+    studies["gains, implicit"] = GainStudy(discretization="implicit")
     for name, study in studies.items():
         start = time.perf_counter()
         run_study(study, execution)

@@ -12,7 +12,7 @@ from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.metrics import settling_time, total_variation
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.studies.base import simulate_many
+from fwmr_drake.studies.runs import simulate_many
 
 E_TOLERANCE = 1e-6
 

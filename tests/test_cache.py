@@ -19,11 +19,12 @@ from fwmr_drake.app import cache
 from fwmr_drake.app.cache import ResultCache, cache_key, default_cache_dir
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.outputs import json_ready
-from fwmr_drake.app.report import CaseRun
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
 from fwmr_drake.drake.multibody import robot
-from fwmr_drake.studies.base import SamplingStudy, run_study
+from fwmr_drake.studies.cases import CaseRun
+from fwmr_drake.studies.runs import run_study
+from fwmr_drake.studies.sampling import SamplingStudy
 
 ROOT = Path(__file__).parent.parent
 

@@ -14,15 +14,15 @@ import sys
 from dataclasses import replace
 from pathlib import Path
 
-import numpy as np
 from pydrake.geometry import Meshcat
 
 from fwmr_drake.app.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                       simulate_with_meshcat, write_html)
-from fwmr_drake.app.files import RunFolder, prepare_directory, prepare_file
+from fwmr_drake.app.files import RunFolder, prepare_file
 from fwmr_drake.app.outputs import write_json, write_run, write_summary
 from fwmr_drake.app.progress import run_progress
 from fwmr_drake.app.scenario import ScenarioError, load_scenario
+from fwmr_drake.app.study_cli import add_study_commands
 from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2,
                                    case_config)
 from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
@@ -39,10 +39,9 @@ from fwmr_drake.core.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
 from fwmr_drake.core.results import RunRecord
 from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                           LissajousReference, WaypointReference)
-from fwmr_drake.core.validation import require_positive, require_whole
+from fwmr_drake.core.validation import require_positive
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.drake.multibody.contact import require_contact_approximation
-from fwmr_drake.studies import base as studies
 from fwmr_drake.viz.tables import format_seconds
 
 RESULTS = Path("results")
@@ -200,7 +199,7 @@ def build_parser() -> argparse.ArgumentParser:
         case_parser.set_defaults(handler=_run_case)
     _add_track_command(commands)
     _add_scenario_command(commands)
-    _add_study_commands(commands)
+    add_study_commands(commands)
     _add_no_animation(parser)
     parser.add_argument("--duration", type=float, dest="main_duration", metavar="DURATION",
                         help="simulated time of every run [s], > 0 (default: each case's)")
@@ -270,169 +269,8 @@ def _add_scenario_command(commands) -> None:
     run.set_defaults(handler=_run_scenario)
 
 
-def _add_execution_options(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("--workers", type=int, help="local worker processes "
-                        "(default: every core; 1 runs in this process)")
-    parser.add_argument("--scheduler", metavar="ADDRESS",
-                        help="run on the Dask scheduler at ADDRESS (tcp://host:8786); "
-                             "needs the 'cluster' extra")
-    cache = parser.add_mutually_exclusive_group()
-    cache.add_argument("--cache", type=_path, metavar="DIR",
-                       help="the results cache, a private folder (default "
-                            "$XDG_CACHE_HOME/fwmr-drake or ~/.cache/fwmr-drake)")
-    cache.add_argument("--no-cache", action="store_true",
-                       help="recompute every run instead of reusing the cache")
-    parser.add_argument("--out", type=_path, default=RESULTS, metavar="DIR",
-                        help="output folder (default %(default)s)")
-
-
-def _add_study_commands(commands) -> None:
-    paper = commands.add_parser(
-        "paper", help="run every case on every plant and every study; write "
-        "results/report.md", description="Reproduce the paper: every case with both "
-        "controllers on every plant, every study, and results/report.md with its PNGs.")
-    _add_execution_options(paper)
-    paper.add_argument("--rollers", action="store_true",
-                       help="also run the explicit-roller studies: Cases 1, 2 and the "
-                            "realisable Case 1 on wheels of 12 and 24 rollers, and the "
-                            "real-wheel study of the disturbance observer (minutes)")
-    paper.set_defaults(handler=_run_paper)
-    study = commands.add_parser("study", help="run one study",
-                                description="Run one study and write its JSON and "
-                                            "figures under results/studies/NAME.")
-    names = study.add_subparsers(dest="study", parser_class=_Parser, required=True,
-                                 metavar="{gains,alpha,robustness,sampling,discretization,"
-                                         "real-wheels,observer-noise}")
-    gains = names.add_parser("gains", help="gain surface (fig:3dmesh, tradeoff)")
-    lambdas = studies.DEFAULT_LAMBDAS
-    gains.add_argument("--lambdas", type=float, nargs=3,
-                       default=(lambdas[0], lambdas[-1], len(lambdas)),
-                       metavar=("LOW", "HIGH", "N"),
-                       help="N values of lambda_1 and of lambda_2 in [LOW, HIGH] "
-                            f"(default {lambdas[0]:g} {lambdas[-1]:g} {len(lambdas)})")
-    gains.add_argument("--alpha", type=float, default=FINITE_TIME_ALPHA,
-                       help="finite-time exponent in (0.5, 1] (default %(default)s)")
-    alpha = names.add_parser("alpha", help="alpha sweep (fig:alphaTV, alphaT, robust2)")
-    alpha.add_argument("--alphas", type=float, nargs="*", default=studies.DEFAULT_ALPHAS,
-                       help="values of alpha in (0.5, 1] (default: "
-                            f"{len(studies.DEFAULT_ALPHAS)} in [{studies.DEFAULT_ALPHAS[0]:g}, "
-                            f"{studies.DEFAULT_ALPHAS[-1]:g}])")
-    robustness = names.add_parser("robustness",
-                                  help="disturbance Monte Carlo and parametric mismatch")
-    robustness.add_argument("--alphas", type=float, nargs="*",
-                            default=studies.DisturbanceStudy.alphas,
-                            help=f"values of alpha (default {_listed(studies.DisturbanceStudy.alphas)})")
-    robustness.add_argument("--samples", type=int, default=studies.DisturbanceStudy.samples,
-                            help="disturbances per alpha (default %(default)s)")
-    robustness.add_argument("--seed", type=int, default=studies.DisturbanceStudy.seed,
-                            help="seed of the disturbance draw (default %(default)s)")
-    sampling = names.add_parser("sampling", help="control period against alpha")
-    sampling.add_argument("--periods", type=float, nargs="*",
-                          default=studies.SamplingStudy.periods,
-                          help="control periods [s], 0 for continuous "
-                               f"(default {_listed(studies.SamplingStudy.periods)})")
-    sampling.add_argument("--alphas", type=float, nargs="*",
-                          default=studies.SamplingStudy.alphas,
-                          help=f"values of alpha (default {_listed(studies.SamplingStudy.alphas)})")
-    discretization = names.add_parser(
-        "discretization", help="explicit against implicit law, with and without the "
-        "half-step prediction (issue 8)")
-    defaults = studies.DiscretizationStudy()
-    discretization.add_argument("--alphas", type=float, nargs="*", default=defaults.alphas,
-                                help=f"values of alpha at the default period (default: "
-                                     f"{len(defaults.alphas)} in [{defaults.alphas[0]:g}, "
-                                     f"{defaults.alphas[-1]:g}])")
-    discretization.add_argument("--periods", type=float, nargs="*", default=defaults.periods,
-                                help="control periods [s], > 0, at alpha "
-                                     f"{defaults.period_alpha:g} (default "
-                                     f"{_listed(defaults.periods)})")
-    discretization.add_argument("--samples", type=int, default=defaults.disturbance_samples,
-                                help="disturbances per alpha (default %(default)s)")
-    wheels = names.add_parser("real-wheels", help="the paper's law against the implicit "
-                              "law and the disturbance observer on the carrier wheel and "
-                              "on explicit rollers (issue 14; minutes)")
-    real = studies.RealWheelStudy()
-    wheels.add_argument("--rollers", type=int, nargs="+", default=real.roller_counts,
-                        metavar="N", help="rollers per wheel of the explicit-roller wheels, "
-                        f"the carrier wheel always runs too (default {_listed(real.roller_counts)})")
-    wheels.add_argument("--duration", type=float, default=real.duration,
-                        help="simulated time per run [s], > the 2.5 s tail (default "
-                             "%(default)s)")
-    wheels.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
-                        default=real.contact_approximation,
-                        help="Drake's discrete contact approximation (default %(default)s)")
-    noise = names.add_parser("observer-noise", help="the observer's T_f against "
-                             "velocity-measurement noise (issue 14)")
-    trade = studies.ObserverNoiseStudy()
-    noise.add_argument("--noise-levels", type=float, nargs="+", default=trade.noise_levels,
-                       metavar="STD", help="standard deviations of the velocity noise, > 0 "
-                       f"[m/s, rad/s] (default {_listed(trade.noise_levels)})")
-    noise.add_argument("--time-constants", type=float, nargs="+",
-                       default=trade.time_constants, metavar="N",
-                       help="the observer's T_f in sampling periods, >= 1 (default "
-                            f"{_listed(trade.time_constants)})")
-    noise.add_argument("--seed", type=int, default=trade.seed,
-                       help="seed of the noise (default %(default)s)")
-    for subparser in (gains, alpha, robustness, sampling, discretization, wheels, noise):
-        _add_execution_options(subparser)
-        subparser.set_defaults(handler=_run_study)
-
-
-def _execution(args):
-    from fwmr_drake.app.cache import default_cache_dir
-    from fwmr_drake.app.execution import Execution
-    return Execution(workers=args.workers, scheduler=args.scheduler,
-                     cache_dir=None if args.no_cache else args.cache or default_cache_dir())
-
-
 def _listed(values) -> str:
     return " ".join(f"{value:g}" for value in values)
-
-
-def _studies_from_args(args) -> dict:
-    if args.study == "gains":
-        low, high, count = args.lambdas
-        low, high = (require_positive(f"--lambdas {label}", value)
-                     for label, value in (("LOW", low), ("HIGH", high)))
-        count = require_whole("--lambdas N", count, 1, studies.MAX_GRID)
-        grid = tuple(float(x) for x in np.linspace(low, high, count))
-        return {"gains": studies.GainStudy(grid, grid, alpha=args.alpha)}
-    if args.study == "alpha":
-        return {"alpha": studies.AlphaStudy(tuple(args.alphas))}
-    if args.study == "robustness":
-        alphas = tuple(args.alphas)
-        return {"disturbance": studies.DisturbanceStudy(alphas, args.samples, seed=args.seed),
-                "disturbance_common": studies.DisturbanceStudy(
-                    alphas, args.samples, seed=args.seed, bound_alpha=1.0),
-                "disturbance_observer": studies.DisturbanceStudy(
-                    alphas, args.samples, seed=args.seed, observer="dob"),
-                "mismatch": studies.MismatchStudy(alphas=alphas)}
-    if args.study == "discretization":
-        return {"discretization": studies.DiscretizationStudy(
-            tuple(args.alphas), tuple(args.periods), disturbance_samples=args.samples)}
-    if args.study == "real-wheels":
-        return {"real_wheels": studies.RealWheelStudy(
-            roller_counts=tuple(args.rollers), duration=args.duration,
-            contact_approximation=require_contact_approximation(args.contact, "contact"))}
-    if args.study == "observer-noise":
-        return {"observer_noise": studies.ObserverNoiseStudy(
-            tuple(args.noise_levels), tuple(args.time_constants), seed=args.seed)}
-    return {"sampling": studies.SamplingStudy(tuple(args.periods), tuple(args.alphas))}
-
-
-def _run_study(args) -> None:
-    from fwmr_drake.app.report import write_study
-    prepare_directory(args.out, "--out")
-    selected = _studies_from_args(args)
-    execution = _execution(args)
-    for name, study in selected.items():
-        print(f"{name}: {write_study(name, study, args.out, execution)}")
-
-
-def _run_paper(args) -> None:
-    from fwmr_drake.app.report import write_report
-    prepare_directory(args.out, "--out")
-    print(f"report: {write_report(args.out, _execution(args), rollers=args.rollers)}")
 
 
 def _plant_from_args(args):

@@ -27,7 +27,7 @@ velocity noise, the law's discretization and prediction); its members may differ
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
 (:class:`DisturbanceFilter`) and the noise (:func:`fwmr_drake.core.measurement.run_velocity_noise`)
 enter at each sample as in the Drake diagram.
-:func:`fwmr_drake.studies.base.simulate_many` groups an arbitrary list of configurations into
+:func:`fwmr_drake.studies.runs.simulate_many` groups an arbitrary list of configurations into
 such batches and runs other plants in the Drake diagram. A batch of one run uses
 unbatched ``(6,)`` vectors, which take the functions' scalar path, as the Drake systems
 do. This module imports no Drake.

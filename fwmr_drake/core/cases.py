@@ -22,11 +22,21 @@ ASYMPTOTIC_ALPHA = 1.0
 #: factor). Case 1's own e(0) from rest asks for many times the motors' no-load speed.
 REALISABLE_SCALE = 0.06
 CASE1_ERROR = (5.0, -4.0, math.pi / 4)
+#: The range of alpha the paper recommends (its Section 5, after Fig. 17).
+PAPER_RECOMMENDED_ALPHA = (0.6, 0.8)
 
 
 @dataclass(frozen=True)
 class PaperFigures:
-    """What the paper reports for a case (its Tables 1 and 2, measured in Gazebo)."""
+    """What the paper reports for a case, measured in Gazebo: its Table 1 or 2 (the
+    bound T, the settling times of e and z2 into 1e-6, the TV of each component of
+    tau_bar) and, in the captions of its per-component figures, the settling time of
+    each component of e (x, y, theta) and of z2 (u, v, omega) into 1e-6.
+
+    Attributes:
+        component_figures: the numbers of the paper's first and last figure whose
+            captions give the per-component settling times (e's three, then z2's).
+    """
 
     bound_T: float
     settling_time_eta: float
@@ -35,6 +45,11 @@ class PaperFigures:
     asymptotic_settling_time_eta: float
     asymptotic_settling_time_z2: float
     asymptotic_tv_tau_bar: tuple[float, float, float]
+    settling_time_eta_components: tuple[float, float, float]
+    settling_time_z2_components: tuple[float, float, float]
+    asymptotic_settling_time_eta_components: tuple[float, float, float]
+    asymptotic_settling_time_z2_components: tuple[float, float, float]
+    component_figures: tuple[int, int]
 
 
 @dataclass(frozen=True)
@@ -67,7 +82,12 @@ CASES: dict[str, CaseDefinition] = {
             bound_T=6.4031, settling_time_eta=4.24, settling_time_z2=4.51,
             tv_tau_bar=(56.11, 55.98, 55.83),
             asymptotic_settling_time_eta=10.03, asymptotic_settling_time_z2=12.62,
-            asymptotic_tv_tau_bar=(116.76, 115.21, 113.62))),
+            asymptotic_tv_tau_bar=(116.76, 115.21, 113.62),
+            settling_time_eta_components=(4.35, 4.24, 4.12),
+            settling_time_z2_components=(4.56, 4.6, 4.37),
+            asymptotic_settling_time_eta_components=(10.2, 10.1, 9.8),
+            asymptotic_settling_time_z2_components=(12.8, 12.65, 12.4),
+            component_figures=(6, 11))),
     "case2": CaseDefinition(
         title="Case 2: S-curve tracking",
         trajectory=SCurveReference(speed=0.3, amplitude=1.0, period=20.0),
@@ -78,7 +98,12 @@ CASES: dict[str, CaseDefinition] = {
             bound_T=5.2357, settling_time_eta=4.38, settling_time_z2=4.58,
             tv_tau_bar=(11.45, 14.19, 2.37),
             asymptotic_settling_time_eta=14.50, asymptotic_settling_time_z2=12.54,
-            asymptotic_tv_tau_bar=(30.16, 36.19, 11.90))),
+            asymptotic_tv_tau_bar=(30.16, 36.19, 11.90),
+            settling_time_eta_components=(4.42, 4.56, 4.17),
+            settling_time_z2_components=(4.85, 4.73, 4.15),
+            asymptotic_settling_time_eta_components=(14.45, 14.84, 14.2),
+            asymptotic_settling_time_z2_components=(13.24, 12.85, 11.54),
+            component_figures=(20, 25))),
     "case3": CaseDefinition(
         title="Case 3: straight line over a hump (MultibodyPlant)",
         trajectory=StraightLineReference(velocity=(0.3, 0.0)),
