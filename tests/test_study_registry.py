@@ -161,3 +161,10 @@ def test_two_studies_cannot_name_a_figure_alike(trivial, tmp_path):
                                         "b": run_study(second, LOCAL)}, {}, 0.0, {})
     with pytest.raises(ValueError, match="names a figure 'trivial_final_error'"):
         report.write_figures(reproduction, tmp_path)
+
+
+def test_every_study_s_options_default_to_the_study_s_defaults():
+    parser = build_parser()
+    for name, study in registered().items():
+        args = parser.parse_args(["study", command_name(name)])
+        assert study.from_arguments(args) == study(), name

@@ -11,7 +11,7 @@ from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import MultibodyRobotPlant
 from fwmr_drake.studies.real_wheels import RealWheelStudy
 from fwmr_drake.studies.roller_runs import (Detent, DetentTask, RollerRun, RollerRunSummary,
-                                            grid, spread_of, spread_tasks)
+                                            grid, spread_tasks, wheel_results)
 from fwmr_drake.studies.rollers import RollerEffects, RollerStudy, detent_keeps_e_out
 from fwmr_drake.studies.runs import simulate_many
 
@@ -96,8 +96,8 @@ def test_only_the_runs_on_explicit_rollers_run_again_perturbed():
     runs = study.runs()
     extra = spread_tasks(runs, 2)
     assert [task.config.plant.name for task in extra] == ["multibody-rollers12"] * 2
-    spread = spread_of(runs, ["a", "b"], 2)
-    assert spread == [(), ("a", "b")]
+    summaries, detents, spread = wheel_results(runs, ["s0", "s1", "d", "a", "b"], (12,), 2)
+    assert (summaries, detents, spread) == (["s0", "s1"], ["d"], [(), ("a", "b")])
 
 
 def summary(band, settled=True, tail=0.01):
@@ -137,6 +137,6 @@ def test_the_roller_table_gives_a_moving_figure_s_spread():
     text = "\n".join(effects(summary(1e-8), summary(1e-3, settled=False), spread).section({}))
     assert "1.0e-03 [5.0e-04, 3.0e-03]" in text       # the yaw band moves
     assert "| case1 | 0.75 | multibody | 1.0e-09, 1.0e-09, 1.0e-08 |" in text   # no spread
-    assert "e(0) scaled by 1 + k 1e-12 (k = 1 .. 5)" in text
+    assert "e(0) scaled by 1 + k 1e-12 (k = 1 .. 3)" in text
     assert [f.holds for f in effects(summary(1e-8), summary(1e-3, False)).findings()] == [True]
     assert dataclasses.replace(summary(1.0), failed_at=None).band == 1.0

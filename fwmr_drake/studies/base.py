@@ -166,7 +166,6 @@ class Study:
 
 
 _REGISTRY: dict[str, type[Study]] = {}
-_INFRASTRUCTURE = {"base", "runs", "plotting", "roller_runs", "spread"}
 
 
 def register(name: str, *, help: str, order: int = DEFAULT_ORDER,
@@ -195,8 +194,7 @@ def registered() -> dict[str, type[Study]]:
     name), after importing every study module of this package."""
     package = importlib.import_module(__package__)
     for module in pkgutil.iter_modules(package.__path__):
-        if module.name not in _INFRASTRUCTURE:
-            importlib.import_module(f"{__package__}.{module.name}")
+        importlib.import_module(f"{__package__}.{module.name}")
     return dict(sorted(_REGISTRY.items(), key=lambda item: (item[1].order, item[0])))
 
 

@@ -120,10 +120,13 @@ class CasesStudy(Study):
                 for config in perturbed(config, self.spread_runs)]
 
     def tasks(self) -> list:
+        """The runs in the Drake diagram, then the perturbed runs: the planar ones in
+        batches, the others one per task."""
         spread = self.spread_configs()
         planar = [c for c in spread if isinstance(c.plant, PlanarPlant)]
+        others = [c for c in spread if not isinstance(c.plant, PlanarPlant)]
         return ([CaseRun(config) for config in self.configs()] + chunk_configs(planar)
-                + [SimulationChunk((c,)) for c in spread if c not in planar])
+                + [SimulationChunk((config,)) for config in others])
 
     def assemble(self, results: list) -> CaseRuns:
         configs = self.configs()
@@ -559,8 +562,9 @@ def finite_time_needs_less_effort(runs: CaseRuns) -> Finding | None:
         paper = CASES[case].paper
         pairs.append((sum(runs.runs[finite].metrics.tv_tau_bar),
                       sum(runs.runs[slow].metrics.tv_tau_bar)))
-        texts.append(f"{case} ours {runs.cell(finite, lambda m: sum(m.tv_tau_bar), '{:.1f}'.format)}"
-                     f" against {runs.cell(slow, lambda m: sum(m.tv_tau_bar), '{:.1f}'.format)}"
+        ours, theirs = (runs.cell(key, lambda m: sum(m.tv_tau_bar), "{:.1f}".format)
+                        for key in (finite, slow))
+        texts.append(f"{case} ours {ours} against {theirs}"
                      f" (paper {sum(paper.tv_tau_bar):.1f} against "
                      f"{sum(paper.asymptotic_tv_tau_bar):.1f})")
     return Finding("The finite-time law needs less control effort (TV of tau_bar, summed) "

@@ -112,8 +112,8 @@ class GainSurface(StudyResult):
         l1, l2 = self.study.lambdas_eta, self.study.lambdas_z
         lines = [f"## {self.study.title}", "",
                  f"{len(l1)} x {len(l2)} grid, lambda in [{min(l1):g}, {max(l1):g}], "
-                 f"{case_label(self.study.case)}, alpha = {self.study.alpha:g}; the paper plots T only.",
-                 ""]
+                 f"{case_label(self.study.case)}, alpha = {self.study.alpha:g}; the paper "
+                 "plots T only.", ""]
         lines += finding_lines(self.findings())
         if np.isfinite(self.settling_eta).any():
             best = np.unravel_index(np.nanargmin(self.settling_eta), self.settling_eta.shape)

@@ -18,7 +18,7 @@ from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIOD,
-                                    MultibodyRobotPlant, SimulationConfig)
+                                    SimulationConfig)
 from fwmr_drake.core.control_law import DISCRETIZATIONS
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
@@ -28,19 +28,15 @@ from fwmr_drake.core.validation import require_alpha, require_choice, require_po
 from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                          breakaway_acceleration,
                                                          rolling_radius_ripple)
-from fwmr_drake.studies.base import (Finding, Study, StudyResult, finding_lines, format_number,
+from fwmr_drake.studies.base import (Finding, StudyResult, finding_lines, format_number,
                                      present, register, strictly_increasing)
 from fwmr_drake.studies.observer_noise import (OBSERVER_TV_ALLOWANCE, require_time_constant,
                                                time_constant_text)
 from fwmr_drake.studies.plotting import BAND_FLOOR, settling_line
-from fwmr_drake.studies.roller_runs import (Detent, DetentTask, RollerRun, RollerRunSummary,
-                                            grid, require_roller_counts, roller_wheels,
-                                            spread_of, spread_tasks, split_detents,
-                                            wheel_label)
-from fwmr_drake.studies.rollers import add_wheel_arguments, contact_from_arguments
+from fwmr_drake.studies.roller_runs import (Detent, RollerRun, RollerRunSummary, WheelStudy,
+                                            grid, wheel_label)
 from fwmr_drake.studies.runs import require_grid
-from fwmr_drake.studies.spread import (PERTURBATION, add_spread_argument, require_spread_runs,
-                                       spread_note, spread_text)
+from fwmr_drake.studies.spread import PERTURBATION, spread_note, spread_text
 from fwmr_drake.viz.tables import format_seconds, markdown_table
 
 PLAIN_LAW = ("explicit", "none")             # the paper's law
@@ -125,7 +121,7 @@ def law_label(law) -> str:
           "Cases 1 and 2", order=80,
           title="Finite time on real wheels: the roller detent and the disturbance observer")
 @dataclass(frozen=True)
-class RealWheelStudy(Study):
+class RealWheelStudy(WheelStudy):
     """Finite time on real wheels: each law of ``laws`` on the multibody plant's
     roller-carrier wheel (ideal) and on wheels of N explicit rollers, Cases 1 and 2 at
     ``alpha``, sampled at the case's 0.01 s with ideal motors, ``duration`` seconds per
@@ -148,10 +144,9 @@ class RealWheelStudy(Study):
     duration: float = 15.0
     tail_seconds: float = 2.5
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
-    spread_runs: int = 5
+    spread_runs: int = 3
 
     uses = ("observer_noise",)
-    long_running = True
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "cases", tuple(self.cases))
@@ -159,7 +154,7 @@ class RealWheelStudy(Study):
             raise ValueError("cases must not be empty")
         for case in self.cases:
             require_choice("case", case, ("case1", "case2"))
-        object.__setattr__(self, "roller_counts", require_roller_counts(self.roller_counts))
+        self._check_wheels()
         object.__setattr__(self, "laws", tuple(tuple(law) for law in self.laws))
         if not self.laws:
             raise ValueError("laws must not be empty")
@@ -177,13 +172,6 @@ class RealWheelStudy(Study):
             raise ValueError(f"duration must be longer than the tail of "
                              f"{self.tail_seconds:g} s the band is taken over, got "
                              f"{self.duration!r}")
-        MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
-        object.__setattr__(self, "spread_runs", require_spread_runs(self.spread_runs))
-
-    @property
-    def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
-        """The wheel of each column: the carrier, then N explicit rollers."""
-        return roller_wheels(self.roller_counts, self.contact_approximation)
 
     def configs(self) -> list[SimulationConfig]:
         return [case_config(case, alpha=self.alpha, duration=self.duration, plant=wheel,
@@ -203,21 +191,11 @@ class RealWheelStudy(Study):
         return [RollerRun(config, REAL_WHEEL_THRESHOLDS, self.tail_seconds)
                 for config in self.configs() + self.sweep_configs()]
 
-    def tasks(self) -> list:
-        runs = self.runs()
-        return (runs + [DetentTask(n, self.contact_approximation) for n in self.roller_counts]
-                + spread_tasks(runs, self.spread_runs))
-
     def assemble(self, results: list) -> RealWheelEffects:
-        runs = self.runs()
-        summaries, detents = split_detents(results[:len(runs) + len(self.roller_counts)],
-                                           self.roller_counts)
-        spread = spread_of(runs, results[len(runs) + len(self.roller_counts):],
-                           self.spread_runs)
+        summaries, detents, spread = self.results(results)
         shape = (len(self.cases), len(self.wheels), len(self.laws))
         sweep_shape = (len(self.roller_counts), len(self.time_constants))
         main = int(np.prod(shape))
-
         return RealWheelEffects(
             study=self, runs=grid(summaries[:main], shape), detents=detents,
             sweep=grid(summaries[main:], sweep_shape), runs_spread=grid(spread[:main], shape),
@@ -225,17 +203,14 @@ class RealWheelStudy(Study):
 
     @classmethod
     def add_arguments(cls, parser) -> None:
-        add_wheel_arguments(parser, cls.roller_counts, cls.contact_approximation)
+        super().add_arguments(parser)
         parser.add_argument("--duration", type=float, default=cls.duration,
                             help=f"simulated time per run [s], > the {cls.tail_seconds:g} s "
                                  "tail (default %(default)s)")
-        add_spread_argument(parser, cls.spread_runs, "each run on explicit rollers")
 
     @classmethod
     def from_arguments(cls, args) -> RealWheelStudy:
-        return cls(roller_counts=tuple(args.rollers), duration=args.duration,
-                   contact_approximation=contact_from_arguments(args),
-                   spread_runs=args.spread_runs)
+        return cls(duration=args.duration, **cls.wheel_options(args))
 
 
 @dataclass

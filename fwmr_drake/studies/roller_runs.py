@@ -9,19 +9,21 @@ from typing import Sequence
 
 import numpy as np
 
-from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, MultibodyRobotPlant,
-                                    SimulationConfig)
+from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
+                                    MultibodyRobotPlant, SimulationConfig)
 from fwmr_drake.core.metrics import final_seconds, settling_time, steady_tail, wheel_slip_speed
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.validation import require_plain_numbers, require_positive
 from fwmr_drake.drake.diagrams import SimulationFailed, simulate
+from fwmr_drake.drake.multibody.contact import require_contact_approximation
 from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                          breakaway_acceleration,
                                                          measure_breakaway_acceleration,
                                                          rolling_radius_ripple,
                                                          sideways_speed_deficit)
-from fwmr_drake.studies.runs import THRESHOLDS, require_grid
-from fwmr_drake.studies.spread import perturbed
+from fwmr_drake.studies.base import Study
+from fwmr_drake.studies.runs import THRESHOLDS, listed, require_grid
+from fwmr_drake.studies.spread import add_spread_argument, perturbed, require_spread_runs
 
 
 def _tuple(value):
@@ -231,13 +233,6 @@ def require_roller_counts(values) -> tuple[int, ...]:
     return tuple(MultibodyRobotPlant(wheels="rollers", rollers=n).rollers for n in values)
 
 
-def split_detents(results: list, roller_counts) -> tuple[list, list]:
-    """The run summaries and the detents of a roller study's tasks (the
-    :class:`DetentTask` of each roller count comes last)."""
-    runs = len(results) - len(roller_counts)
-    return list(results[:runs]), list(results[runs:])
-
-
 def wheel_label(roller_counts: Sequence[int], wheel: int) -> str:
     """The wheel of column ``wheel`` in prose: the ideal wheel, or N rollers."""
     return "ideal wheel" if wheel == 0 else f"{roller_counts[wheel - 1]} rollers"
@@ -249,22 +244,84 @@ def on_rollers(task: RollerRun) -> bool:
 
 def spread_tasks(tasks: Sequence[RollerRun], count: int) -> list[RollerRun]:
     """The perturbed runs (:func:`~fwmr_drake.studies.spread.perturbed`) of the tasks on
-    explicit-roller wheels, whose bands move with the rounding in the detent:
+    explicit-roller wheels, whose figures move with the rounding in the detent:
     ``count`` of each, in turn."""
     return [RollerRun(config, task.thresholds, task.tail_seconds)
             for task in tasks if on_rollers(task) for config in perturbed(task.config, count)]
 
 
-def spread_of(tasks: Sequence[RollerRun], results: Sequence[RollerRunSummary],
-              count: int) -> list[tuple[RollerRunSummary, ...]]:
-    """The results of :func:`spread_tasks` by task of ``tasks`` (empty for a task on the
-    carrier wheel)."""
-    spread, start = [], 0
-    for task in tasks:
-        size = count if on_rollers(task) else 0
-        spread.append(tuple(results[start:start + size]))
+def wheel_tasks(runs: Sequence[RollerRun], roller_counts: Sequence[int],
+                contact_approximation: str, spread_runs: int) -> list:
+    """The tasks of a study on explicit-roller wheels: its ``runs``, the detent of each
+    roller count, then ``spread_runs`` perturbed runs of each run on rollers."""
+    return [*runs, *(DetentTask(n, contact_approximation) for n in roller_counts),
+            *spread_tasks(runs, spread_runs)]
+
+
+def wheel_results(runs: Sequence[RollerRun], results: Sequence, roller_counts: Sequence[int],
+                  spread_runs: int) -> tuple[list, list, list]:
+    """The results of :func:`wheel_tasks` as the summary of each run, the detent of each
+    roller count, and the perturbed runs of each run (none on the carrier wheel)."""
+    summaries = list(results[:len(runs)])
+    detents = list(results[len(runs):len(runs) + len(roller_counts)])
+    perturbed_runs, start = [], len(runs) + len(roller_counts)
+    for task in runs:
+        size = spread_runs if on_rollers(task) else 0
+        perturbed_runs.append(tuple(results[start:start + size]))
         start += size
-    return spread
+    return summaries, detents, perturbed_runs
+
+
+class WheelStudy(Study):
+    """What the studies on explicit-roller wheels share: a subclass (a frozen dataclass
+    with the fields ``roller_counts``, ``contact_approximation`` and ``spread_runs``)
+    lists its :class:`RollerRun` tasks with ``runs()``; it runs them, the detent of each
+    roller count, and ``spread_runs`` perturbed runs of each run on rollers
+    (:func:`wheel_tasks`)."""
+
+    long_running = True
+
+    def _check_wheels(self) -> None:
+        """Check the wheel fields (call it from ``__post_init__``)."""
+        object.__setattr__(self, "roller_counts", require_roller_counts(self.roller_counts))
+        MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
+        object.__setattr__(self, "spread_runs", require_spread_runs(self.spread_runs))
+
+    @property
+    def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
+        """The wheel of each column: the carrier, then N explicit rollers."""
+        return roller_wheels(self.roller_counts, self.contact_approximation)
+
+    def runs(self) -> list[RollerRun]:
+        raise NotImplementedError
+
+    def tasks(self) -> list:
+        return wheel_tasks(self.runs(), self.roller_counts, self.contact_approximation,
+                           self.spread_runs)
+
+    def results(self, results: list) -> tuple[list, list, list]:
+        """The results of :meth:`tasks` as :func:`wheel_results` splits them."""
+        return wheel_results(self.runs(), results, self.roller_counts, self.spread_runs)
+
+    @classmethod
+    def add_arguments(cls, parser) -> None:
+        parser.add_argument("--rollers", type=int, nargs="+", default=cls.roller_counts,
+                            metavar="N", help="rollers per wheel of the explicit-roller "
+                            "wheels, the carrier wheel always runs too (default "
+                            f"{listed(cls.roller_counts)})")
+        parser.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
+                            default=cls.contact_approximation,
+                            help="Drake's discrete contact approximation (default "
+                                 "%(default)s)")
+        add_spread_argument(parser, cls.spread_runs, "each run on explicit rollers")
+
+    @classmethod
+    def wheel_options(cls, args) -> dict:
+        """The fields that the options of :meth:`add_arguments` set."""
+        return {"roller_counts": tuple(args.rollers),
+                "contact_approximation": require_contact_approximation(args.contact,
+                                                                       "contact"),
+                "spread_runs": args.spread_runs}
 
 
 def grid(values: Sequence, shape: tuple[int, ...]) -> np.ndarray:

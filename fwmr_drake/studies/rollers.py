@@ -11,43 +11,23 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import ASYMPTOTIC_ALPHA, FINITE_TIME_ALPHA, case_config
-from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_CONTACT_APPROXIMATION,
-                                    MultibodyRobotPlant, SimulationConfig)
+from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, MultibodyRobotPlant,
+                                    SimulationConfig)
 from fwmr_drake.core.validation import require_positive
-from fwmr_drake.drake.multibody.contact import require_contact_approximation
-from fwmr_drake.studies.base import (Finding, Study, StudyResult, format_number, present,
-                                     register)
+from fwmr_drake.studies.base import Finding, StudyResult, format_number, present, register
 from fwmr_drake.studies.plotting import settling_line
-from fwmr_drake.studies.roller_runs import (Detent, DetentTask, RollerRun, RollerRunSummary,
-                                            grid, require_roller_counts, roller_wheels,
-                                            split_detents, spread_of, spread_tasks)
-from fwmr_drake.studies.runs import THRESHOLDS, listed, require_alphas
-from fwmr_drake.studies.spread import (PERTURBATION, add_spread_argument, require_spread_runs,
-                                       spread_note, spread_text)
+from fwmr_drake.studies.roller_runs import (Detent, RollerRun, RollerRunSummary, WheelStudy,
+                                            grid)
+from fwmr_drake.studies.runs import THRESHOLDS, require_alphas
+from fwmr_drake.studies.spread import PERTURBATION, spread_note, spread_text
 from fwmr_drake.viz.tables import format_seconds, markdown_table
-
-
-def add_wheel_arguments(parser, roller_counts, contact_approximation) -> None:
-    """The options of a study on explicit-roller wheels: the roller counts and the
-    contact approximation."""
-    parser.add_argument("--rollers", type=int, nargs="+", default=roller_counts,
-                        metavar="N", help="rollers per wheel of the explicit-roller wheels, "
-                        "the carrier wheel always runs too (default "
-                        f"{listed(roller_counts)})")
-    parser.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
-                        default=contact_approximation,
-                        help="Drake's discrete contact approximation (default %(default)s)")
-
-
-def contact_from_arguments(args) -> str:
-    return require_contact_approximation(args.contact, "contact")
 
 
 @register("rollers", help="the explicit-roller study (Cases 1, 2 and the realisable Case 1 "
           "on 12 and 24 rollers per wheel, against the roller-carrier wheel)",
           order=60, title="Finite time on real rollers")
 @dataclass(frozen=True)
-class RollerStudy(Study):
+class RollerStudy(WheelStudy):
     """Finite time on real rollers: cases on the multibody plant's roller-carrier wheel
     and on wheels of N explicit rollers, both controllers, and each wheel's detent.
 
@@ -64,25 +44,16 @@ class RollerStudy(Study):
     roller_counts: tuple[int, ...] = (12, 24)
     duration: float | None = None   # None: each case's own
     contact_approximation: str = DEFAULT_CONTACT_APPROXIMATION
-    spread_runs: int = 5
-
-    long_running = True
+    spread_runs: int = 3
 
     def __post_init__(self) -> None:
         for case in self.cases:
             case_config(case)   # a ValueError names an unknown case
         object.__setattr__(self, "cases", tuple(self.cases))
         object.__setattr__(self, "alphas", require_alphas(self.alphas))
-        object.__setattr__(self, "roller_counts", require_roller_counts(self.roller_counts))
+        self._check_wheels()
         if self.duration is not None:
             require_positive("duration", self.duration)
-        MultibodyRobotPlant(contact_approximation=self.contact_approximation)   # checks it
-        object.__setattr__(self, "spread_runs", require_spread_runs(self.spread_runs))
-
-    @property
-    def wheels(self) -> tuple[MultibodyRobotPlant, ...]:
-        """The wheel of each column: the carrier, then N explicit rollers."""
-        return roller_wheels(self.roller_counts, self.contact_approximation)
 
     def configs(self) -> list[SimulationConfig]:
         configs = []
@@ -103,31 +74,15 @@ class RollerStudy(Study):
     def runs(self) -> list[RollerRun]:
         return [RollerRun(config) for config in self.configs()]
 
-    def tasks(self) -> list:
-        runs = self.runs()
-        return (runs + [DetentTask(n, self.contact_approximation) for n in self.roller_counts]
-                + spread_tasks(runs, self.spread_runs))
-
     def assemble(self, results: list) -> RollerEffects:
-        runs = self.runs()
-        summaries, detents = split_detents(results[:len(runs) + len(self.roller_counts)],
-                                           self.roller_counts)
-        spread = spread_of(runs, results[len(runs) + len(self.roller_counts):],
-                           self.spread_runs)
+        summaries, detents, spread = self.results(results)
         shape = (len(self.cases), len(self.alphas), len(self.wheels))
         return RollerEffects(study=self, runs=grid(summaries, shape), detents=detents,
                              spread=grid(spread, shape))
 
     @classmethod
-    def add_arguments(cls, parser) -> None:
-        add_wheel_arguments(parser, cls.roller_counts, cls.contact_approximation)
-        add_spread_argument(parser, cls.spread_runs, "each run on explicit rollers")
-
-    @classmethod
     def from_arguments(cls, args) -> RollerStudy:
-        return cls(roller_counts=tuple(args.rollers),
-                   contact_approximation=contact_from_arguments(args),
-                   spread_runs=args.spread_runs)
+        return cls(**cls.wheel_options(args))
 
 
 @dataclass
