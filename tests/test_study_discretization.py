@@ -35,7 +35,7 @@ def test_discretization_study_compares_the_laws_and_renders_its_findings(compari
     record = comparison.record()
     assert set(record) >= {"over_alpha", "over_period", "disturbance"}
     assert record["over_alpha"].band_z2.shape == (1, 4, 2)
-    figures = comparison.figures()
+    figures = dict(comparison.figures())
     assert set(figures) == {"discretization_bands", "discretization_tv"}
     lines = "\n".join(comparison.section({k: k for k in figures}))
     assert "case1: e and z2 to 1e-6 within T" in lines

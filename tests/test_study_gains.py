@@ -47,7 +47,7 @@ def test_the_gain_findings_flip_when_their_data_do(surface):
 
 
 def test_the_gain_section_and_figures_come_from_the_surface(surface):
-    figures = surface.figures()
+    figures = dict(surface.figures())
     assert set(figures) == {"gain_surface", "gain_tradeoff"}
     text = "\n".join(surface.section({stem: f"{stem}.png" for stem in figures}))
     assert text.startswith("## Gain surface (the paper's Figs. 13 and 14)")

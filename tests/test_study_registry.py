@@ -68,7 +68,7 @@ def trivial(monkeypatch):
         def figures(self):
             figure = Figure()
             figure.subplots().plot(self.study.alphas, self.final_norm_e)
-            return {"trivial_final_error": figure}
+            yield "trivial_final_error", figure
 
         def section(self, figure_paths):
             return [f"## {self.study.title}", "",

@@ -77,7 +77,7 @@ def test_the_robustness_study_is_its_parts_run_as_studies(robustness):
     assert robustness.common.study.bound_alpha == 1.0
     assert robustness.observed.study.observer == "dob"
     assert set(robustness.record()) == set(parts)
-    assert set(robustness.figures()) == set(parts)
+    assert set(dict(robustness.figures())) == set(parts)
     text = "\n".join(robustness.section({"mismatch": "m.png"}))
     assert "end inside N with the observer" in text and "![mismatch](m.png)" in text
 

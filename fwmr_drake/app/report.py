@@ -100,7 +100,7 @@ def write_study(name: str, study: Study, out: Path, execution: Execution) -> Pat
         result = run_study(study, execution)
         write_json(result.record(), folder.path(f"{name}.json"))
         figures = {}
-        for stem, figure in result.figures().items():
+        for stem, figure in result.figures():
             save_figure(figure, folder.path(f"{stem}.png"))
             figures[stem] = f"{stem}.png"
         inputs = inputs_for(study, {})
@@ -123,7 +123,7 @@ def write_figures(reproduction: Reproduction, directory: Path) -> dict[str, str]
     paths: dict[str, dict[str, str]] = {}
     for name, result in reproduction.results.items():
         paths[name] = {}
-        for stem, figure in result.figures().items():
+        for stem, figure in result.figures():
             if any(stem in other for other in paths.values()):
                 raise ValueError(f"study {name} names a figure {stem!r} that another "
                                  "study names too")

@@ -8,6 +8,7 @@ measured settling, the control effort and the disturbance bound Upsilon of eq. (
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -96,9 +97,10 @@ class AlphaSweep(StudyResult):
         return present(recommended_alphas_settle(self), bound_grows_with_alpha(self),
                        effort_rises_with_alpha(self), upsilon_falls_with_alpha(self))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"alpha_tv": tv_figure(self), "alpha_T": time_figure(self),
-                "alpha_robustness": robustness_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "alpha_tv", tv_figure(self)
+        yield "alpha_T", time_figure(self)
+        yield "alpha_robustness", robustness_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         rows = [[f"{a:.3g}", format_seconds(t), format_seconds(s), format_seconds(z),

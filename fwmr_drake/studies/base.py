@@ -20,7 +20,7 @@ import importlib
 import math
 import pkgutil
 from dataclasses import dataclass
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -104,9 +104,11 @@ class StudyResult:
         """The study's findings, computed from the result."""
         return []
 
-    def figures(self) -> dict[str, Figure]:
-        """Its figures by file stem (the stems are unique across the report)."""
-        return {}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        """Its figures, as (file stem, figure) pairs drawn one after the other (so that a
+        writer that saves each in turn holds one at a time); the stems are unique across
+        the report."""
+        return iter(())
 
     def section(self, figure_paths: dict[str, str], **inputs) -> list[str]:
         """The Markdown lines of its report section; ``figure_paths`` gives where each

@@ -11,7 +11,7 @@ with e(0) perturbed (:mod:`fwmr_drake.studies.spread`).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Callable
+from typing import Callable, Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -121,7 +121,7 @@ class CasesStudy(Study):
 
     def tasks(self) -> list:
         """The runs in the Drake diagram, then the perturbed runs: the planar ones in
-        batches, the others one per task."""
+        chunks (the batch simulator), the others one per task."""
         spread = self.spread_configs()
         planar = [c for c in spread if isinstance(c.plant, PlanarPlant)]
         others = [c for c in spread if not isinstance(c.plant, PlanarPlant)]
@@ -201,19 +201,19 @@ class CaseRuns(StudyResult):
                        asymptotic_case1_is_not_realisable(self),
                        realisable_case1_grips_and_settles(self))
 
-    def figures(self) -> dict[str, Figure]:
-        figures = {}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        """The figures of each run on its case's own plant, then each paper case's runs
+        on every plant in one figure (drawn a run at a time)."""
         for (case, plant, alpha), result in self.runs.items():
             if plant == CASES[case].plant.name:
                 for stem, figure in run_figures(result).items():
-                    figures[f"{case}_{_kind(alpha)}_{stem}"] = figure
+                    yield f"{case}_{_kind(alpha)}_{stem}", figure
         for case in self.paper_cases():
             for alpha in ALPHAS:
                 comparison = {plant: result for (c, plant, a), result in self.runs.items()
                               if c == case and a == alpha}
-                figures[f"{case}_{_kind(alpha)}_plants"] = plant_comparison_figure(
+                yield f"{case}_{_kind(alpha)}_plants", plant_comparison_figure(
                     comparison, f"{CASES[case].title}, alpha = {alpha:g}, on each plant")
-        return figures
 
     def section(self, figure_paths: dict[str, str], sampling=None) -> list[str]:
         lines = []

@@ -10,6 +10,8 @@ over the period, and under the robustness study's disturbances and mismatch.
 from __future__ import annotations
 
 from dataclasses import dataclass, fields, replace
+from typing import Iterator
+
 import numpy as np
 from matplotlib.figure import Figure
 
@@ -236,9 +238,9 @@ class DiscretizationComparison(StudyResult):
     def findings(self) -> list[Finding]:
         return implicit_findings(self) + [same_neighbourhood(self)]
 
-    def figures(self) -> dict[str, Figure]:
-        return {"discretization_bands": band_figure(self),
-                "discretization_tv": tv_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "discretization_bands", band_figure(self)
+        yield "discretization_tv", tv_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         lines = [f"## {self.study.title}", "",

@@ -8,6 +8,7 @@ total variation of tau_bar).
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -105,8 +106,9 @@ class GainSurface(StudyResult):
         return present(bound_falls_with_gains(self), effort_rises_with_gains(self),
                        every_gain_settles(self))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"gain_surface": surface_figure(self), "gain_tradeoff": tradeoff_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "gain_surface", surface_figure(self)
+        yield "gain_tradeoff", tradeoff_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         l1, l2 = self.study.lambdas_eta, self.study.lambdas_z

@@ -10,6 +10,7 @@ them against the filter's prediction, and recommends a T_f.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -200,8 +201,8 @@ class ObserverNoiseTradeoff(StudyResult):
                        estimate_noise_follows_the_filter(self),
                        observer_tv_follows_the_rule(self))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"observer_noise": tradeoff_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "observer_noise", tradeoff_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         study = self.study

@@ -12,6 +12,7 @@ with a prototype of the same study in another physics engine (:data:`PROTOTYPE`)
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -259,8 +260,8 @@ class RealWheelEffects(StudyResult):
                        more_rollers_drag_in_case2(self),
                        detent_limits_the_time_constant(self))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"real_wheels": band_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "real_wheels", band_figure(self)
 
     def _cell(self, runs: list[RollerRunSummary]) -> str:
         """A run's band, time to 1e-3 and time to 1e-4, each with its spread."""

@@ -13,7 +13,7 @@ controller whose model of the robot is off.
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
-from typing import ClassVar
+from typing import ClassVar, Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -279,11 +279,11 @@ class Robustness(StudyResult):
                        finite_time_is_more_robust(self.common),
                        inertia_matters_more(self.mismatch))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"disturbance": disturbance_figure(self.disturbance),
-                "disturbance_common": disturbance_figure(self.common),
-                "disturbance_observer": disturbance_figure(self.observed),
-                "mismatch": mismatch_figure(self.mismatch)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "disturbance", disturbance_figure(self.disturbance)
+        yield "disturbance_common", disturbance_figure(self.common)
+        yield "disturbance_observer", disturbance_figure(self.observed)
+        yield "mismatch", mismatch_figure(self.mismatch)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         lines = [f"## {self.study.title}", ""]

@@ -6,6 +6,7 @@ detent."""
 from __future__ import annotations
 
 from dataclasses import dataclass, replace
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -113,8 +114,8 @@ class RollerEffects(StudyResult):
                          for case in self.study.cases if case in ("case1", "case1-realisable")
                          for alpha in self.study.alphas))
 
-    def figures(self) -> dict[str, Figure]:
-        return {"roller_bands": band_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "roller_bands", band_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         study = self.study

@@ -9,6 +9,7 @@ settling into each of :data:`~fwmr_drake.studies.runs.THRESHOLDS`.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
@@ -96,8 +97,8 @@ class SamplingEffects(StudyResult):
         return ", ".join("continuous" if p == 0 else f"{p * 1e3:g} ms"
                          for p in self.fine_periods(alpha)) or "none"
 
-    def figures(self) -> dict[str, Figure]:
-        return {"sampling": band_figure(self)}
+    def figures(self) -> Iterator[tuple[str, Figure]]:
+        yield "sampling", band_figure(self)
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         study = self.study
