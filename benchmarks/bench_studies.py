@@ -21,7 +21,9 @@ from fwmr_drake.app.report import report_studies
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.drake.diagrams import simulate
-from fwmr_drake.studies.base import GainStudy, run_study
+from fwmr_drake.studies.gains import GainStudy
+from fwmr_drake.studies.robustness import RobustnessStudy
+from fwmr_drake.studies.runs import run_study
 
 GAINS_TARGET = 20.0   # s, the 15 x 15 gain surface
 IMPLICIT_GAINS_RATIO = 2.0   # the implicit gain surface's wall time over the explicit's
@@ -55,7 +57,13 @@ def main() -> int:
     failed = False
     print("studies at their default sizes, no cache:")
     walls = {}
-    studies = {**report_studies(), "gains, implicit": GainStudy(discretization="implicit")}
+    studies = {}
+    for name, study in report_studies().items():   # the parameter studies, batched
+        if isinstance(study, RobustnessStudy):
+            studies.update(study.parts())
+        elif name != "cases":
+            studies[name] = study
+    studies["gains, implicit"] = GainStudy(discretization="implicit")
     for name, study in studies.items():
         start = time.perf_counter()
         run_study(study, execution)
