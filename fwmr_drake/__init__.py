@@ -5,18 +5,9 @@ The public API for people who write their own diagrams::
     from fwmr_drake import (DcMotorStage, FiniteTimeController, MecanumPlant,
                             ReferenceSource, build_closed_loop, simulate)
 
-The package has three layers, with imports pointing down only (``tests/test_layers.py``
-checks it):
-
-* core, pure numpy and no Drake: ``components``, ``validation``, ``model``,
-  ``control_law``, ``law_reference``, ``trajectories``, ``observer``, ``feasibility``,
-  ``config`` (plant specs, the hump, ``SimulationConfig``), ``cases``, ``metrics``,
-  ``hump_metrics`` and ``results``;
-* drivers: the Drake diagram (``systems/``, ``multibody/`` and the wiring,
-  ``diagrams``) and the numpy batch simulator (``batch``), which both return a
-  ``results.Result``;
-* application: ``execution``, ``cache``, ``files``, ``studies``, ``outputs``,
-  ``report``, ``scenario``, ``progress``, ``viz/``, ``animation`` and ``cli``.
+The folders are the layers (core/, drake/, batch/, viz/, studies/, app/); each folder's
+docstring says what it holds, and ``tests/test_layers.py`` checks that imports point down
+only.
 
 The names below resolve lazily, so ``import fwmr_drake`` loads no Drake until a Drake
 name is used.

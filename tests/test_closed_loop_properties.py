@@ -1,4 +1,4 @@
-"""Closed-loop properties of the law under continuous control (issue 11, item 10).
+"""Closed-loop properties of the law under continuous control.
 
 Hypothesis (derandomized) draws 1000 runs with alpha in [0.55, 1) and 200 with
 alpha = 1, in examples of RUNS_PER_EXAMPLE runs that share alpha; diagonal gains K_eta

@@ -158,3 +158,17 @@ def test_the_model_page_quotes_the_sampling_and_its_default_implicit_step():
 
     assert np.min(np.abs(sampled_loop(h) + 1.0)) < 1e-9
     assert np.max(np.abs(sampled_loop(DEFAULT_IMPLICIT_STEP_PERIODS * h))) < 0.75
+
+
+SOURCES = sorted([*(ROOT / "fwmr_drake").rglob("*.py"), *(ROOT / "models").rglob("*.sdf"),
+                  *(ROOT / "notebooks").glob("*.ipynb"), *(ROOT / "benchmarks").glob("*.py"),
+                  ROOT / "run.py"])
+
+
+@pytest.mark.parametrize("source", SOURCES, ids=lambda path: str(path.relative_to(ROOT)))
+def test_the_sources_stand_on_their_own(source):
+    """No code, docstring or model cites a file outside the repository or a tracker
+    issue: what a reader needs is in the repository."""
+    text = source.read_text()
+    assert "DESIGN.md" not in text
+    assert not re.search(r"(?i)\bissues? #?\d", text)

@@ -208,7 +208,7 @@ class MultibodyRobotPlant(PlantSpec):
 
 @dataclass(frozen=True)
 class GazeboPlant(PlantSpec):
-    """The paper's Gazebo pipeline (DESIGN.md section 4, :mod:`fwmr_drake.drake.systems.gazebo`):
+    """The paper's Gazebo pipeline (:mod:`fwmr_drake.drake.systems.gazebo`):
     torques to a velocity command by an Euler step, a plugin-driven body, 25 Hz odometry.
 
     Attributes:
@@ -280,7 +280,7 @@ class SimulationConfig:
             (:mod:`fwmr_drake.core.measurement`). The pose is measured exactly.
         noise_seed: the seed of that noise, an integer >= 0.
         discretization: how the sampled law evaluates K sig: ``explicit`` (the paper's
-            law, the default) or ``implicit`` (its resolvent form, issue 8); implicit
+            law, the default) or ``implicit`` (its resolvent form); implicit
             needs period > 0.
         implicit_step: the implicit step lambda [s], > 0; ``None`` is two periods.
             Implicit only.

@@ -11,8 +11,7 @@ where ``tau_bar`` is the held command (eq. ``actual controller``) and ``d`` lump
 the rest, as a body acceleration [m/s^2, m/s^2, rad/s^2]. The observer estimates ``d``
 once per sample and the law cancels it (the ``d_hat`` argument of
 :func:`fwmr_drake.core.control_law.control`): ``tau_bar = tau_bar_nominal - d_hat``, then
-``tau = J^T M_q tau_bar`` as before. The paper has no such block; the design is that of
-issue 14, in the style of Chen, Yang, Guo and Li (IEEE TIE 2016):
+``tau = J^T M_q tau_bar`` as before. The paper has no such block; this one is in the style of Chen, Yang, Guo and Li (IEEE TIE 2016):
 
 * the one-step estimate, exact for a constant ``d`` under the zero-order hold (the
   drift is integrated by the trapezoid rule, which leaves an O(h^2) error)::
@@ -59,9 +58,8 @@ class ObserverOptions:
     Attributes:
         time_constant: the filter's time constant T_f [s], at least one sampling period
             (so that the filter gain h / T_f is at most 1 and the filter averages
-            rather than overshoots); ``None`` means 5 sampling periods. Issue 14's
-            prototype hunts at 2 periods and shows the breakaway in the settling time
-            above 10.
+            rather than overshoots); ``None`` means 5 sampling periods. At 2 periods
+            the loop hunts, and above 10 the settling time breaks away.
         gate_speed: s_c, the rim speed at which the gate halves the filter gain [m/s],
             > 0. About 0.5 to 1 times pi r f_s / N, the rim speed at which the frequency
             of N rollers per wheel reaches the Nyquist rate of a loop sampled at f_s.
