@@ -35,7 +35,8 @@ def test_the_pages_are_all_here_and_the_index_links_each():
         assert page.name == "README.md" or f"]({page.name})" in index, page.name
 
 
-@pytest.mark.parametrize("page", PAGES, ids=[page.name for page in PAGES])
+@pytest.mark.parametrize("page", [*PAGES, ROOT / "README.md"],
+                         ids=[*(page.name for page in PAGES), "top-level README.md"])
 def test_links_and_named_files_exist(page):
     """Relative links (with their #anchors) and the repository paths in code spans."""
     text = page.read_text()
