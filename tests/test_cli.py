@@ -256,7 +256,7 @@ def test_negative_numbers_are_values(tmp_path):
 
 def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
     """The main job's summary.md: finite time, asymptotic and the implicit law side by
-    side, each row with a cell for each."""
+    side, each row with a cell for each, and why ours differs from the paper."""
     from fwmr_drake.app.outputs import write_summary
     from fwmr_drake.batch.simulator import simulate_batch
     from fwmr_drake.core.cases import case_config
@@ -269,8 +269,13 @@ def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
     assert text.count("| ours, finite time, implicit |") == 2
     implicit_z2 = records[2].metrics.settling_time_z2
     rows = [line for line in text.splitlines() if line.startswith("| settling z2 (1e-6)")]
-    assert rows and all(len(row.split("|")) == 8 for row in rows)
-    assert rows[0].rstrip(" |").endswith(f"{implicit_z2:.2f} s")
+    cells = [[cell.strip() for cell in row.split("|")[1:-1]] for row in rows]
+    assert cells and all(len(row) == 7 for row in cells)
+    assert cells[0][5] == f"{implicit_z2:.2f} s"
+    # the reasons report.md gives, and each case's comparison of the two laws
+    assert text.count("| why ours differs |") == 2
+    assert "limit cycle" in cells[0][6]
+    assert "![case1: finite time against asymptotic](case1_ft_vs_asymptotic.png)" in text
 
 
 def _tables(markdown: str) -> list[list[list[str]]]:
@@ -301,6 +306,10 @@ def test_the_main_job_writes_every_run_and_a_summary_whose_tables_parse(tmp_path
             record = json.loads((results / folder / "metrics.json").read_text())
             assert record["duration"] == 2.0 and record["case"] == case
     summary = (results / "summary.md").read_text()
+    for case in CASES:   # the paper's central figure, in the outputs and in the summary
+        assert (results / f"{case}_ft_vs_asymptotic.png").stat().st_size > 10_000
+        assert f"]({case}_ft_vs_asymptotic.png)" in summary
+    assert ".staging-" not in completed.stdout   # every path printed is where it stays
     tables = _tables(summary)
     assert len(tables) == len(CASES) and "## Case 3" in summary
     for table in tables:

@@ -14,7 +14,7 @@ from fwmr_drake.core.results import RunRecord
 from fwmr_drake.drake.diagrams import simulate
 
 # The keys metrics.json has had (users' scripts read them), in order, with the law's and
-# the observer's three since they came.
+# the observer's three since they came, and the reasons a run settles after its bound T.
 METRICS_KEYS = [
     "case", "alpha", "k_eta", "k_z", "period", "discretization", "implicit_step",
     "prediction", "motor", "plant", "duration",
@@ -22,7 +22,7 @@ METRICS_KEYS = [
     "settling_time_eta", "settling_time_z2", "settling_time_eta_components",
     "settling_time_z2_components", "tv_tau_bar", "max_abs_tau_bar", "max_abs_wheel_torque", "settled_within_bound",
     "final_abs_eta_error", "steady_band_eta", "steady_band_z2", "upsilon",
-    "upsilon_neighbourhood", "wall_time", "real_time_factor"]
+    "upsilon_neighbourhood", "late_settling_reasons", "wall_time", "real_time_factor"]
 # A multibody run also records its contact approximation and plant step.
 MULTIBODY_KEYS = ["contact_approximation", "plant_step"]
 HUMP_KEYS = ["hump", "peak_abs_eta_error_hump", "rms_position_error", "max_chassis_rise",

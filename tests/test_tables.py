@@ -5,9 +5,12 @@ import re
 
 import pytest
 
-from fwmr_drake.core.cases import CASES
+from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.metrics import TrackingMetrics
-from fwmr_drake.viz.tables import (PAPER_COMPARISON_HEADER, format_seconds, markdown_table,
+from fwmr_drake.core.metrics import SETTLING_DWELL
+from fwmr_drake.core.results import RunRecord
+from fwmr_drake.viz.tables import (PAPER_COMPARISON_HEADER, format_band, format_seconds,
+                                   late_settling_text, markdown_table, never_rule,
                                    paper_comparison_rows)
 
 
@@ -47,7 +50,8 @@ def test_the_paper_comparison_sets_ours_beside_the_paper_s_numbers():
     assert all(len(row) == len(PAPER_COMPARISON_HEADER) for row in rows)
     by_label = {row[0]: row[1:] for row in rows}
     assert by_label["guaranteed bound T"][:2] == ("6.40 s", "6.4031 s")
-    assert by_label["settling z2 (1e-6)"][0] == "never"
+    # a "never" cell carries the band the signal ends in
+    assert by_label["settling z2 (1e-6)"][0] == "never (band 2.0e-05)"
     assert by_label["TV tau_bar(1)"] == ("15.10", "56.11", "116.00", "116.76")
     # Without the asymptotic run or the paper's figures the cells stay empty.
     alone = {row[0]: row[1:] for row in paper_comparison_rows(_metrics(), None, None)}
@@ -57,3 +61,23 @@ def test_the_paper_comparison_sets_ours_beside_the_paper_s_numbers():
 def test_seconds_read_never_for_a_settling_that_did_not_happen():
     assert [format_seconds(v) for v in (4.236, None, math.nan, math.inf)] == [
         "4.24 s", "never", "never", "inf"]
+
+
+def test_a_band_of_rounding_reads_zero_underflow_and_the_never_rule_names_the_dwell():
+    assert format_band(3.2e-298) == "0, underflow"
+    assert format_band(0.0) == "0, underflow"
+    assert format_band(1.1e-6) == "1.1e-06"
+    rows = {row[0]: row[1:] for row in paper_comparison_rows(
+        _metrics(steady_band_eta=3.2e-298), None, None)}
+    assert rows["final band max|e|"][0] == "0, underflow"
+    assert f"last {SETTLING_DWELL:g} s" in never_rule()
+
+
+def test_a_run_that_settles_after_its_bound_says_why_and_one_within_it_says_nothing():
+    late = RunRecord(case_config("case1"), _metrics(settling_time_eta=12.7), None, None, 1.0,
+                     late_reasons=("saturation: the limited motors delivered less",))
+    text = late_settling_text(late, "finite-time")
+    assert "settles e at 12.70 s, after its bound T = 6.40 s" in text
+    assert "saturation" in text
+    assert late_settling_text(RunRecord(case_config("case1"), _metrics(), None, None, 1.0),
+                              "finite-time") is None

@@ -11,6 +11,7 @@ from __future__ import annotations
 import argparse
 import re
 import sys
+from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
@@ -18,8 +19,10 @@ from pydrake.geometry import Meshcat
 
 from fwmr_drake.app.animation import (exposure_warning, live_meshcat, offline_meshcat,
                                       simulate_with_meshcat, write_html)
+from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.files import RunFolder, prepare_file
-from fwmr_drake.app.outputs import write_json, write_run, write_summary
+from fwmr_drake.app.outputs import (comparison_file, law_kind, save_figure, write_json,
+                                    write_run, write_summary)
 from fwmr_drake.app.progress import run_progress
 from fwmr_drake.app.run_options import (PATHS, add_path_options, add_run_options,
                                         command_options, dest_of, name_option,
@@ -32,8 +35,9 @@ from fwmr_drake.core.config import PlanarPlant, SimulationConfig
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.feasibility import reference_demand
-from fwmr_drake.core.results import RunRecord
+from fwmr_drake.core.results import Result, RunRecord
 from fwmr_drake.drake.diagrams import simulate
+from fwmr_drake.viz.hump_plots import comparison_figure
 from fwmr_drake.viz.tables import format_seconds
 
 RESULTS = Path("results")
@@ -167,24 +171,28 @@ def _listed(values) -> str:
 
 
 def _simulate(config, html: Path | None, meshcat: Meshcat | None = None,
-              realtime_rate: float = 0.0):
+              realtime_rate: float = 0.0, progress: bool = True):
     """Simulate ``config``, drawing it on ``meshcat`` (live) if given, and recording it
-    to the standalone HTML file ``html`` if given; a long run says up front how long it
-    will take, and shows a progress bar on a terminal."""
-    progress = run_progress(config.duration, label=config.case)
+    to the standalone HTML file ``html`` if given; return the result and the size of
+    the HTML file [bytes] (``None`` without one). With ``progress``, a long run says up
+    front how long it will take, and shows a progress bar on a terminal."""
+    bar = run_progress(config.duration, label=config.case) if progress else None
     try:
         if meshcat is None and html is None:
-            return simulate(config, progress)
+            return simulate(config, bar), None
         live = meshcat is not None
         meshcat = meshcat or offline_meshcat()
         result = simulate_with_meshcat(config, meshcat, realtime_rate, live=live,
-                                       progress=progress)
+                                       progress=bar)
     finally:
-        progress.close()
-    if html is not None:
-        size = write_html(meshcat, html)
-        print(f"animation: {html} ({size / 1e6:.1f} MB)")
-    return result
+        if bar is not None:
+            bar.close()
+    return result, None if html is None else write_html(meshcat, html)
+
+
+def _print_animation(path: Path, size: int | None) -> None:
+    if size is not None:
+        print(f"animation: {path} ({size / 1e6:.1f} MB)")
 
 
 def _warn_if_unfollowable(config: SimulationConfig) -> None:
@@ -264,40 +272,85 @@ def _run_config(config: SimulationConfig, args) -> None:
     html = None if args.no_animation else args.html or folder.path("animation.html")
     meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
     try:
-        result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
+        result, size = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
     except DivergenceError:
         folder.discard()
         raise
     record = write_run(result, folder)
     if args.json:
         write_json(record.metrics_json(), args.json)
-    _print_run(record, folder.directory)
+    _print_animation(args.html or folder.directory / "animation.html", size)
+    _print_run(record, folder.directory, realtime=args.realtime)
     if meshcat is not None and sys.stdin.isatty():
         input("The recording replays in the browser. Press Enter to quit. ")
 
 
-def _run_all(args) -> None:
-    records = []
+@dataclass(frozen=True)
+class MainJobRun:
+    """A task of the main job (:func:`main_job_runs`): one run, written to its folder
+    ``directory`` with its animation if ``animation``. Its result is the run's
+    :class:`~fwmr_drake.core.results.Result`, its record and the animation's size
+    [bytes] (``None`` without one)."""
+
+    config: SimulationConfig
+    directory: Path
+    animation: bool
+
+    def run(self) -> tuple[Result, RunRecord, int | None]:
+        folder = RunFolder(self.directory, "results/")
+        html = folder.path("animation.html") if self.animation else None
+        try:
+            result, size = _simulate(self.config, html, progress=False)
+        except BaseException:
+            folder.discard()
+            raise
+        return result, write_run(result, folder), size
+
+
+def main_job_runs(duration: float | None = None, animation: bool = True,
+                  out: Path = RESULTS) -> list[MainJobRun]:
+    """The runs of ``python run.py``: every case with the finite-time and the asymptotic
+    law, Cases 1 and 2 also with the implicit law; each run's folder under ``out`` is
+    checked here, before any work."""
+    runs = []
     for case, definition in CASES.items():
-        runs = [({"alpha": FINITE_TIME_ALPHA}, case),
-                ({"alpha": ASYMPTOTIC_ALPHA}, f"{case}_asymptotic")]
+        variants = [({"alpha": FINITE_TIME_ALPHA}, case),
+                    ({"alpha": ASYMPTOTIC_ALPHA}, f"{case}_asymptotic")]
         if definition.paper is not None:   # Cases 1 and 2: also the implicit law
-            runs.append(({"alpha": FINITE_TIME_ALPHA, "discretization": "implicit"},
-                         f"{case}_implicit"))
-        for overrides, name in runs:
+            variants.append(({"alpha": FINITE_TIME_ALPHA, "discretization": "implicit"},
+                             f"{case}_implicit"))
+        for overrides, name in variants:
             config = case_config(case, **overrides)
-            if args.main_duration is not None:
-                config = config.with_changes(duration=args.main_duration)
-            folder = RunFolder(RESULTS / name, "results/")
-            html = None if args.no_animation else folder.path("animation.html")
-            record = write_run(_simulate(config, html), folder)
-            records.append(record)
-            _print_run(record, folder.directory)
+            if duration is not None:
+                config = config.with_changes(duration=duration)
+            runs.append(MainJobRun(config, RunFolder(out / name, "results/").directory,
+                                   animation))
+    return runs
+
+
+def _run_all(args) -> None:
+    runs = main_job_runs(args.main_duration, not args.no_animation)
+    execution = Execution(cache_dir=None, progress=False)
+    simulated = sum(run.config.duration for run in runs)
+    print(f"{len(runs)} runs, {simulated:g} s simulated in all, on "
+          f"{execution.worker_count(len(runs))} processes", flush=True)
+    finished = execution.map(runs, "runs")
+    records, by_case = [], {}
+    for run, (result, record, size) in zip(runs, finished):
+        _print_animation(run.directory / "animation.html", size)
+        _print_run(record, run.directory)
+        records.append(record)
+        by_case.setdefault(result.config.case, {}).setdefault(law_kind(result.config),
+                                                              result)
+    for case, results in by_case.items():
+        path = RESULTS / comparison_file(case)
+        save_figure(comparison_figure(results["finite"], results["asymptotic"]), path)
+        print(f"finite time against asymptotic: {path}")
     write_summary(records, RESULTS / "summary.md")
     print(f"summary: {RESULTS / 'summary.md'}")
 
 
-def _print_run(record: RunRecord, out: Path) -> None:
+def _print_run(record: RunRecord, out: Path, realtime: bool = False) -> None:
     config, metrics = record.config, record.metrics
     law = "".join(f" {value}" for value, default in ((config.discretization, "explicit"),
                                                      (config.prediction, "none"))
@@ -307,7 +360,8 @@ def _print_run(record: RunRecord, out: Path) -> None:
           f"z2 {format_seconds(metrics.settling_time_z2)}, bound T "
           f"{format_seconds(metrics.bound_T, 4)}, TV "
           f"{', '.join(f'{v:.2f}' for v in metrics.tv_tau_bar)}, "
-          f"real-time factor {record.real_time_factor:.0f} -> {out}")
+          + ("played at real time" if realtime else
+             f"real-time factor {record.real_time_factor:.0f}") + f" -> {out}")
 
 
 def main(argv: list[str] | None = None) -> int:

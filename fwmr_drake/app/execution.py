@@ -72,6 +72,10 @@ class Execution:
         object.__setattr__(self, "_cache",
                            None if self.cache_dir is None else ResultCache(self.cache_dir))
 
+    def worker_count(self, tasks: int) -> int:
+        """How many local processes run ``tasks`` tasks (1: in this process)."""
+        return max(1, min(self.workers or os.cpu_count() or 1, tasks))
+
     def map(self, tasks: Sequence, description: str = "tasks") -> list:
         """Run every task (or load it from the cache); results in the order of ``tasks``."""
         tasks = list(tasks)
@@ -96,12 +100,11 @@ class Execution:
         if self.scheduler is not None:
             yield from _run_on_dask(self.scheduler, tasks, indices, self.task_timeout)
             return
-        workers = min(self.workers or os.cpu_count() or 1, len(tasks))
-        if workers == 1:
+        if self.worker_count(len(tasks)) == 1:
             for index, task in zip(indices, tasks):
                 yield index, task.run()
             return
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        with ProcessPoolExecutor(max_workers=self.worker_count(len(tasks))) as pool:
             futures = {pool.submit(_run_task, task): index
                        for index, task in zip(indices, tasks)}
             for future in as_completed(futures):

@@ -14,12 +14,15 @@ from fwmr_drake.app.files import RunFolder, atomic_file, write_text_atomic
 from fwmr_drake.app.scenario import SCENARIO_FILE, write_scenario
 from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.hump_metrics import analyse_hump_run
+from fwmr_drake.core.metrics import STEADY_TAIL_FRACTION
 from fwmr_drake.core.results import Result, RunRecord, over_a_hump
-from fwmr_drake.viz.hump_plots import hump_figures
-from fwmr_drake.viz.plots import result_figures
-from fwmr_drake.viz.tables import (HUMP_COMPARISON_HEADER, PAPER_COMPARISON_HEADER,
-                                   hump_comparison_rows, markdown_table,
-                                   paper_comparison_rows)
+from fwmr_drake.studies.cases import (why_asymptotic_settling_e, why_asymptotic_settling_z2,
+                                      why_asymptotic_tv, why_bound, why_finite_settling_e,
+                                      why_finite_settling_z2, why_finite_tv)
+from fwmr_drake.viz.hump_plots import run_figures
+from fwmr_drake.viz.tables import (HUMP_COMPARISON_HEADER, PAPER_COMPARISON_HEADER, UNDERFLOW,
+                                   format_band, hump_comparison_rows, late_settling_text,
+                                   markdown_table, never_rule, paper_comparison_rows)
 
 
 def json_ready(value):
@@ -56,15 +59,6 @@ def write_json(value, path: Path) -> None:
     write_text_atomic(path, json.dumps(json_ready(value), indent=2, allow_nan=False) + "\n")
 
 
-def run_figures(result: Result, hump_analysis=None) -> dict:
-    """The figures of a run by file stem: the standard ones, and for a run over a hump
-    those of its analysis (``hump_analysis`` if given, else analysed here)."""
-    figures = result_figures(result)
-    if over_a_hump(result.config):
-        figures.update(hump_figures(result, hump_analysis or analyse_hump_run(result)))
-    return figures
-
-
 def save_figure(figure, path: Path, dpi: int = 110) -> None:
     """Save ``figure`` as a PNG at ``path``, atomically."""
     with atomic_file(path) as handle:
@@ -98,8 +92,10 @@ def _hump_lines(title: str, finite: RunRecord, asymptotic: RunRecord | None) -> 
              f"A hump {hump.height * 100:g} cm high and {hump.length:g} m long at "
              f"x = {hump.x:g} m; alpha = {config.gains.alpha:g} against 1, period "
              f"{config.period:g} s, plant {config.plant.name}, motors {config.motor}. "
-             "The paper shows this case only in figures (fig:XZ, fig:torqueG), without "
-             "numbers to compare.", ""]
+             "The paper shows this case only in figures (its Figs. 28 and 29, the path "
+             "over the hump and the control effort on it), without numbers to compare. "
+             "tau_bar_d is the disturbance the controller sees: the measured nu' less "
+             "the model's prediction.", ""]
     lines += markdown_table(HUMP_COMPARISON_HEADER, hump_comparison_rows(finite, asymptotic))
     lines.append("")
     if asymptotic is not None:
@@ -112,47 +108,109 @@ def _hump_lines(title: str, finite: RunRecord, asymptotic: RunRecord | None) -> 
     return lines
 
 
+def _paper_lines(finite: RunRecord, asymptotic: RunRecord | None,
+                 implicit: RunRecord | None, paper) -> list[str]:
+    """A case's table: ours beside the paper's Table 1 or 2 (when the paper has one),
+    with the reasons ours differ that report.md gives too."""
+    rows = paper_comparison_rows(finite.metrics,
+                                 asymptotic.metrics if asymptotic else None, paper)
+    header = PAPER_COMPARISON_HEADER
+    if implicit is not None:   # the same law discretized implicitly
+        header += ("ours, finite time, implicit",)
+        rows = [row + (cell[1],) for row, cell in
+                zip(rows, paper_comparison_rows(implicit.metrics, None, paper))]
+    if paper is None:   # no table of the paper: its columns go
+        keep = [i for i, name in enumerate(header) if not name.startswith("paper")]
+        return markdown_table([header[i] for i in keep], [[row[i] for i in keep]
+                                                          for row in rows])
+    why = _paper_differences(finite, asymptotic, paper)
+    return markdown_table(header + ("why ours differs",),
+                          [row + (why.get(row[0], ""),) for row in rows])
+
+
+def _paper_differences(finite: RunRecord, asymptotic: RunRecord | None, paper
+                       ) -> dict[str, str]:
+    """The reasons ours differ from the paper, by row of :func:`paper_comparison_rows`:
+    those of report.md's Tables 1 and 2 (:mod:`fwmr_drake.studies.cases`), for one run
+    of each law."""
+    ft, config = finite.metrics, finite.config
+    why = {"guaranteed bound T": why_bound(ft.bound_T, config, paper),
+           "settling e (1e-6)": "finite time: " + why_finite_settling_e(
+               ft, config, format_band(ft.steady_band_eta)),
+           "settling z2 (1e-6)": "finite time: " + why_finite_settling_z2(
+               format_band(ft.steady_band_z2))}
+    for i in range(3):
+        why[f"TV tau_bar({i + 1})"] = "finite time: " + why_finite_tv(
+            f"{ft.tv_tau_bar[i] / paper.tv_tau_bar[i]:.2f}x", config)
+    if asymptotic is not None:
+        slow = asymptotic.metrics
+        why["settling e (1e-6)"] += "; asymptotic: " + why_asymptotic_settling_e(slow, paper)
+        why["settling z2 (1e-6)"] += "; asymptotic: " + why_asymptotic_settling_z2(slow)
+        for i in range(3):
+            why[f"TV tau_bar({i + 1})"] += "; asymptotic: " + why_asymptotic_tv(
+                slow, paper, i, f"{ft.tv_tau_bar[i] / slow.tv_tau_bar[i]:.2f}")
+    return why
+
+
+def law_kind(config) -> str:
+    """Which of the main job's laws a run uses: ``"finite"`` (alpha < 1), ``"asymptotic"``
+    or ``"implicit"`` (the finite-time law discretized implicitly)."""
+    if config.discretization == "implicit":
+        return "implicit"
+    return "finite" if config.gains.alpha < 1.0 else "asymptotic"
+
+
+def comparison_file(case: str) -> str:
+    """The file name of a case's finite-time against asymptotic figure."""
+    return f"{case}_ft_vs_asymptotic.png"
+
+
 def write_summary(records: list[RunRecord], path: Path) -> None:
     """A Markdown table per case: finite time against asymptotic, beside the paper's
-    Tables 1 and 2 (which the paper measured in Gazebo)."""
+    Tables 1 and 2 (which the paper measured in Gazebo) with the reasons ours differ,
+    each case's comparison figure (:func:`comparison_file`, beside ``path``), and why a
+    run that settles after its bound T does."""
     lines = ["# Summary", "",
              "Our runs beside the paper's Tables 1 and 2. The paper's figures were measured "
              "in Gazebo; ours come from the Drake diagram with the controller sampled at "
-             "the stated period. \"never\" means the error was still outside the 1e-6 band "
-             "at the end of the run; the final band is max |.| over the last 10% of it.",
-             ""]
+             f"the stated period. {never_rule()}; the final band is max |.| over the last "
+             f"{STEADY_TAIL_FRACTION:.0%} of the run, and a band below {UNDERFLOW:g} reads "
+             "\"0, underflow\". `python run.py paper` writes `report.md`, with every plant "
+             "and study.", ""]
     by_case: dict[str, dict[str, RunRecord]] = {}
     for record in records:
-        kind = ("implicit" if record.config.discretization == "implicit"
-                else "finite" if record.config.gains.alpha < 1.0 else "asymptotic")
-        by_case.setdefault(record.config.case, {})[kind] = record
+        by_case.setdefault(record.config.case, {})[law_kind(record.config)] = record
     for case, runs in by_case.items():
         finite = runs.get("finite")
         if finite is None:
             continue
         definition = CASES.get(case)
         title = definition.title if definition else case
-        asymptotic = runs.get("asymptotic")
+        asymptotic, implicit = runs.get("asymptotic"), runs.get("implicit")
         if finite.hump is not None:
             lines += _hump_lines(title, finite, asymptotic)
-            continue
-        config, implicit = finite.config, runs.get("implicit")
-        paper = definition.paper if definition else None
-        header = PAPER_COMPARISON_HEADER
-        rows = paper_comparison_rows(finite.metrics,
-                                     asymptotic.metrics if asymptotic else None, paper)
-        if implicit is not None:   # the same law discretized implicitly
-            header += ("ours, finite time, implicit",)
-            rows = [row + (cell[1],) for row, cell in
-                    zip(rows, paper_comparison_rows(implicit.metrics, None, paper))]
-        lines += [f"## {title}", "",
-                  f"alpha = {config.gains.alpha:g} against 1, period {config.period:g} s, "
-                  f"plant {config.plant.name}, motors {config.motor}."
-                  + (" The implicit column evaluates the same law in its implicit "
-                     "(resolvent) discretization, lambda = "
-                     f"{implicit.config.law_discretization.step:g} s."
-                     if implicit is not None else ""), ""]
-        lines += markdown_table(header, rows)
-        lines.append("")
+        else:
+            config = finite.config
+            lines += [f"## {title}", "",
+                      f"alpha = {config.gains.alpha:g} against 1, period {config.period:g} s, "
+                      f"plant {config.plant.name}, motors {config.motor}."
+                      + (" The implicit column evaluates the same law in its implicit "
+                         "(resolvent) discretization, lambda = "
+                         f"{implicit.config.law_discretization.step:g} s."
+                         if implicit is not None else ""), ""]
+            lines += _paper_lines(finite, asymptotic, implicit,
+                                  definition.paper if definition else None)
+            lines.append("")
+        for kind, record in runs.items():
+            late = late_settling_text(record, LAW_NAMES[kind])
+            if late is not None:
+                lines += [late, ""]
+        if asymptotic is not None:
+            lines += [f"![{case}: finite time against asymptotic]({comparison_file(case)})",
+                      ""]
     path.parent.mkdir(parents=True, exist_ok=True)
     write_text_atomic(path, "\n".join(lines))
+
+
+LAW_NAMES = {"finite": "finite-time", "asymptotic": "asymptotic",
+             "implicit": "implicit finite-time"}

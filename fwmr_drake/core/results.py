@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from fwmr_drake.core.bound_reasons import bound_reasons
 from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.control_law import tracking_errors
@@ -154,8 +155,10 @@ class ObserverEstimate:
 @dataclass(frozen=True)
 class RunRecord:
     """What a run leaves in ``metrics.json``, typed: its config, its metrics, for a
-    multibody run its wheels' slip (:class:`~fwmr_drake.core.metrics.SlipMetrics`) and, for a
-    run over a hump, the hump's (:class:`~fwmr_drake.core.hump_metrics.HumpMetrics`)."""
+    multibody run its wheels' slip (:class:`~fwmr_drake.core.metrics.SlipMetrics`), for a
+    run over a hump the hump's (:class:`~fwmr_drake.core.hump_metrics.HumpMetrics`), and
+    for a run that settles after its bound T the reasons its data show
+    (:func:`~fwmr_drake.core.bound_reasons.bound_reasons`)."""
 
     config: SimulationConfig
     metrics: TrackingMetrics
@@ -163,6 +166,7 @@ class RunRecord:
     hump: HumpMetrics | None
     wall_time: float
     observer: ObserverEstimate | None = None
+    late_reasons: tuple[str, ...] = ()
 
     @classmethod
     def of(cls, result: Result, hump_analysis: Case3Analysis | None = None) -> "RunRecord":
@@ -173,7 +177,7 @@ class RunRecord:
             hump = (hump_analysis or analyse_hump_run(result)).metrics
         observer = ObserverEstimate.of(result) if result.config.has_observer else None
         return cls(result.config, result.metrics, result.slip, hump, result.wall_time,
-                   observer)
+                   observer, bound_reasons(result, hump))
 
     @property
     def real_time_factor(self) -> float:
@@ -202,6 +206,7 @@ class RunRecord:
             "observer": config.observer,
             **(asdict(self.observer) if self.observer is not None else {}),
             **asdict(self.metrics),
+            "late_settling_reasons": list(self.late_reasons),
             **(asdict(self.slip) if self.slip is not None else {}),
             "wall_time": self.wall_time,
             "real_time_factor": self.real_time_factor,

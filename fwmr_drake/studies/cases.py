@@ -21,7 +21,6 @@ from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA,
                                    REALISABLE_SCALE, case_config)
 from fwmr_drake.core.config import PLANTS, PlanarPlant, SimulationConfig
 from fwmr_drake.core.control_law import ControlGains
-from fwmr_drake.core.hump_metrics import analyse_hump_run
 from fwmr_drake.core.metrics import NEIGHBOURHOOD_SIZE, TrackingMetrics
 from fwmr_drake.core.results import Result, RunRecord, over_a_hump
 from fwmr_drake.core.validation import require_positive
@@ -33,9 +32,8 @@ from fwmr_drake.studies.plotting import BAND_FLOOR, settling_line
 from fwmr_drake.studies.runs import SimulationChunk, chunk_configs
 from fwmr_drake.studies.spread import (PERTURBATION, add_spread_argument, paired, perturbed,
                                        require_spread_runs, spread_note, spread_text)
-from fwmr_drake.viz.hump_plots import hump_figures
-from fwmr_drake.viz.plots import result_figures
-from fwmr_drake.viz.tables import format_seconds, markdown_table
+from fwmr_drake.viz.hump_plots import comparison_figure, run_figures
+from fwmr_drake.viz.tables import format_seconds, late_settling_text, markdown_table
 
 # The plants Cases 1 and 2 run on, in the report's column order (those registered).
 REPORT_PLANTS = ("planar", "gazebo", "gazebo-clipped", "gazebo-rebased", "multibody")
@@ -202,12 +200,17 @@ class CaseRuns(StudyResult):
                        realisable_case1_grips_and_settles(self))
 
     def figures(self) -> Iterator[tuple[str, Figure]]:
-        """The figures of each run on its case's own plant, then each paper case's runs
-        on every plant in one figure (drawn a run at a time)."""
+        """The figures of each run on its case's own plant, each case's two laws in one
+        figure, then each paper case's runs on every plant in one figure (drawn a run at
+        a time)."""
         for (case, plant, alpha), result in self.runs.items():
             if plant == CASES[case].plant.name:
                 for stem, figure in run_figures(result).items():
                     yield f"{case}_{_kind(alpha)}_{stem}", figure
+        for case in self.study.cases:
+            own = [self.run(case, CASES[case].plant.name, alpha) for alpha in ALPHAS]
+            if None not in own:
+                yield f"{case}_ft_vs_asymptotic", comparison_figure(*own)
         for case in self.paper_cases():
             for alpha in ALPHAS:
                 comparison = {plant: result for (c, plant, a), result in self.runs.items()
@@ -225,6 +228,12 @@ class CaseRuns(StudyResult):
             lines += ["Per-component settling times (|.| <= 1e-6) of the paper's figure "
                       f"captions (its Figs. {first} to {last}), beside ours:", ""]
             lines += self._component_table(case) + [""]
+            comparison = f"{case}_ft_vs_asymptotic"
+            if comparison in figure_paths:
+                lines += [f"Finite time against asymptotic on the {CASES[case].plant.name} "
+                          f"plant, ||e|| and ||z2|| with the bound T dashed (the paper's Figs. "
+                          f"{first} to {last} overlay the two laws a component at a time):",
+                          "", f"![{comparison}]({figure_paths[comparison]})", ""]
             for kind in ("ft", "as"):
                 for stem in ("plants", "pose_errors", "velocity_errors", "control",
                              "xy_path"):
@@ -254,42 +263,29 @@ class CaseRuns(StudyResult):
         m_ft, m_as = self.runs[planar_ft].metrics, self.runs[planar_as].metrics
         gz = self.runs.get(ft.get("gazebo"))
         config = self.runs[planar_ft].config
-        v0_ours = v0(config)
-        v0_paper = v0_for_bound(paper.bound_T, config.gains)
         rows = []
 
         def row(label, paper_value, metric, keys, text=format_seconds, why=""):
             rows.append([label, paper_value, *(self.cell(keys[p], metric, text)
                                                for p in plants), why])
 
-        if abs(m_ft.bound_T - paper.bound_T) < BOUND_DIGITS:
-            why_T = ("same eq. (27) with the inferred gains K = diag(2, 2, 1): equal to the "
-                     "printed digits")
-        else:
-            why_T = (f"the printed initial errors give V0 = {v0_ours:.4f}; the paper's T "
-                     f"needs V0 = {v0_paper:.4f} ({v0_ours - v0_paper:+.4f}), e.g. "
-                     "z2(0) = (-1, 1, 1)")
         row("bound T", f"{paper.bound_T:.4f} s", lambda m: m.bound_T, ft,
-            lambda v: format_seconds(v, 4), why_T)
+            lambda v: format_seconds(v, 4), why_bound(m_ft.bound_T, config, paper))
         gz_note = (f"; on the Gazebo pipeline e chatters at {gz.metrics.steady_band_eta:.0e} "
                    f"(velocity P loop lag m/k_xy = {gazebo_lag(gz):.2f} s, "
                    f"{1.0 / GazeboParameters().odometry_period:g} Hz odometry)" if gz else "")
-        band_e = self.cell(planar_ft, lambda m: m.steady_band_eta, "{:.0e}".format)
-        why = (f"ideal model under the {config.period:g} s hold, e's final band {band_e}"
-               + gz_note if m_ft.settling_time_eta is not None else
-               f"under the {config.period:g} s hold e keeps a band of "
-               f"{self.cell(planar_ft, lambda m: m.steady_band_eta, '{:.1e}'.format)} "
-               "(the held torque lags the moving reference)" + gz_note)
+        band_format = "{:.0e}" if m_ft.settling_time_eta is not None else "{:.1e}"
         row("FT settling e (1e-6)", f"{paper.settling_time_eta:.2f} s",
-            lambda m: m.settling_time_eta, ft, why=why)
+            lambda m: m.settling_time_eta, ft,
+            why=why_finite_settling_e(m_ft, config, self.cell(
+                planar_ft, lambda m: m.steady_band_eta, band_format.format)) + gz_note)
         fine = ("" if sampling is None else
                 f"; in {case_label(sampling.study.case)} z2 reaches 1e-6 only with: "
                 f"{sampling.fine_periods_text()}")
         row("FT settling z2 (1e-6)", f"{paper.settling_time_z2:.2f} s",
             lambda m: m.settling_time_z2, ft,
-            why="the sampled non-Lipschitz law leaves z2 in a "
-                f"{self.cell(planar_ft, lambda m: m.steady_band_z2, '{:.1e}'.format)} "
-                f"limit cycle{fine}")
+            why=why_finite_settling_z2(self.cell(planar_ft, lambda m: m.steady_band_z2,
+                                                 "{:.1e}".format)) + fine)
         for i in range(3):
             ratio = self.cell(planar_ft, lambda m: m.tv_tau_bar[i] / paper.tv_tau_bar[i],
                               "{:.2f}x".format)
@@ -299,30 +295,20 @@ class CaseRuns(StudyResult):
                 self.values(planar_ft, lambda m: m.tv_tau_bar[i])), "{:.1f}x".format))
             row(f"FT TV tau_bar({i + 1})", f"{paper.tv_tau_bar[i]:.2f}",
                 lambda m: m.tv_tau_bar[i], ft, "{:.2f}".format,
-                f"sum of |d tau_bar| over our {config.period:g} s samples is {ratio} the "
-                f"paper's; the plants that lag (gazebo) need {lag} more effort")
+                why_finite_tv(ratio, config) + f"; the plants that lag (gazebo) need {lag} "
+                "more effort")
         row("AS settling e (1e-6)", f"{paper.asymptotic_settling_time_eta:.2f} s",
-            lambda m: m.settling_time_eta, asym,
-            why="linear law: exponential decay at the slowest closed-loop rate; "
-                + (f"{m_as.settling_time_eta / paper.asymptotic_settling_time_eta:.2f}x the "
-                   "paper's" if m_as.settling_time_eta else
-                   f"the held torque leaves a {m_as.steady_band_eta:.0e} band"))
+            lambda m: m.settling_time_eta, asym, why=why_asymptotic_settling_e(m_as, paper))
         row("AS settling z2 (1e-6)", f"{paper.asymptotic_settling_time_z2:.2f} s",
-            lambda m: m.settling_time_z2, asym,
-            why="as for e: the linear law has no sampling limit cycle"
-                if m_as.settling_time_z2 else
-                f"the moving reference leaves z2 at {m_as.steady_band_z2:.0e} under the hold")
+            lambda m: m.settling_time_z2, asym, why=why_asymptotic_settling_z2(m_as))
         for i in range(3):
-            ours = m_as.tv_tau_bar[i]
             ft_over_as = spread_text(paired(lambda a, b: a / b,
                                             self.values(planar_ft, lambda m: m.tv_tau_bar[i]),
                                             self.values(planar_as, lambda m: m.tv_tau_bar[i])),
                                      "{:.2f}".format)
             row(f"AS TV tau_bar({i + 1})", f"{paper.asymptotic_tv_tau_bar[i]:.2f}",
                 lambda m: m.tv_tau_bar[i], asym, "{:.2f}".format,
-                f"{ours / paper.asymptotic_tv_tau_bar[i]:.2f}x the paper's; FT/AS ratio ours "
-                f"{ft_over_as}, paper "
-                f"{paper.tv_tau_bar[i] / paper.asymptotic_tv_tau_bar[i]:.2f}")
+                why_asymptotic_tv(m_as, paper, i, ft_over_as))
         return markdown_table(["quantity", "paper (Gazebo)", *plants, "why ours differs"],
                               rows)
 
@@ -354,12 +340,13 @@ class CaseRuns(StudyResult):
                       "The paper shows Case 3 only in figures (the XZ path over the hump, "
                       "its Fig. 28, and the control effort rising on it, its Fig. 29); it "
                       "prints no numbers. Ours:", ""]
-            rows = []
+            rows, late = [], []
             for alpha in ALPHAS:
                 result = self.runs.get((case, CASES[case].plant.name, alpha))
                 if result is None:
                     continue
                 record = RunRecord.of(result)
+                late.append(late_settling_text(record, f"alpha = {alpha:g}"))
                 metrics, hump = record.metrics, record.hump
                 rows.append([f"{alpha:g}", format_seconds(metrics.settling_time_eta),
                              ", ".join(format_number(v) for v in hump.peak_abs_eta_error_hump),
@@ -370,9 +357,11 @@ class CaseRuns(StudyResult):
                              format_number(metrics.upsilon)])
             lines += markdown_table(["alpha", "settling e", "peak |e| from the hump on",
                                      "RMS position error [m]", "max chassis rise [m]",
-                                     "peak ||tau_bar_d|| (estimated)",
-                                     "max |wheel torque| [N m]", "Upsilon(0.1, 0.1)"],
+                                     "peak estimated ||tau_bar_d|| [m/s^2 and rad/s^2 "
+                                     "in one norm]", "max |wheel torque| [N m]",
+                                     "Upsilon(0.1, 0.1), eq. (29)"],
                                     rows) + [""]
+            lines += [text for text in late if text is not None] + [""]
             lines += [f"![{k}]({v})" for k, v in figure_paths.items()
                       if k.startswith(case)] + [""]
         return lines
@@ -413,15 +402,6 @@ class CaseRuns(StudyResult):
                            for key, metrics in self.spread.items()]}
 
 
-def run_figures(result: Result) -> dict[str, Figure]:
-    """The figures of a run by file stem: the standard ones, and for a run over a hump
-    those of its analysis."""
-    figures = result_figures(result)
-    if over_a_hump(result.config):
-        figures.update(hump_figures(result, analyse_hump_run(result)))
-    return figures
-
-
 def plant_comparison_figure(results: dict[str, Result], title: str) -> Figure:
     """||e|| and ||z2|| against time for the same run on several plants."""
     figure = Figure(figsize=(11, 4.5), layout="constrained")
@@ -440,6 +420,63 @@ def plant_comparison_figure(results: dict[str, Result], title: str) -> Figure:
     panels[0].legend(fontsize="small")
     figure.suptitle(title)
     return figure
+
+
+# ------------------------------------------------------- why ours differs from the paper
+# The explanations of report.md's Tables 1 and 2, shared with summary.md: each takes
+# our metrics and the cells as the caller prints them (with their spread, or not).
+
+
+def why_bound(bound_T: float, config: SimulationConfig, paper) -> str:
+    """Why our bound T is (or is not) the paper's printed one."""
+    if abs(bound_T - paper.bound_T) < BOUND_DIGITS:
+        return ("same eq. (27) with the inferred gains K = diag(2, 2, 1): equal to the "
+                "printed digits")
+    ours, theirs = v0(config), v0_for_bound(paper.bound_T, config.gains)
+    return (f"the printed initial errors give V0 = {ours:.4f}; the paper's T needs "
+            f"V0 = {theirs:.4f} ({ours - theirs:+.4f}), e.g. z2(0) = (-1, 1, 1)")
+
+
+def why_finite_settling_e(metrics: TrackingMetrics, config: SimulationConfig,
+                          band: str) -> str:
+    """Why the finite-time e settles when it does, its final band printed as ``band``."""
+    if metrics.settling_time_eta is not None:
+        return f"ideal model under the {config.period:g} s hold, e's final band {band}"
+    return (f"under the {config.period:g} s hold e keeps a band of {band} (the held torque "
+            "lags the moving reference)")
+
+
+def why_finite_settling_z2(band: str) -> str:
+    """Why the finite-time z2 stays outside 1e-6, its final band printed as ``band``."""
+    return f"the sampled non-Lipschitz law leaves z2 in a {band} limit cycle"
+
+
+def why_finite_tv(ratio: str, config: SimulationConfig) -> str:
+    """Why our finite-time TV differs from the paper's, ``ratio`` ours over theirs."""
+    return f"sum of |d tau_bar| over our {config.period:g} s samples is {ratio} the paper's"
+
+
+def why_asymptotic_settling_e(metrics: TrackingMetrics, paper) -> str:
+    if metrics.settling_time_eta:
+        return ("linear law: exponential decay at the slowest closed-loop rate; "
+                f"{metrics.settling_time_eta / paper.asymptotic_settling_time_eta:.2f}x "
+                "the paper's")
+    return ("linear law: exponential decay at the slowest closed-loop rate; the held "
+            f"torque leaves a {metrics.steady_band_eta:.0e} band")
+
+
+def why_asymptotic_settling_z2(metrics: TrackingMetrics) -> str:
+    if metrics.settling_time_z2:
+        return "as for e: the linear law has no sampling limit cycle"
+    return f"the moving reference leaves z2 at {metrics.steady_band_z2:.0e} under the hold"
+
+
+def why_asymptotic_tv(metrics: TrackingMetrics, paper, i: int, ft_over_as: str) -> str:
+    """Why our asymptotic TV of component ``i`` differs, ``ft_over_as`` our ratio of the
+    two laws' TV."""
+    return (f"{metrics.tv_tau_bar[i] / paper.asymptotic_tv_tau_bar[i]:.2f}x the paper's; "
+            f"FT/AS ratio ours {ft_over_as}, paper "
+            f"{paper.tv_tau_bar[i] / paper.asymptotic_tv_tau_bar[i]:.2f}")
 
 
 # --------------------------------------------------------------------------- findings

@@ -1,4 +1,4 @@
-"""The gain surface: the paper's Fig. 13 (``fig:3dmesh``) and Fig. 14 (``tradeoff``).
+"""The gain surface: the paper's Figs. 13 and 14.
 
 A grid over K_eta = diag(l1, l1, l1/2) and K_z = diag(l2, l2, l2/2) on Case 1: the
 guaranteed bound T of eq. (27), the measured settling of e and the control effort (the
@@ -12,6 +12,7 @@ from typing import Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.patches import Patch, Rectangle
 
 from fwmr_drake.core.cases import FINITE_TIME_ALPHA, case_config
 from fwmr_drake.core.config import DEFAULT_PERIOD, SimulationConfig
@@ -21,6 +22,7 @@ from fwmr_drake.core.validation import (require_alpha, require_choice, require_n
 from fwmr_drake.studies.base import (Finding, Study, StudyResult, case_label, finding_lines,
                                      present, register, strictly_increasing)
 from fwmr_drake.studies.runs import MAX_GRID, RunSummary, column, require_grid
+from fwmr_drake.viz.plots import never_text, new_figure
 from fwmr_drake.viz.tables import format_seconds, markdown_table
 
 DEFAULT_LAMBDAS = tuple(float(x) for x in np.linspace(0.5, 5.0, 15))
@@ -184,21 +186,47 @@ def every_gain_settles(surface: GainSurface) -> Finding:
 
 
 def surface_figure(surface: GainSurface) -> Figure:
-    """The paper's Fig. 13: T and TV over (lambda_1, lambda_2), and our settling."""
-    l1, l2 = np.meshgrid(surface.study.lambdas_eta, surface.study.lambdas_z, indexing="ij")
-    figure = Figure(figsize=(15, 4.8), layout="constrained")
-    panels = ((surface.bound_T, "guaranteed T [s]"),
-              (surface.settling_eta, "measured settling of e to 1e-6 [s]"),
-              (surface.tv_total, "TV of tau_bar (sum of 3)"))
-    for index, (values, label) in enumerate(panels, start=1):
-        axes = figure.add_subplot(1, 3, index, projection="3d")
-        axes.plot_surface(l1, l2, np.ma.masked_invalid(values), cmap="viridis",
-                          edgecolor="none")
+    """The paper's Fig. 13 as heat maps over (lambda_1, lambda_2) with contours: T, our
+    settling of e (hatched where it never settles) and TV."""
+    l1, l2 = surface.study.lambdas_eta, surface.study.lambdas_z
+    figure, panels = new_figure(16, 4.8, 1, 3, sharey=True)
+    never = ~np.isfinite(surface.settling_eta)
+    for axes, values, label in zip(panels, (surface.bound_T, surface.settling_eta,
+                                            surface.tv_total),
+                                   ("guaranteed T [s]", "measured settling of e to 1e-6 [s]",
+                                    "TV of tau_bar (sum of 3)")):
+        mesh = axes.pcolormesh(l1, l2, np.ma.masked_invalid(values).T, shading="nearest",
+                               cmap="viridis")
+        finite = np.isfinite(values)
+        if min(values.shape) >= 2 and finite.sum() >= 4 and np.ptp(values[finite]) > 0:
+            lines = axes.contour(l1, l2, np.ma.masked_invalid(values).T, levels=6,
+                                 colors="w", linewidths=0.8)
+            axes.clabel(lines, fontsize="x-small", fmt="%.3g")
+        figure.colorbar(mesh, ax=axes, label=label)
         axes.set_xlabel("lambda_1 (K_eta)")
-        axes.set_ylabel("lambda_2 (K_z)")
-        axes.set_title(label)
-    figure.suptitle(f"Gain surface, {surface.study.case}, alpha = {surface.study.alpha:g}")
+    edges_1, edges_2 = _cell_edges(l1), _cell_edges(l2)
+    for i, j in zip(*np.nonzero(never)):
+        panels[1].add_patch(Rectangle((edges_1[i], edges_2[j]), edges_1[i + 1] - edges_1[i],
+                                      edges_2[j + 1] - edges_2[j], facecolor="0.85",
+                                      hatch="//", edgecolor="0.3", linewidth=0))
+    if never.any():
+        panels[1].legend(handles=[Patch(facecolor="0.85", hatch="//", edgecolor="0.3",
+                                        label=never_text())],
+                         loc="upper right", fontsize="x-small")
+    panels[0].set_ylabel("lambda_2 (K_z)")
+    figure.suptitle(f"Gain surface, {surface.study.case}, alpha = {surface.study.alpha:g} "
+                    "(K_eta = diag(l1, l1, l1/2), K_z = diag(l2, l2, l2/2))")
     return figure
+
+
+def _cell_edges(centres) -> np.ndarray:
+    """The edges of the cells around ``centres`` (increasing): the midpoints, and half a
+    step beyond the ends (a unit cell around a single centre)."""
+    centres = np.asarray(centres, dtype=float)
+    if centres.size == 1:
+        return centres[0] + np.array([-0.5, 0.5])
+    middle = 0.5 * (centres[1:] + centres[:-1])
+    return np.concatenate([[2 * centres[0] - middle[0]], middle, [2 * centres[-1] - middle[-1]]])
 
 
 def tradeoff_figure(surface: GainSurface) -> Figure:

@@ -33,11 +33,12 @@ from fwmr_drake.studies.base import (Finding, StudyResult, finding_lines, format
                                      present, register, strictly_increasing)
 from fwmr_drake.studies.observer_noise import (OBSERVER_TV_ALLOWANCE, require_time_constant,
                                                time_constant_text)
-from fwmr_drake.studies.plotting import BAND_FLOOR, settling_line
+from fwmr_drake.studies.plotting import settling_line
 from fwmr_drake.studies.roller_runs import (Detent, RollerRun, RollerRunSummary, WheelStudy,
                                             grid, wheel_label)
 from fwmr_drake.studies.runs import require_grid
 from fwmr_drake.studies.spread import PERTURBATION, spread_note, spread_text
+from fwmr_drake.viz.plots import log_floor, new_figure
 from fwmr_drake.viz.tables import format_seconds, markdown_table
 
 PLAIN_LAW = ("explicit", "none")             # the paper's law
@@ -657,24 +658,35 @@ def detent_limits_the_time_constant(effects: RealWheelEffects) -> Finding | None
 
 
 def band_figure(effects: RealWheelEffects) -> Figure:
-    """The band max |e_i| over the tail of each law (bars) on each wheel, one panel per
-    case, against the 1e-6 settling band (log scale; no bar: the run failed)."""
+    """The band max |e_i| over the tail of each law (a marker) on each wheel, one panel
+    per case, against the 1e-6 settling band (log scale; a cross on the axis floor: the
+    run failed)."""
     study = effects.study
-    figure = Figure(figsize=(11, 4.5), layout="constrained")
-    panels = figure.subplots(1, len(study.cases), squeeze=False)[0]
+    figure, panels = new_figure(11, 4.8, 1, len(study.cases), squeeze=False)
+    panels = panels[0]
     positions = np.arange(len(study.wheels))
-    width = 0.8 / len(study.laws)
+    offset = 0.6 / max(len(study.laws), 1)
     bands = effects.bands()
+    floor = log_floor(bands[np.isfinite(bands)])
     for c, (axes, case) in enumerate(zip(panels, study.cases)):
         for k, law in enumerate(study.laws):
-            axes.bar(positions + (k - 0.5 * (len(study.laws) - 1)) * width,
-                     np.nan_to_num(np.maximum(bands[c, :, k], BAND_FLOOR), nan=0.0), width,
-                     label=" + ".join(law), log=True)
-        settling_line(axes)
+            x = positions + (k - 0.5 * (len(study.laws) - 1)) * offset
+            band = bands[c, :, k]
+            failed = ~np.isfinite(band)
+            axes.semilogy(x[~failed], np.maximum(band[~failed], floor), "os^Dv"[k % 5],
+                          color=f"C{k}", markersize=8, linestyle="none",
+                          label=" + ".join(law))
+            if failed.any():
+                axes.semilogy(x[failed], np.full(failed.sum(), floor), "x", color=f"C{k}",
+                              markersize=10, linestyle="none")
+        settling_line(axes, label="settling band 1e-6")
+        axes.set_ylim(floor, None)
         axes.set_xticks(positions, [w.name for w in study.wheels], fontsize="small")
         axes.set_ylabel(f"max |e_i| over the last {study.tail_seconds:g} s")
         axes.set_title(f"{case}, alpha = {study.alpha:g}")
         axes.grid(True, which="both", axis="y", alpha=0.3)
         axes.legend(fontsize="small")
-    figure.suptitle("Finite time on real wheels: the paper's law against the observer")
+    figure.suptitle("Finite time on real wheels: the paper's law against the observer "
+                    f"(contact approximation {study.contact_approximation}, "
+                    f"{1e3 * study.wheels[0].time_step:g} ms step)")
     return figure

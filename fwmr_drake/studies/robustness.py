@@ -396,9 +396,12 @@ def disturbance_figure(robustness: DisturbanceRobustness) -> Figure:
         points = axes.scatter(robustness.final_norm_e[i], robustness.final_norm_z2[i],
                               c=yaw_share, cmap="coolwarm", vmin=0, vmax=1, s=14)
         axes.add_patch(Rectangle((0, 0), study.delta_eta, study.delta_z, fill=False,
-                                 edgecolor="k", linestyle="--", label="N"))
-        axes.set_xlabel("final ||e||")
-        axes.set_ylabel("final ||z2||")
+                                 edgecolor="k", linestyle="--",
+                                 label=f"N: ||e|| <= D_eta = {study.delta_eta:g}, "
+                                       f"||z2|| <= D_z = {study.delta_z:g}"))
+        axes.set_xlabel("final ||e|| (m and rad in one norm)")
+        axes.set_ylabel("final ||z2|| (m/s and rad/s in one norm)")
+        axes.legend(loc="upper right", fontsize="small")
         axes.set_title(f"alpha = {alpha:g}: {100 * robustness.fraction_inside[i]:.0f}% "
                        f"end inside N (||tau_bar_d|| <= {robustness.upsilon[i]:.3f})")
         axes.grid(True, alpha=0.3)

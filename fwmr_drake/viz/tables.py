@@ -5,9 +5,14 @@ from __future__ import annotations
 
 import math
 
+from fwmr_drake.core.bound_reasons import late_settling
 from fwmr_drake.core.cases import PaperFigures
-from fwmr_drake.core.metrics import TrackingMetrics
+from fwmr_drake.core.metrics import (NEIGHBOURHOOD_SIZE as DELTA, SETTLING_DWELL,
+                                     SETTLING_THRESHOLD, TrackingMetrics)
 from fwmr_drake.core.results import RunRecord
+
+# A band below this is no residual but the finite-time law's power underflowing to 0.
+UNDERFLOW = 1e-100
 
 
 def format_seconds(value, digits: int = 2) -> str:
@@ -16,6 +21,41 @@ def format_seconds(value, digits: int = 2) -> str:
     if value is None or math.isnan(value):
         return "never"
     return "inf" if math.isinf(value) else f"{value:.{digits}f} s"
+
+
+def never_rule() -> str:
+    """What "never" means in a settling cell: the dwell rule of
+    :func:`~fwmr_drake.core.metrics.settling_time`."""
+    return (f"\"never\" means not within {SETTLING_THRESHOLD:g} throughout the run's last "
+            f"{SETTLING_DWELL:g} s (a signal that enters the band later, or leaves it "
+            "again, has not settled)")
+
+
+def format_band(value: float, spec: str = ".1e") -> str:
+    """A final band: ``"1.1e-06"``, or ``"0, underflow"`` below :data:`UNDERFLOW`."""
+    return "0, underflow" if value < UNDERFLOW else f"{value:{spec}}"
+
+
+def settling_cell(time, band: float) -> str:
+    """A settling time, or "never" with the final band it ends in."""
+    text = format_seconds(time)
+    return f"never (band {format_band(band)})" if text == "never" else text
+
+
+def late_settling_text(record: RunRecord, name: str) -> str | None:
+    """One sentence for a run ``name`` that settles after its bound T: when, and the
+    reasons its data show (:func:`~fwmr_drake.core.bound_reasons.bound_reasons`);
+    ``None`` for a run that does not."""
+    late = late_settling(record.metrics)
+    if late is None:
+        return None
+    signal, time = late
+    reasons = "; ".join(record.late_reasons) or (
+        "no saturation, slip, disturbance beyond Upsilon, noise or sampling shows in its "
+        "data")
+    return (f"The {name} run settles {signal} at {time:.2f} s, after its bound T = "
+            f"{record.metrics.bound_T:.2f} s, which holds for the nominal model without "
+            f"disturbance; here: {reasons}.")
 
 
 def markdown_table(header, rows) -> list[str]:
@@ -60,9 +100,12 @@ def paper_comparison_rows(finite: TrackingMetrics, asymptotic: TrackingMetrics |
              theirs(lambda p: f"{p.bound_T:.4f} s"), "inf (alpha = 1)", "")]
     for name, label in (("eta", "settling e (1e-6)"), ("z2", "settling z2 (1e-6)")):
         key = f"settling_time_{name}"
-        rows.append((label, format_seconds(getattr(finite, key)),
-                     theirs(lambda p: f"{getattr(p, key):.2f} s"),
-                     ours(asymptotic, lambda m: format_seconds(getattr(m, key))),
+
+        def cell(metrics):
+            return settling_cell(getattr(metrics, key), getattr(metrics, f"steady_band_{name}"))
+
+        rows.append((label, cell(finite), theirs(lambda p: f"{getattr(p, key):.2f} s"),
+                     ours(asymptotic, cell),
                      theirs(lambda p: f"{getattr(p, f'asymptotic_{key}'):.2f} s")))
     for i in range(3):
         rows.append((f"TV tau_bar({i + 1})", f"{finite.tv_tau_bar[i]:.2f}",
@@ -71,8 +114,8 @@ def paper_comparison_rows(finite: TrackingMetrics, asymptotic: TrackingMetrics |
                      theirs(lambda p: f"{p.asymptotic_tv_tau_bar[i]:.2f}")))
     for key, label in (("steady_band_eta", "final band max|e|"),
                        ("steady_band_z2", "final band max|z2|")):
-        rows.append((label, f"{getattr(finite, key):.1e}", "",
-                     ours(asymptotic, lambda m: f"{getattr(m, key):.1e}"), ""))
+        rows.append((label, format_band(getattr(finite, key)), "",
+                     ours(asymptotic, lambda m: format_band(getattr(m, key))), ""))
     return rows
 
 
@@ -92,8 +135,11 @@ def hump_comparison_rows(finite: RunRecord, asymptotic: RunRecord | None
          lambda r: _numbers(r.hump.peak_abs_eta_error_hump, ".4f")),
         ("RMS position error [m]", lambda r: f"{r.hump.rms_position_error:.4f}"),
         ("max chassis rise [m]", lambda r: f"{r.hump.max_chassis_rise:.4f}"),
-        ("peak estimated disturbance", lambda r: f"{r.hump.estimated_disturbance_peak:.3f}"),
-        ("Upsilon (Delta = 0.1)", lambda r: f"{r.metrics.upsilon:.3f}"),
+        ("peak estimated ||tau_bar_d|| from the hump on [m/s^2 and rad/s^2 in one norm]",
+         lambda r: f"{r.hump.estimated_disturbance_peak:.3f}"),
+        (f"Upsilon({DELTA:g}, {DELTA:g}): the ||tau_bar_d|| the corollary (eq. (29)) "
+         f"tolerates for ||e|| <= {DELTA:g}, ||z2|| <= {DELTA:g}",
+         lambda r: f"{r.metrics.upsilon:.3f}"),
         ("TV tau_bar", lambda r: _numbers(r.metrics.tv_tau_bar, ".2f")),
         ("max abs wheel torque [N m]", lambda r: f"{r.metrics.max_abs_wheel_torque:.3f}"),
         ("final abs e", lambda r: _numbers(r.metrics.final_abs_eta_error, ".1e")),
