@@ -1,4 +1,8 @@
-"""Regenerate the README's figures: ``python docs/make_figures.py``.
+"""Draw the README's figures: ``python docs/make_figures.py [--out DIR | --update-docs]``.
+
+By default they go to a new temporary folder (printed), so that a look at them changes
+no tracked file; ``--out DIR`` writes them to DIR, ``--update-docs`` over the tracked
+ones in ``docs/``:
 
 * ``docs/case1_pose_errors.png``: the pose errors of Case 1, as every run's
   ``pose_errors.png``;
@@ -10,6 +14,7 @@
 
 from __future__ import annotations
 
+import argparse
 import tempfile
 from pathlib import Path
 
@@ -26,18 +31,26 @@ FIGURES = ("case1_pose_errors.png", "closed_loop.svg", "meshcat_case2.png")
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    target = parser.add_mutually_exclusive_group()
+    target.add_argument("--out", type=Path, metavar="DIR", help="write the figures to DIR")
+    target.add_argument("--update-docs", action="store_true",
+                        help=f"overwrite the tracked figures in {DOCS}")
+    args = parser.parse_args()
+    out = DOCS if args.update_docs else args.out or Path(tempfile.mkdtemp(prefix="figures-"))
+    out.mkdir(parents=True, exist_ok=True)
     save_figure(result_figures(simulate(case_config("case1")))["pose_errors"],
-                DOCS / "case1_pose_errors.png")
+                out / "case1_pose_errors.png")
     diagram = build_closed_loop(case_config("case1")).diagram
     diagram.set_name("closed_loop")
-    (DOCS / "closed_loop.svg").write_text(diagram_svg(diagram))
+    (out / "closed_loop.svg").write_text(diagram_svg(diagram))
     meshcat = offline_meshcat()
     simulate_with_meshcat(case_config("case2"), meshcat, live=False)
     with tempfile.TemporaryDirectory() as folder:
         html = Path(folder) / "case2.html"
         write_html(meshcat, html)
-        screenshot(html, DOCS / "meshcat_case2.png", size=(1000, 560))
-    print(f"wrote {', '.join(str(DOCS / name) for name in FIGURES)}")
+        screenshot(html, out / "meshcat_case2.png", size=(1000, 560))
+    print(f"wrote {', '.join(str(out / name) for name in FIGURES)}")
 
 
 if __name__ == "__main__":

@@ -412,3 +412,10 @@ def test_the_plant_step_must_divide_the_controller_period():
     with pytest.raises(ValueError, match="time_step must divide the controller period"):
         case_config("case3", plant=MultibodyRobotPlant(time_step=3e-3))
     assert case_config("case3", plant=MultibodyRobotPlant(time_step=2e-3), period=0.0)
+
+
+def test_a_robot_the_model_does_not_carry_names_the_model_file_to_change():
+    """``robot: {mass: 6.0}`` on the multibody plant: the message names the SDF file."""
+    with pytest.raises(ValueError, match=r"mass must match the multibody model's .*"
+                                         r"mecanum_robot\.sdf: change it there"):
+        build_closed_loop(case_config("case3", robot=RobotParameters(mass=6.0)))

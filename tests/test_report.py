@@ -151,10 +151,12 @@ def _assert_tables_are_rectangular(text):
 def test_study_command_writes_its_results(tmp_path):
     assert main(["study", "alpha", "--alphas", "0.75", "1", "--workers", "1",
                  "--out", str(tmp_path), "--cache", str(tmp_path / "private")]) == 0
-    written = json.loads((tmp_path / "studies" / "alpha" / "alpha.json").read_text())
+    # the folder names the option that differs from the study's default
+    folder = tmp_path / "studies" / "alpha_alphas-0.75,1"
+    written = json.loads((folder / "alpha.json").read_text())
     assert written["settling_eta"] == pytest.approx([4.04, 13.0], abs=0.02)
-    assert (tmp_path / "studies" / "alpha" / "alpha_tv.png").is_file()
-    section = (tmp_path / "studies" / "alpha" / "alpha.md").read_text()
+    assert (folder / "alpha_tv.png").is_file()
+    section = (folder / "alpha.md").read_text()
     assert "## alpha (the paper's Figs. 15, 16 and 17)" in section
     assert list((tmp_path / "private").rglob("*.npz"))   # cached under --cache
 

@@ -116,7 +116,7 @@ def test_study_name_runs_a_study_defined_in_one_file(trivial, tmp_path, capsys):
     assert study_parser.study_name == "trivial" and study_parser.limit == 3.0
     assert main(["study", "trivial", "--limit", "1e-9", "--workers", "1", "--no-cache",
                  "--out", str(tmp_path)]) == 0
-    folder = tmp_path / "studies" / "trivial"
+    folder = tmp_path / "studies" / "trivial_limit-1e-09"   # named by its option
     written = json.loads((folder / "trivial.json").read_text())
     assert written["alphas"] == [0.75, 1.0] and len(written["final_norm_e"]) == 2
     assert (folder / "trivial_final_error.png").is_file()

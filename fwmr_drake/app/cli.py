@@ -92,13 +92,17 @@ def _add_output_options(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=_path, metavar="DIR",
                         help="output folder (default results/<case>)")
     parser.add_argument("--meshcat", action="store_true",
-                        help="open a live Meshcat, print its URL and play the run in it")
+                        help="open a live Meshcat, print its URL and play the run in it; "
+                             "on a terminal it waits for Enter before the run (open the "
+                             "URL first) and again before it quits (the browser replays "
+                             "the recording meanwhile)")
     parser.add_argument("--meshcat-host", metavar="HOST",
                         help="with --meshcat, listen on HOST instead of localhost "
                              "(Meshcat has no authentication: anyone who can reach HOST "
                              "sees the scene)")
     parser.add_argument("--realtime", action="store_true",
-                        help="with --meshcat, play the run at real-time rate")
+                        help="with --meshcat, play the run at real-time rate (the "
+                             "printed line then gives no real-time factor)")
     parser.add_argument("--html", type=_path, metavar="PATH",
                         help="where to write the standalone animation "
                              "(default <out>/animation.html)")

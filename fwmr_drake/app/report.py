@@ -11,6 +11,8 @@ registry's order.
 
 from __future__ import annotations
 
+import dataclasses
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -94,8 +96,8 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
 
 def write_study(name: str, study: Study, out: Path, execution: Execution) -> Path:
     """Run one study and write its JSON, its figures and its section (``NAME.md``)
-    under ``out/studies/<name>``."""
-    folder = RunFolder(out / "studies" / name)   # checked before the study runs
+    under ``out/studies/<folder>`` (:func:`study_folder`)."""
+    folder = RunFolder(out / "studies" / study_folder(name, study))   # checked first
     with folder:
         result = run_study(study, execution)
         write_json(result.record(), folder.path(f"{name}.json"))
@@ -110,6 +112,31 @@ def write_study(name: str, study: Study, out: Path, execution: Execution) -> Pat
             lines += ["## Headline findings", "", *finding_lines(headline), ""]
         write_text_atomic(folder.path(f"{name}.md"), "\n".join(lines) + "\n")
     return folder.directory
+
+
+def study_folder(name: str, study: Study) -> str:
+    """The folder of a study run by ``run.py study``: its name, then each option that
+    differs from the study's default as ``_option-value`` (``real-wheels_contact-
+    approximation-sap``), so that runs with other options keep their own results."""
+    default = type(study)()
+    parts = [name] + [f"{field.name.replace('_', '-')}-"
+                      f"{_folder_token(getattr(study, field.name))}"
+                      for field in dataclasses.fields(study)
+                      if getattr(study, field.name) != getattr(default, field.name)]
+    return re.sub(r"[^A-Za-z0-9.,+=_-]", "", "_".join(parts))
+
+
+def _folder_token(value) -> str:
+    """A value in a folder name: a number as ``%g``, a sequence of up to
+    :data:`FOLDER_ITEMS` items joined by commas, a longer one as ``first..last,n=count``."""
+    if isinstance(value, (tuple, list)):
+        items = [_folder_token(item) for item in value]
+        return (",".join(items) if len(items) <= FOLDER_ITEMS
+                else f"{items[0]}..{items[-1]},n={len(items)}")
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+FOLDER_ITEMS = 4
 
 
 def write_figures(reproduction: Reproduction, directory: Path) -> dict[str, str]:

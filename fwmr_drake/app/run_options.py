@@ -39,7 +39,8 @@ from fwmr_drake.core.observer import (DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS,
                                       ObserverOptions)
 from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                           LissajousReference, PlanarPath, WaypointReference)
-from fwmr_drake.drake.multibody.contact import require_contact_approximation
+from fwmr_drake.drake.multibody.contact import (available_contact_approximations, drake_version,
+                                               require_contact_approximation)
 
 
 @dataclass(frozen=True)
@@ -209,8 +210,11 @@ PLANT_OPTIONS: dict[type[PlantSpec], tuple[RunOption, ...]] = {
         RunOption("--rollers", "rollers", f"rollers per wheel, in [{MIN_ROLLERS}, "
                   f"{MAX_ROLLERS}]", type=int, metavar="N", needs=("--wheels", "rollers")),
         RunOption("--contact", "contact_approximation", "Drake's discrete contact "
-                  "approximation: lagged, sap or similar (Drake's SAP solver), or tamsi on "
-                  "Drake before 1.57", type=str, choices=CONTACT_APPROXIMATIONS,
+                  f"approximation, of those Drake {drake_version()} offers: lagged, sap or "
+                  "similar (Drake's SAP solver)"
+                  + (", or tamsi" if "tamsi" in available_contact_approximations() else ""),
+                  type=str, choices=CONTACT_APPROXIMATIONS,
+                  metavar="{" + ",".join(available_contact_approximations()) + "}",
                   convert=require_contact_approximation),
         RunOption("--plant-step", "time_step", "the MultibodyPlant's discrete step [s], "
                   "> 0, a whole number of them in the controller period",

@@ -15,7 +15,8 @@ from fwmr_drake.core.metrics import final_seconds, settling_time, steady_tail, w
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.validation import require_plain_numbers, require_positive
 from fwmr_drake.drake.diagrams import SimulationFailed, simulate
-from fwmr_drake.drake.multibody.contact import require_contact_approximation
+from fwmr_drake.drake.multibody.contact import (available_contact_approximations,
+                                               require_contact_approximation)
 from fwmr_drake.drake.multibody.explicit_rollers import (DEFAULT_ROLLER_RADIUS,
                                                          breakaway_acceleration,
                                                          measure_breakaway_acceleration,
@@ -310,9 +311,10 @@ class WheelStudy(Study):
                             "wheels, the carrier wheel always runs too (default "
                             f"{listed(cls.roller_counts)})")
         parser.add_argument("--contact", choices=CONTACT_APPROXIMATIONS,
+                            metavar="{" + ",".join(available_contact_approximations()) + "}",
                             default=cls.contact_approximation,
-                            help="Drake's discrete contact approximation (default "
-                                 "%(default)s)")
+                            help="Drake's discrete contact approximation, of those this "
+                                 "Drake offers (default %(default)s)")
         add_spread_argument(parser, cls.spread_runs, "each run on explicit rollers")
 
     @classmethod

@@ -86,4 +86,8 @@ def _require_matches(checks: dict) -> None:
     for name, (model_value, value) in checks.items():
         if not np.allclose(model_value, value, rtol=1e-3, atol=0.0):
             raise ValueError(f"{name} must match the multibody model's "
-                             f"{np.round(model_value, 6).tolist()}, got {value!r}")
+                             f"{np.round(model_value, 6).tolist()}, got {value!r} (the "
+                             f"model is {ROBOT_URL}, the file "
+                             f"{MODELS_PACKAGE_XML.parent / ROBOT_URL.rsplit('/', 1)[1]}: "
+                             "change it there to simulate another robot on the multibody "
+                             "plant)")
