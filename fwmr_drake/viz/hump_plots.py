@@ -72,10 +72,8 @@ def disturbance_figure(t_mid, disturbance, upsilon: float, interval, title: str)
     log_plot(axes, t_mid, norm, floor, label="||tau_bar_d||: measured nu' less the model's")
     axes.axhline(upsilon, color="r", linestyle="--",
                  label=f"Upsilon = {upsilon:.3g}, the corollary's tolerated ||tau_bar_d||")
-    axes.set_ylim(floor, None)
     axes.set_xlabel("t [s]")
     axes.set_ylabel("||tau_bar_d||\n[m/s^2 and rad/s^2 in one norm]")
-    axes.grid(True, which="both", alpha=0.3)
     axes.legend(loc="upper right", fontsize="small")
     axes.set_title(title)
     return figure

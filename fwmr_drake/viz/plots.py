@@ -14,6 +14,7 @@ import numpy as np
 from matplotlib.collections import LineCollection
 from matplotlib.colors import LogNorm
 from matplotlib.figure import Figure
+from matplotlib.ticker import FuncFormatter, NullLocator
 
 from fwmr_drake.core.metrics import SETTLING_DWELL, SETTLING_THRESHOLD, wheel_slip_speed
 
@@ -35,6 +36,7 @@ SETTLED_STYLE = {"color": "g", "linestyle": ":", "linewidth": 1.4}
 SHADE_COLOR = "0.88"
 COINCIDE = 1e-4   # two wheels' torques within this fraction of the peak "coincide"
 PATH_ERROR_FLOOR = 1e-8   # [m] the path's colour scale stops here
+PATH_SEGMENTS = 400       # coloured segments of a path, at most
 MARGINS_INCHES = {"left": 0.85, "right": 0.2, "top": 0.65, "bottom": 0.55}
 
 
@@ -61,8 +63,21 @@ def log_floor(*magnitudes) -> float:
 
 
 def log_plot(axes, t, magnitude, floor: float, **style):
-    """``magnitude`` on the log axis ``axes``, the values below ``floor`` drawn on it."""
-    return axes.semilogy(t, np.maximum(magnitude, floor), **style)
+    """``magnitude`` on the log axis ``axes`` from ``floor`` up, the values below it drawn
+    on it (:func:`log_axis`)."""
+    lines = axes.semilogy(t, np.maximum(magnitude, floor), **style)
+    log_axis(axes, floor)
+    return lines
+
+
+def log_axis(axes, floor: float) -> None:
+    """A log y axis from ``floor`` up, labelled ``1e-06`` at each major tick and grid
+    line, without minor ticks: drawing math-text labels and minor ticks takes longer than
+    drawing the data."""
+    axes.set_ylim(floor, None)
+    axes.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.0e}"))
+    axes.yaxis.set_minor_locator(NullLocator())
+    axes.grid(True, which="major", alpha=0.3)
 
 
 @dataclass(frozen=True)
@@ -100,7 +115,7 @@ def mark_times(axes, marks: TimeMarks, legend: bool = False) -> None:
         axes.axvline(marks.settling_time, **SETTLED_STYLE,
                      **label(f"settled at {marks.settling_time:.2f} s"))
     elif legend and marks.final_band is not None:
-        axes.plot([], [], " ", label=never_text(marks.final_band))
+        axes.plot([], [], " ", color="none", label=never_text(marks.final_band))
 
 
 def error_figure(t, error, labels, title: str, marks: TimeMarks = TimeMarks()) -> Figure:
@@ -121,19 +136,17 @@ def _components_and_magnitudes(t, values, labels, name: str, title: str,
     for axes in (top, bottom):
         mark_times(axes, marks, legend=axes is bottom)
     for i, label in enumerate(labels):
-        top.plot(t, values[:, i], label=label)
-        log_plot(bottom, t, np.abs(values[:, i]), floor, label=label)
+        top.plot(t, values[:, i], color=f"C{i}", label=label)
+        log_plot(bottom, t, np.abs(values[:, i]), floor, color=f"C{i}", label=label)
     top.set_ylabel(name)
     top.legend(loc="upper right")
     top.grid(True)
     bottom.set_ylabel(f"|{name}|")
     bottom.set_xlabel("t [s]")
-    bottom.set_ylim(floor, None)
     if band is not None:
         bottom.axhline(band, color="k", linestyle="--", linewidth=0.8,
                        label=f"settling band {band:g}")
     bottom.legend(loc="upper right", fontsize="x-small", ncol=2)
-    bottom.grid(True, which="both", alpha=0.3)
     figure.suptitle(title)
     return figure
 
@@ -197,7 +210,12 @@ def path_figure(eta, eta_d, e, title: str) -> Figure:
     figure, axes = new_figure(8, 5.5)
     error = np.linalg.norm(e[:, :2], axis=1)
     low = max(float(error.min()), PATH_ERROR_FLOOR)
-    points = eta[:, None, :2]
+    # one coloured segment per PATH_SEGMENTS-th of the run: as smooth to the eye, and
+    # cheaper to draw than a segment per sample
+    kept = np.unique(np.r_[np.arange(0, len(eta), max(1, -(-len(eta) // PATH_SEGMENTS))),
+                           len(eta) - 1])
+    points = eta[kept, None, :2]
+    error = error[kept]
     path = LineCollection(np.concatenate([points[:-1], points[1:]], axis=1), linewidths=5,
                           cmap="viridis", norm=LogNorm(low, max(float(error.max()), 10 * low)),
                           zorder=2)
@@ -244,9 +262,7 @@ def slip_figure(t, slip_velocity, threshold: float, title: str) -> Figure:
                  va="center", fontsize="large",
                  bbox={"facecolor": "white", "edgecolor": "0.5"})
     top.set_ylabel("slip speed [m/s]")
-    top.set_ylim(floor, None)
     top.legend(loc="upper right", fontsize="small", ncol=2)
-    top.grid(True, which="both", alpha=0.3)
     bottom.set_ylabel("slip velocity [m/s]")
     bottom.set_xlabel("t [s]")
     bottom.legend(loc="upper right", fontsize="x-small", ncol=4)
@@ -271,10 +287,8 @@ def law_comparison_figure(finite, asymptotic, title: str,
                  label=f"asymptotic, alpha = {asymptotic.config.gains.alpha:g}")
         axes.axhline(SETTLING_THRESHOLD, color="k", linestyle=":", linewidth=0.8,
                      label=f"settling band {SETTLING_THRESHOLD:g}")
-        axes.set_ylim(floor, None)
         axes.set_xlabel("t [s]")
         axes.set_ylabel(f"||{name}||")
-        axes.grid(True, which="both", alpha=0.3)
     panels[0].legend(loc="upper right", fontsize="small")
     figure.suptitle(title)
     return figure
