@@ -70,12 +70,18 @@ def log_plot(axes, t, magnitude, floor: float, **style):
     return lines
 
 
+def exponent_labels() -> FuncFormatter:
+    """Tick labels of a log axis as ``1e-06``: plain text, which draws faster than math
+    text."""
+    return FuncFormatter(lambda value, _: f"{value:.0e}")
+
+
 def log_axis(axes, floor: float) -> None:
     """A log y axis from ``floor`` up, labelled ``1e-06`` at each major tick and grid
     line, without minor ticks: drawing math-text labels and minor ticks takes longer than
     drawing the data."""
     axes.set_ylim(floor, None)
-    axes.yaxis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:.0e}"))
+    axes.yaxis.set_major_formatter(exponent_labels())
     axes.yaxis.set_minor_locator(NullLocator())
     axes.grid(True, which="major", alpha=0.3)
 
@@ -236,7 +242,9 @@ def path_figure(eta, eta_d, e, title: str) -> Figure:
     axes.set_aspect("equal", adjustable="datalim")
     axes.grid(True)
     axes.legend(loc="best", fontsize="small")
-    figure.colorbar(path, ax=axes, label="position error ||(e_x, e_y)|| [m]")
+    colorbar = figure.colorbar(path, ax=axes, label="position error ||(e_x, e_y)|| [m]")
+    colorbar.ax.yaxis.set_major_formatter(exponent_labels())
+    colorbar.ax.yaxis.set_minor_locator(NullLocator())
     axes.set_title(title)
     return figure
 
