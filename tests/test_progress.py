@@ -75,6 +75,17 @@ def test_a_long_run_says_up_front_how_long_it_will_take():
     assert line.startswith("case2: 600 s to simulate, which will take about 2 min")
 
 
+def test_a_run_that_slows_down_after_its_first_seconds_says_so_when_it_does():
+    clock, stream = _Clock(), io.StringIO()
+    estimate = WallTimeEstimate(100.0, "case2", stream, clock=clock)
+    for step in range(1001):   # fast for 10 s simulated (2 s of wall time), then slow
+        estimate(step / 10)
+        clock.now += 0.02 if step < 100 else 1.0
+    line = stream.getvalue()
+    assert line.count("\n") == 1 and line.startswith("case2: 100 s to simulate")
+    assert estimate.estimate > ESTIMATE_THRESHOLD
+
+
 def test_a_short_run_says_nothing_and_the_estimate_is_made_once():
     estimate, line = _estimate(duration=600.0, wall_per_second=0.01)
     assert estimate.estimate == pytest.approx(0.5 + 0.01 * 600.0)

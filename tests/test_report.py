@@ -148,9 +148,12 @@ def _assert_tables_are_rectangular(text):
         assert cells == width, line
 
 
-def test_study_command_writes_its_results(tmp_path):
+def test_study_command_writes_its_results(tmp_path, capsys):
     assert main(["study", "alpha", "--alphas", "0.75", "1", "--workers", "1",
                  "--out", str(tmp_path), "--cache", str(tmp_path / "private")]) == 0
+    # its size up front, and a one-line result at the end
+    said = capsys.readouterr().out.splitlines()
+    assert said[0] == "alpha: 2 runs" and said[1].endswith("findings hold")
     # the folder names the option that differs from the study's default
     folder = tmp_path / "studies" / "alpha_alphas-0.75,1"
     written = json.loads((folder / "alpha.json").read_text())

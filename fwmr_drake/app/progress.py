@@ -18,12 +18,13 @@ class WallTimeEstimate:
     """Says once, in one line on ``stream``, how long a run will take, if that is more
     than ``threshold``.
 
-    It measures the wall time per simulated second over the first ``calibration``
-    seconds after the run's first step, extrapolates it to the whole ``duration``, adds
-    the set-up before that step and, if the total is more than ``threshold``, prints
-    it, about ``calibration`` seconds into the run. Nothing is printed for a shorter run, nor after
-    the first estimate. It prints whether or not ``stream`` is a terminal, so that a log
-    shows it too.
+    From ``calibration`` seconds after the run's first step on, at every step, it
+    extrapolates the wall time per simulated second measured so far to the whole
+    ``duration`` and adds the set-up before that step; the first time the total is
+    more than ``threshold``, it prints it. A run that slows down after its first
+    seconds (a stiff stretch, contact) is caught when it does, not missed by an early
+    estimate; nothing is printed for a run that stays short. It prints whether or not
+    ``stream`` is a terminal, so that a log shows it too.
 
     Args:
         duration: the run's simulated time [s].
@@ -45,10 +46,11 @@ class WallTimeEstimate:
         self.clock = clock
         self.start = clock()
         self.first: tuple[float, float] | None = None   # (wall, simulated) at the first call
-        self.estimate: float | None = None   # [s] once measured
+        self.estimate: float | None = None   # [s], the latest once measured
+        self.said = False
 
     def __call__(self, t: float) -> None:
-        if self.estimate is not None:
+        if self.said:
             return
         now = self.clock()
         if self.first is None:
@@ -60,6 +62,7 @@ class WallTimeEstimate:
         # the set-up before the first step, then the measured rate over the rest
         self.estimate = wall_0 - self.start + elapsed / (t - t_0) * (self.duration - t_0)
         if self.estimate > self.threshold:
+            self.said = True
             print(f"{self.label}: {self.duration:g} s to simulate, which will take about "
                   f"{_duration_text(self.estimate)} (measured over the first {t:.3g} s)",
                   file=self.stream, flush=True)

@@ -96,8 +96,10 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
 
 def write_study(name: str, study: Study, out: Path, execution: Execution) -> Path:
     """Run one study and write its JSON, its figures and its section (``NAME.md``)
-    under ``out/studies/<folder>`` (:func:`study_folder`)."""
+    under ``out/studies/<folder>`` (:func:`study_folder`), saying its size before and
+    how many of its findings hold after."""
     folder = RunFolder(out / "studies" / study_folder(name, study))   # checked first
+    print(f"{name}: {study_size(study)}", flush=True)
     with folder:
         result = run_study(study, execution)
         write_json(result.record(), folder.path(f"{name}.json"))
@@ -107,11 +109,21 @@ def write_study(name: str, study: Study, out: Path, execution: Execution) -> Pat
             figures[stem] = f"{stem}.png"
         inputs = inputs_for(study, {})
         lines = result.section(figures, **inputs)
-        headline = [f for f in result.findings(**inputs) if f.headline]
+        found = result.findings(**inputs)
+        headline = [f for f in found if f.headline]
         if headline:
             lines += ["## Headline findings", "", *finding_lines(headline), ""]
         write_text_atomic(folder.path(f"{name}.md"), "\n".join(lines) + "\n")
+    print(f"{name}: {sum(f.holds for f in found)} of {len(found)} findings hold",
+          flush=True)
     return folder.directory
+
+
+def study_size(study: Study) -> str:
+    """How many runs (or tasks of its own) ``study`` makes, in words."""
+    if hasattr(study, "tasks"):
+        return f"{len(study.tasks())} tasks"
+    return f"{len(study.configs())} runs"
 
 
 def study_folder(name: str, study: Study) -> str:
