@@ -338,9 +338,14 @@ def _run_all(args) -> None:
     simulated = sum(run.config.duration for run in runs)
     print(f"{len(runs)} runs, {simulated:g} s simulated in all, on "
           f"{execution.worker_count(len(runs))} processes", flush=True)
-    finished = execution.map(runs, "runs")
+    # the costly runs first, so that no process is left with one at the end
+    order = sorted(range(len(runs)), key=lambda i: (isinstance(runs[i].config.plant,
+                                                               PlanarPlant),
+                                                    -runs[i].config.duration))
+    finished = dict(zip(order, execution.map([runs[i] for i in order], "runs")))
     records, by_case = [], {}
-    for run, (result, record, size) in zip(runs, finished):
+    for index, run in enumerate(runs):
+        result, record, size = finished[index]
         _print_animation(run.directory / "animation.html", size)
         _print_run(record, run.directory)
         records.append(record)
