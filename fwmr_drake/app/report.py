@@ -23,6 +23,7 @@ from fwmr_drake.app.outputs import save_figure, write_json
 from fwmr_drake.studies.base import (Study, StudyResult, finding_lines, inputs_for,
                                      registered)
 from fwmr_drake.studies.runs import run_study
+from fwmr_drake.viz.tables import never_rule
 
 REPORT_DPI = 100
 
@@ -184,9 +185,8 @@ def render_report(reproduction: Reproduction, figures: dict[str, str]) -> list[s
              "plugin's 0.6 m/s, 0.5 rad/s limits; `gazebo-rebased` re-bases the Euler step "
              "on the measured velocity), and the MultibodyPlant robot with roller-carrier "
              "wheels (`multibody`). Controller: alpha = 0.75 (FT) and 1 (AS), K_eta = K_z = "
-             "diag(2, 2, 1), sampled every 0.01 s. \"never\" means still outside the 1e-6 "
-             "band at the end of the run. Every finding, with its verdict, is also in "
-             "`findings.md`.", "",
+             "diag(2, 2, 1), sampled every 0.01 s. " + never_rule()
+             + ". Every finding, with its verdict, is also in `findings.md`.", "",
              f"Wall time {reproduction.total_seconds:.1f} s ("
              + ", ".join(f"{name} {seconds:.1f} s"
                          for name, seconds in reproduction.seconds.items()) + ").", ""]
