@@ -83,6 +83,10 @@ def test_report_puts_the_paper_numbers_beside_ours(written):
     # The report names the paper's figures and equations by number, and refers to no
     # tracker issue and no file outside the repository.
     assert "the paper's Figs. 13 and 14" in text and "eq. (29)" in text
+    # The paper's central figure, the two laws overlaid, for each case; the dwell rule.
+    for case in ("case1", "case2"):
+        assert f"![{case}_ft_vs_asymptotic](report/{case}_ft_vs_asymptotic.png)" in text
+    assert "\"never\" means not within 1e-06 throughout the run's last 1 s" in text
     assert not re.search(r"issue \d|DESIGN\.md|fig:|eq\. normbound|\(time\)", text)
     # The spread of the figures that move with the rounding, from the perturbed runs.
     assert "e(0) scaled by 1 + k 1e-12 (k = 1 .. 2)" in text
