@@ -83,6 +83,10 @@ def test_report_puts_the_paper_numbers_beside_ours(written):
     # The report names the paper's figures and equations by number, and refers to no
     # tracker issue and no file outside the repository.
     assert "the paper's Figs. 13 and 14" in text and "eq. (29)" in text
+    # The paper's central figure, the two laws overlaid, for each case; the dwell rule.
+    for case in ("case1", "case2"):
+        assert f"![{case}_ft_vs_asymptotic](report/{case}_ft_vs_asymptotic.png)" in text
+    assert "\"never\" means not within 1e-06 throughout the run's last 1 s" in text
     assert not re.search(r"issue \d|DESIGN\.md|fig:|eq\. normbound|\(time\)", text)
     # The spread of the figures that move with the rounding, from the perturbed runs.
     assert "e(0) scaled by 1 + k 1e-12 (k = 1 .. 2)" in text
@@ -148,13 +152,18 @@ def _assert_tables_are_rectangular(text):
         assert cells == width, line
 
 
-def test_study_command_writes_its_results(tmp_path):
+def test_study_command_writes_its_results(tmp_path, capsys):
     assert main(["study", "alpha", "--alphas", "0.75", "1", "--workers", "1",
                  "--out", str(tmp_path), "--cache", str(tmp_path / "private")]) == 0
-    written = json.loads((tmp_path / "studies" / "alpha" / "alpha.json").read_text())
+    # its size up front, and a one-line result at the end
+    said = capsys.readouterr().out.splitlines()
+    assert said[0] == "alpha: 2 runs" and said[1].endswith("findings hold")
+    # the folder names the option that differs from the study's default
+    folder = tmp_path / "studies" / "alpha_alphas-0.75,1"
+    written = json.loads((folder / "alpha.json").read_text())
     assert written["settling_eta"] == pytest.approx([4.04, 13.0], abs=0.02)
-    assert (tmp_path / "studies" / "alpha" / "alpha_tv.png").is_file()
-    section = (tmp_path / "studies" / "alpha" / "alpha.md").read_text()
+    assert (folder / "alpha_tv.png").is_file()
+    section = (folder / "alpha.md").read_text()
     assert "## alpha (the paper's Figs. 15, 16 and 17)" in section
     assert list((tmp_path / "private").rglob("*.npz"))   # cached under --cache
 

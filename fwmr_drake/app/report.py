@@ -11,6 +11,8 @@ registry's order.
 
 from __future__ import annotations
 
+import dataclasses
+import re
 import time
 from dataclasses import dataclass
 from pathlib import Path
@@ -21,6 +23,7 @@ from fwmr_drake.app.outputs import save_figure, write_json
 from fwmr_drake.studies.base import (Study, StudyResult, finding_lines, inputs_for,
                                      registered)
 from fwmr_drake.studies.runs import run_study
+from fwmr_drake.viz.tables import never_rule
 
 REPORT_DPI = 100
 
@@ -94,8 +97,10 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
 
 def write_study(name: str, study: Study, out: Path, execution: Execution) -> Path:
     """Run one study and write its JSON, its figures and its section (``NAME.md``)
-    under ``out/studies/<name>``."""
-    folder = RunFolder(out / "studies" / name)   # checked before the study runs
+    under ``out/studies/<folder>`` (:func:`study_folder`), saying its size before and
+    how many of its findings hold after."""
+    folder = RunFolder(out / "studies" / study_folder(name, study))   # checked first
+    print(f"{name}: {study_size(study)}", flush=True)
     with folder:
         result = run_study(study, execution)
         write_json(result.record(), folder.path(f"{name}.json"))
@@ -105,11 +110,46 @@ def write_study(name: str, study: Study, out: Path, execution: Execution) -> Pat
             figures[stem] = f"{stem}.png"
         inputs = inputs_for(study, {})
         lines = result.section(figures, **inputs)
-        headline = [f for f in result.findings(**inputs) if f.headline]
+        found = result.findings(**inputs)
+        headline = [f for f in found if f.headline]
         if headline:
             lines += ["## Headline findings", "", *finding_lines(headline), ""]
         write_text_atomic(folder.path(f"{name}.md"), "\n".join(lines) + "\n")
+    print(f"{name}: {sum(f.holds for f in found)} of {len(found)} findings hold",
+          flush=True)
     return folder.directory
+
+
+def study_size(study: Study) -> str:
+    """How many runs (or tasks of its own) ``study`` makes, in words."""
+    if hasattr(study, "tasks"):
+        return f"{len(study.tasks())} tasks"
+    return f"{len(study.configs())} runs"
+
+
+def study_folder(name: str, study: Study) -> str:
+    """The folder of a study run by ``run.py study``: its name, then each option that
+    differs from the study's default as ``_option-value`` (``real-wheels_contact-
+    approximation-sap``), so that runs with other options keep their own results."""
+    default = type(study)()
+    parts = [name] + [f"{field.name.replace('_', '-')}-"
+                      f"{_folder_token(getattr(study, field.name))}"
+                      for field in dataclasses.fields(study)
+                      if getattr(study, field.name) != getattr(default, field.name)]
+    return re.sub(r"[^A-Za-z0-9.,+=_-]", "", "_".join(parts))
+
+
+def _folder_token(value) -> str:
+    """A value in a folder name: a number as ``%g``, a sequence of up to
+    :data:`FOLDER_ITEMS` items joined by commas, a longer one as ``first..last,n=count``."""
+    if isinstance(value, (tuple, list)):
+        items = [_folder_token(item) for item in value]
+        return (",".join(items) if len(items) <= FOLDER_ITEMS
+                else f"{items[0]}..{items[-1]},n={len(items)}")
+    return f"{value:g}" if isinstance(value, float) else str(value)
+
+
+FOLDER_ITEMS = 4
 
 
 def write_figures(reproduction: Reproduction, directory: Path) -> dict[str, str]:
@@ -145,9 +185,8 @@ def render_report(reproduction: Reproduction, figures: dict[str, str]) -> list[s
              "plugin's 0.6 m/s, 0.5 rad/s limits; `gazebo-rebased` re-bases the Euler step "
              "on the measured velocity), and the MultibodyPlant robot with roller-carrier "
              "wheels (`multibody`). Controller: alpha = 0.75 (FT) and 1 (AS), K_eta = K_z = "
-             "diag(2, 2, 1), sampled every 0.01 s. \"never\" means still outside the 1e-6 "
-             "band at the end of the run. Every finding, with its verdict, is also in "
-             "`findings.md`.", "",
+             "diag(2, 2, 1), sampled every 0.01 s. " + never_rule()
+             + ". Every finding, with its verdict, is also in `findings.md`.", "",
              f"Wall time {reproduction.total_seconds:.1f} s ("
              + ", ".join(f"{name} {seconds:.1f} s"
                          for name, seconds in reproduction.seconds.items()) + ").", ""]
