@@ -19,6 +19,7 @@ from fwmr_drake.core.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGa
                                          Discretization)
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
+from fwmr_drake.core.sensors import SensorSpec
 from fwmr_drake.core.trajectories import Trajectory
 from fwmr_drake.core.validation import (require_choice, require_finite, require_flag,
                                         require_instance, require_non_negative,
@@ -287,6 +288,10 @@ class SimulationConfig:
         prediction: ``none``, or ``half-step``: evaluate the law at the state and
             reference half a period ahead (:func:`fwmr_drake.core.control_law.predicted_control`);
             needs period > 0.
+        sensors: what the controller and the observer measure
+            (:class:`fwmr_drake.core.sensors.SensorSpec`): the exact state by default;
+            anything else needs a sampled controller, no velocity_noise, and a
+            ``kalman-disturbance`` estimator no observer.
     """
 
     case: str
@@ -308,6 +313,7 @@ class SimulationConfig:
     discretization: str = "explicit"
     implicit_step: float | None = None
     prediction: str = "none"
+    sensors: SensorSpec = SensorSpec()
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -372,6 +378,21 @@ class SimulationConfig:
             raise ValueError(f"prediction {self.prediction!r} does not combine with observer "
                              f"{self.observer!r}: the prediction integrates the model, which "
                              "does not hold the observer's estimate")
+        self._check_sensors()
+
+    def _check_sensors(self) -> None:
+        require_instance("sensors", self.sensors, SensorSpec)
+        if self.sensors.is_ideal:
+            return
+        if not self.period > 0.0:
+            raise ValueError("sensors other than ideal need a sampled controller "
+                             "(period > 0), got period 0")
+        if self.velocity_noise > 0.0:
+            raise ValueError("velocity_noise applies to ideal sensors only; the sensors' "
+                             "own noise is the gyro's")
+        if self.sensors.estimator == "kalman-disturbance" and self.has_observer:
+            raise ValueError("estimator 'kalman-disturbance' estimates the disturbance "
+                             "itself and replaces observer 'dob'; give one of them")
 
     @property
     def has_observer(self) -> bool:

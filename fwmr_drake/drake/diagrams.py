@@ -14,7 +14,10 @@ With the disturbance observer (``config.observer == "dob"``)::
         FiniteTimeController,   plant --state--> DisturbanceObserver
 
 (B, the model's torque map, takes the held wheel torques back to the held tau_bar; the
-observer keeps its last sample in its own discrete state), and with velocity-measurement
+observer keeps its last sample in its own discrete state). With sensors other than
+ideal, controller and observer read the state of the sensing stage
+(:func:`fwmr_drake.drake.systems.sensors.add_sensing`: encoders, gyro, pose, a velocity
+estimator and a delay, which takes the held command too); with velocity-measurement
 noise, controller and observer read the plant's state plus the noise of
 :func:`fwmr_drake.core.measurement.run_velocity_noise`, held over each sample (a
 piecewise-constant ``TrajectorySource`` and an ``Adder``).
@@ -62,6 +65,7 @@ from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver
 from fwmr_drake.drake.systems.plant import PlanarState, PlantPorts, add_planar_plant
 from fwmr_drake.drake.systems.reference import ReferenceSource
+from fwmr_drake.drake.systems.sensors import SensingStage, add_sensing
 
 # Sampled control: fixed-step RK3, plant_substeps(period) equal steps per period (one at
 # the paper's 0.01 s). Between samples the torque is held and the plant is smooth, so one
@@ -105,11 +109,15 @@ class ClosedLoop:
     hold: ZeroOrderHold | None
     loggers: dict
     config: SimulationConfig
+    sensing: SensingStage | None = None
 
     def set_initial_state(self, root_context) -> None:
-        """Set the plant to the config's initial state and latch the law's command at it
-        into the hold, so that the first period already applies it."""
+        """Set the plant (and the sensing stage) to the config's initial state and latch
+        the law's command at it into the hold, so that the first period already applies
+        it."""
         self.plant.set_initial_state(root_context, *initial_state(self.config))
+        if self.sensing is not None:
+            self.sensing.set_initial_state(root_context, *initial_state(self.config))
         if self.hold is not None:
             hold_context = self.hold.GetMyMutableContextFromRoot(root_context)
             self.hold.SetVectorState(hold_context,
@@ -145,9 +153,12 @@ def build_closed_loop(
 
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))
-    measured = plant.state
+    measured, sensing = plant.state, None
     if config.velocity_noise > 0.0:
         measured = _add_velocity_noise(builder, config, plant.state)
+    if not config.sensors.is_ideal:
+        sensing = add_sensing(builder, config, plant)
+        measured = sensing.state
     builder.Connect(measured, controller.GetInputPort("state"))
     # sent: the command as the controller sends it; command: as the motors receive it.
     split = builder.AddNamedSystem("command_split", Demultiplexer([3, NUM_WHEELS]))
@@ -160,6 +171,10 @@ def build_closed_loop(
         command = hold.get_output_port()
         if predicting:
             builder.Connect(command, controller.GetInputPort("held_command"))
+        if sensing is not None:
+            sensing.connect_command(builder, command)
+            if sensing.d_hat is not None:
+                builder.Connect(sensing.d_hat, controller.GetInputPort("d_hat"))
     observer = _add_observer(builder, config, measured, controller, hold) \
         if config.has_observer else None
     builder.Connect(command, motors.GetInputPort("torque_command"))
@@ -180,13 +195,17 @@ def build_closed_loop(
         extra_outputs["measured_state"] = measured
     if observer is not None:
         extra_outputs["d_hat"] = observer.GetOutputPort("d_hat")
+    if sensing is not None:
+        extra_outputs.update(sensing.logged)
+        if sensing.d_hat is not None:
+            extra_outputs["d_hat"] = sensing.d_hat
     for name, port in extra_outputs.items():
         loggers[name] = LogVectorOutput(port, builder, log_period)
     for name, logger in loggers.items():
         logger.set_name(f"log_{name}")
     if visualize is not None:
         visualize(builder, plant)
-    return ClosedLoop(builder.Build(), plant, controller, hold, loggers, config)
+    return ClosedLoop(builder.Build(), plant, controller, hold, loggers, config, sensing)
 
 
 def _add_velocity_noise(builder: DiagramBuilder, config: SimulationConfig, state):
