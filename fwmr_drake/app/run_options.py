@@ -37,6 +37,9 @@ from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGai
 from fwmr_drake.core.model import DcMotorParameters
 from fwmr_drake.core.observer import (DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS,
                                       ObserverOptions)
+from fwmr_drake.core.sensors import (ENCODER_DECODINGS, ESTIMATORS, MAX_DELAY_SAMPLES,
+                                     MAX_ENCODER_CPR, POSE_SOURCES, SENSOR_PRESETS,
+                                     sensor_preset)
 from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                           LissajousReference, PlanarPath, WaypointReference)
 from fwmr_drake.drake.multibody.contact import require_contact_approximation
@@ -193,10 +196,42 @@ OBSERVER_OPTIONS = (
               metavar=("DX", "DY", "DTH"), needs=_DOB, default=_OBSERVER.limit),
 )
 
+# A preset picks the whole SensorSpec; an option of a field overrides the preset's.
+SENSOR_OPTIONS = (
+    RunOption("--sensors", "sensors", "the sensing preset: ideal (the exact state) or "
+              "nexus (768-count encoders read 1x, a gyro of 0.05 deg/s rms at 100 Hz with "
+              "a 0.2 deg/s bias, a one-sample delay, the pose exact); the options below "
+              "override it", type=str, choices=tuple(SENSOR_PRESETS),
+              convert=sensor_preset, default="ideal"),
+    RunOption("--encoder-cpr", "sensors.encoder_cpr", "encoder counts per wheel "
+              f"revolution, in [1, {MAX_ENCODER_CPR}]", type=int, metavar="N",
+              default_text="no encoders"),
+    RunOption("--encoder-decoding", "sensors.encoder_decoding", "edges counted per count "
+              "(1x, 2x or 4x decoding)", type=int, choices=ENCODER_DECODINGS, default=1),
+    RunOption("--gyro-noise", "sensors.gyro_noise", "the gyro's white-noise density "
+              "[rad/s/sqrt(Hz)], >= 0", metavar="DENSITY", default=0.0),
+    RunOption("--gyro-bias", "sensors.gyro_bias", "the gyro's constant bias [rad/s]",
+              metavar="RATE", default=0.0),
+    RunOption("--gyro-bias-walk", "sensors.gyro_bias_walk", "the density of the gyro "
+              "bias's random walk [rad/s/sqrt(s)], >= 0", metavar="DENSITY", default=0.0),
+    RunOption("--pose", "sensors.pose", "the measured pose: exact (motion capture) or "
+              "odometry (dead-reckoned from the encoders and the gyro)", type=str,
+              choices=POSE_SOURCES, default="exact"),
+    RunOption("--delay-samples", "sensors.delay_samples", "the measurement's delay in "
+              f"control periods, in [0, {MAX_DELAY_SAMPLES}]", type=int, metavar="K",
+              default=0),
+    RunOption("--estimator", "sensors.estimator", "the velocity from the encoders: "
+              "difference (counts over one period), kalman (a Kalman filter per wheel "
+              "driven by the command sent) or kalman-disturbance (with the disturbance, "
+              "in place of --observer dob); kalman ones predict over the delay", type=str,
+              choices=ESTIMATORS, default_text="difference with encoders"),
+)
+
 #: The options that set fields of the config, by the help's section.
 CONFIG_SECTIONS = {"the law": LAW_OPTIONS, "the start": START_OPTIONS,
                    "the motors and the measurement": MOTOR_OPTIONS,
-                   "the disturbance observer": OBSERVER_OPTIONS}
+                   "the disturbance observer": OBSERVER_OPTIONS,
+                   "the sensors": SENSOR_OPTIONS}
 CONFIG_OPTIONS = tuple(option for options in CONFIG_SECTIONS.values() for option in options)
 
 PLANT = RunOption("--plant", "plant", f"plant model, one of {', '.join(PLANTS)}",
@@ -407,7 +442,8 @@ def _has_field(instance, name: str) -> bool:
 
 def _nested(changes: Mapping[str, object]) -> dict:
     """SimulationConfig fields from ``changes``, whose dotted keys set a field of a
-    config field's dataclass, which starts from its default."""
+    config field's dataclass, which starts from the value given whole (a preset) or from
+    its default."""
     top, inner = {}, {}
     for path, value in changes.items():
         head, _, rest = path.partition(".")
@@ -416,7 +452,7 @@ def _nested(changes: Mapping[str, object]) -> dict:
         else:
             top[head] = value
     for head, values in inner.items():
-        top[head] = replace(_field_default(SimulationConfig, head), **values)
+        top[head] = replace(top.get(head, _field_default(SimulationConfig, head)), **values)
     return top
 
 

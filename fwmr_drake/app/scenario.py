@@ -162,7 +162,7 @@ def from_schema(value, hint, key: str):
                 and type(None) in typing.get_args(schema):
             return None
         raise _KeyProblem(key, "missing, and it has no default")
-    if schema in _PRIMITIVES or schema is Path:
+    if schema in _PRIMITIVES or schema is Path or _strip_optional(hint) in _PRIMITIVES:
         return value
     if schema is np.ndarray:
         return _nested_tuple(value.tolist())

@@ -23,7 +23,8 @@ checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
 period, alpha, motor mode, robot and controller model, the disturbance observer and the
-velocity noise, the law's discretization and prediction); its members may differ in the
+velocity noise, the law's discretization and prediction, and ideal sensors: the sensing
+stage is the Drake diagram's, :func:`batch_refusal`); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
 (:class:`DisturbanceFilter`) and the noise (:func:`fwmr_drake.core.measurement.run_velocity_noise`)
 enter at each sample as in the Drake diagram.
@@ -77,7 +78,20 @@ def batch_key(config: SimulationConfig) -> tuple:
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
             config.motor, config.plant, config.robot, config.model_robot, config.observer,
             config.observer_options, config.velocity_noise, config.noise_seed,
-            config.law_discretization, config.prediction)
+            config.law_discretization, config.prediction, config.sensors)
+
+
+def batch_refusal(config: SimulationConfig) -> str | None:
+    """Why the batch cannot simulate ``config`` (``None`` if it can): it integrates the
+    planar plant, and its controller reads the exact state (or the velocity noise); the
+    sensing stage's encoders, gyro, estimators and delays are Drake systems only."""
+    if not isinstance(config.plant, PlanarPlant):
+        return f"the batch simulator integrates the planar plant only, got plant " \
+               f"{config.plant.name!r}"
+    if not config.sensors.is_ideal:
+        return (f"the batch simulator models ideal sensors only, got sensors "
+                f"{config.sensors.name!r}; the Drake diagram simulates the sensing stage")
+    return None
 
 
 def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
@@ -94,9 +108,9 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if not configs:
         raise ValueError("simulate_batch needs at least one configuration")
     first = configs[0]
-    if not isinstance(first.plant, PlanarPlant):
-        raise ValueError(f"the batch simulator integrates the planar plant only, "
-                         f"got plant {first.plant.name!r}")
+    refusal = batch_refusal(first)
+    if refusal is not None:
+        raise ValueError(refusal)
     if any(batch_key(config) != batch_key(first) for config in configs):
         raise ValueError("a batch must share reference, duration, period, alpha, motor, "
                          "plant, robot models, discretization and prediction; use "

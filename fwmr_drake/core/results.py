@@ -17,6 +17,7 @@ from fwmr_drake.core.control_law import tracking_errors
 from fwmr_drake.core.hump_metrics import Case3Analysis, HumpMetrics, analyse_hump_run
 from fwmr_drake.core.metrics import (SlipMetrics, TrackingMetrics, slip_metrics,
                                      tracking_metrics)
+from fwmr_drake.core.sensors import OdometryDrift
 
 
 def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -39,7 +40,9 @@ class Result:
     held since the previous sample). ``extra`` holds further logged outputs at the same
     times, as (N, n) arrays: the plant's
     (:attr:`fwmr_drake.drake.systems.plant.PlantPorts.extra_outputs`), ``d_hat`` (the
-    observer's estimate) and ``measured_state`` (with velocity noise). ``slip``
+    observer's estimate, or the disturbance-estimating filter's), ``measured_state``
+    (what the controller read: with velocity noise, or the sensing stage's output) and
+    ``measurement`` (the sensors' pose, velocity and counts). ``slip``
     summarizes ``extra["slip_velocity"]`` (the multibody robot's wheel slip), or is
     ``None`` for a plant without one.
     """
@@ -163,6 +166,7 @@ class RunRecord:
     hump: HumpMetrics | None
     wall_time: float
     observer: ObserverEstimate | None = None
+    odometry: OdometryDrift | None = None
 
     @classmethod
     def of(cls, result: Result, hump_analysis: Case3Analysis | None = None) -> "RunRecord":
@@ -172,8 +176,10 @@ class RunRecord:
         if over_a_hump(result.config):
             hump = (hump_analysis or analyse_hump_run(result)).metrics
         observer = ObserverEstimate.of(result) if result.config.has_observer else None
+        odometry = (OdometryDrift.of(result.eta, result.extra["measurement"][:, :3])
+                    if result.config.sensors.pose == "odometry" else None)
         return cls(result.config, result.metrics, result.slip, hump, result.wall_time,
-                   observer)
+                   observer, odometry)
 
     @property
     def real_time_factor(self) -> float:
@@ -201,6 +207,9 @@ class RunRecord:
             "noise_seed": config.noise_seed,
             "observer": config.observer,
             **(asdict(self.observer) if self.observer is not None else {}),
+            "sensors": {"preset": config.sensors.name, **asdict(config.sensors)},
+            **({f"odometry_drift_{name}": value for name, value in
+                asdict(self.odometry).items()} if self.odometry is not None else {}),
             **asdict(self.metrics),
             **(asdict(self.slip) if self.slip is not None else {}),
             "wall_time": self.wall_time,

@@ -286,3 +286,25 @@ def predict_over_delay(dynamics, state, commands, period: float) -> np.ndarray:
         state = rk3_step(lambda t, x, u=command: dynamics.state_rate(x, u), 0.0, state,
                          period)
     return state
+
+
+@dataclass(frozen=True)
+class OdometryDrift:
+    """How far the measured pose strayed from the true one over a run.
+
+    Attributes:
+        final_position: ||(x, y)_measured - (x, y)|| at the end [m].
+        max_position: its largest value over the run [m].
+        final_heading: |theta_measured - theta| at the end [rad].
+    """
+
+    final_position: float
+    max_position: float
+    final_heading: float
+
+    @classmethod
+    def of(cls, eta, measured_pose) -> "OdometryDrift":
+        """The drift of the measured poses (N, 3) from the true ``eta`` (N, 3)."""
+        error = np.asarray(measured_pose, dtype=float) - np.asarray(eta, dtype=float)
+        position = np.linalg.norm(error[:, :2], axis=1)
+        return cls(float(position[-1]), float(position.max()), float(abs(error[-1, 2])))

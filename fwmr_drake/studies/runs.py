@@ -15,8 +15,8 @@ from typing import Sequence
 
 import numpy as np
 
-from fwmr_drake.batch.simulator import MIN_BATCH, batch_key, simulate_batch
-from fwmr_drake.core.config import PlanarPlant, SimulationConfig
+from fwmr_drake.batch.simulator import MIN_BATCH, batch_key, batch_refusal, simulate_batch
+from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.metrics import TrackingMetrics, settling_time, steady_tail
 from fwmr_drake.core.results import Result
 from fwmr_drake.core.validation import require_alpha, require_plain_numbers, require_positive
@@ -39,7 +39,8 @@ def simulate_many(configs: Sequence[SimulationConfig],
     Planar configurations that share :func:`~fwmr_drake.batch.simulator.batch_key` run
     together in :func:`~fwmr_drake.batch.simulator.simulate_batch`, or one by one there
     if fewer than ``min_batch`` share it; other plants run in the Drake diagram
-    (:func:`fwmr_drake.drake.diagrams.simulate`).
+    (:func:`fwmr_drake.drake.diagrams.simulate`), as do runs with sensors other than ideal
+    (:func:`~fwmr_drake.batch.simulator.batch_refusal` gives the reason).
     """
     configs = list(configs)
     groups: dict[tuple, list[int]] = {}
@@ -48,7 +49,7 @@ def simulate_many(configs: Sequence[SimulationConfig],
     results: list[Result | None] = [None] * len(configs)
     for indices in groups.values():
         members = [configs[i] for i in indices]
-        if not isinstance(members[0].plant, PlanarPlant):
+        if batch_refusal(members[0]) is not None:
             group_results = [simulate(config) for config in members]
         elif len(members) >= min_batch:
             group_results = simulate_batch(members)
