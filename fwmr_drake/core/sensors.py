@@ -6,9 +6,8 @@ Sampled at the control period h, at t_k = k h:
 * wheel encoders of ``encoder_cpr`` counts per wheel revolution, decoded 1x, 2x or 4x,
   count c_k = floor(phi(t_k) / q) of the wheel angle phi, with the quantum
   q = 2 pi / (cpr decoding) [rad] (:func:`encoder_counts`);
-* a gyro on the yaw rate, omega_k + b_k + n_k: white noise n_k of density N
-  [rad/s/sqrt(Hz)] (standard deviation N / sqrt(h) per sample, the rate averaged over
-  the sample), a bias b_k that starts at ``gyro_bias`` and walks with density
+* a gyro on the yaw rate averaged over the last sample, plus b_k + n_k: white noise
+  n_k of density N [rad/s/sqrt(Hz)] (standard deviation N / sqrt(h) per sample), a bias b_k that starts at ``gyro_bias`` and walks with density
   ``gyro_bias_walk`` [rad/s/sqrt(s)] (:func:`gyro_errors`), seeded;
 * the pose, exact (motion capture) or dead-reckoned from the measured velocity
   (odometry: encoders for u and v, the gyro, if there is one, for omega);
@@ -62,7 +61,7 @@ MAX_DELAY_SAMPLES = 100
 # per sample [rad/s^2] (a few percent of the wheels' accelerations in the paper's cases),
 # and the random walk of the disturbance variant's constant acceleration [rad/s^2/sqrt(s)].
 ACCELERATION_NOISE = 0.5
-DISTURBANCE_WALK = 2.0
+DISTURBANCE_WALK = 0.5
 
 
 @dataclass(frozen=True)
@@ -186,11 +185,11 @@ def gyro_errors(spec: SensorSpec, period: float, samples: int, seed: int) -> np.
     """The gyro's error b_k + n_k at samples k = 0 .. samples - 1 (shape ``(samples,)``):
     b_0 = ``gyro_bias``, b_(k+1) = b_k + W sqrt(h) w_k, n_k = N / sqrt(h) v_k, with w, v
     standard normal from a generator seeded by ``(seed, 1)`` (apart from the velocity
-    noise's)."""
-    draws = np.random.default_rng((seed, 1)).standard_normal((2, int(samples)))
+    noise's), drawn sample by sample, so a longer run extends a shorter one's errors."""
+    draws = np.random.default_rng((seed, 1)).standard_normal((int(samples), 2))
     walk = spec.gyro_bias_walk * math.sqrt(period) * np.concatenate(
-        ([0.0], np.cumsum(draws[0, :-1])))
-    return spec.gyro_bias + walk + spec.gyro_noise / math.sqrt(period) * draws[1]
+        ([0.0], np.cumsum(draws[:-1, 0])))
+    return spec.gyro_bias + walk + spec.gyro_noise / math.sqrt(period) * draws[:, 1]
 
 
 def odometry_step(eta, nu, period: float) -> np.ndarray:
@@ -212,7 +211,9 @@ class WheelFilter:
     """The steady-state Kalman filter of one wheel sampled every ``period`` h.
 
     The state is x = (phi, phi') or, with ``disturbance``, (phi, phi', b), b a constant
-    acceleration; the known input is the model's acceleration a_k over the sample::
+    acceleration; the known input is the model's motion over the sample
+    (:func:`model_wheel_motion`), which for the filter's covariance is an acceleration
+    a_k held over it::
 
         phi_(k+1)  = phi_k + h phi'_k + h^2 / 2 (a_k + b_k)
         phi'_(k+1) = phi'_k + h (a_k + b_k)
@@ -275,6 +276,20 @@ def cell_innovation(predicted_angle, counts, quantum: float) -> np.ndarray:
     low = np.asarray(counts, dtype=float) * quantum
     predicted = np.asarray(predicted_angle, dtype=float)
     return np.maximum(low - predicted, 0.0) - np.maximum(predicted - (low + quantum), 0.0)
+
+
+def model_wheel_motion(dynamics, nu, wheel_torque, period: float):
+    """What the model adds over one sample to wheels turning at J+ nu at its start,
+    under the held ``wheel_torque``: ``(angle, speed)``, the wheel angles beyond
+    h J+ nu and the change of the wheel speeds, J+ (integral of nu - nu_0) and
+    J+ (nu(h) - nu_0), from one RK3 step of nu' = f(nu) + B tau with its integral."""
+    nu = np.asarray(nu, dtype=float)
+
+    def rate(t, x):
+        return np.concatenate((dynamics.acceleration(x[:3], wheel_torque), x[:3] - nu))
+
+    moved = rk3_step(rate, 0.0, np.concatenate((nu, np.zeros(3))), period)
+    return dynamics.wheel_speeds(moved[3:]), dynamics.wheel_speeds(moved[:3] - nu)
 
 
 def predict_over_delay(dynamics, state, commands, period: float) -> np.ndarray:

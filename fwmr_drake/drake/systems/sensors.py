@@ -22,10 +22,11 @@ from pydrake.systems.framework import BasicVector, DiagramBuilder, LeafSystem, V
 from pydrake.systems.primitives import Demultiplexer, DiscreteTimeDelay, Integrator
 
 from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.control_law import wrap_angle
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, wheel_jacobian
 from fwmr_drake.core.sensors import (SensorSpec, WheelFilter, cell_innovation,
-                                     encoder_counts, gyro_errors, odometry_step,
-                                     predict_over_delay)
+                                     encoder_counts, gyro_errors, model_wheel_motion,
+                                     odometry_step, predict_over_delay)
 from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.systems.plant import PlanarState, PlantPorts
 
@@ -33,9 +34,10 @@ MEASUREMENT_SIZE = 6 + NUM_WHEELS   # (eta, nu) as measured, then the counts
 
 
 class SensorMemory(namedview("SensorMemory", (
-        "count_1", "count_2", "count_3", "count_4", "x", "y", "theta", "sampled"))):
-    """The sensor stage's discrete state: the counts and the odometry pose of the last
-    sample, and ``sampled``, 1 once a sample has been taken."""
+        "count_1", "count_2", "count_3", "count_4", "x", "y", "theta", "true_theta",
+        "sampled"))):
+    """The sensor stage's discrete state: the counts, the odometry pose and the true
+    heading of the last sample, and ``sampled``, 1 once a sample has been taken."""
 
     counts = property(lambda self: self._value[:4], doc="c_(k-1).")
     pose = property(lambda self: self._value[4:7], doc="The odometry pose at t_(k-1).")
@@ -60,10 +62,11 @@ class SensorStage(LeafSystem):
 
         c_k     = floor(phi(t_k) / q)
         nu_k    = J (c_k - c_(k-1)) q / h            (exact nu without encoders)
-        omega_k = omega(t_k) + b_k + n_k            (with a gyro)
+        omega_k = (theta(t_k) - theta(t_(k-1))) / h + b_k + n_k     (with a gyro)
         eta_k   = eta(t_k), or eta_(k-1) + h Q(theta_mid)^T nu_k   (odometry)
 
-    with the gyro's errors of :func:`fwmr_drake.core.sensors.gyro_errors`, drawn for the
+    (the encoders and the gyro both give the mean rate over the last sample, the gyro
+    the heading's change wrapped to (-pi, pi]) with the gyro's errors of :func:`fwmr_drake.core.sensors.gyro_errors`, drawn for the
     whole run from the seed. :meth:`set_initial` starts the memory at the initial state
     as if the encoders had counted the sample before the run at the initial speed.
 
@@ -89,7 +92,8 @@ class SensorStage(LeafSystem):
         self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._sample)
         self.measurement_output = self.DeclareVectorOutputPort(
             "measurement", MEASUREMENT_SIZE, self._calc_measurement,
-            prerequisites_of_calc={self.xd_ticket(), self.all_input_ports_ticket()})
+            prerequisites_of_calc={self.time_ticket(), self.xd_ticket(),
+                                   self.all_input_ports_ticket()})
 
     def set_initial(self, context, eta, nu) -> None:
         """The memory of a sample h before the run, at the initial state."""
@@ -97,7 +101,8 @@ class SensorStage(LeafSystem):
         if self.spec.has_encoders:
             counts = encoder_counts(-self.period * self.dynamics.wheel_speeds(nu),
                                     self.spec.count_quantum)
-        context.SetDiscreteState(np.concatenate((counts, eta, (0.0,))))
+        before = eta[2] - self.period * nu[2]
+        context.SetDiscreteState(np.concatenate((counts, eta, (before, 0.0))))
 
     def _calc_measurement(self, context, output: BasicVector) -> None:
         memory = SensorMemory(context.get_discrete_state_vector().value())
@@ -108,7 +113,9 @@ class SensorStage(LeafSystem):
             nu = self.jacobian @ ((counts - memory.counts) * (self.spec.count_quantum
                                                               / self.period))
         if self.gyro is not None:
-            nu[2] = true.omega + self.gyro[int(round(context.get_time() / self.period))]
+            turn = wrap_angle(true.theta - memory.true_theta)
+            nu[2] = turn / self.period + self.gyro[int(round(context.get_time()
+                                                               / self.period))]
         eta = np.array(true.eta)
         if self.spec.pose == "odometry":
             eta = (odometry_step(memory.pose, nu, self.period) if memory.sampled
@@ -116,9 +123,10 @@ class SensorStage(LeafSystem):
         output.SetFromVector(np.concatenate((eta, nu, counts)))
 
     def _sample(self, context, discrete_state) -> None:
-        """At t_k the memory becomes (c_k, eta_k, 1)."""
+        """At t_k the memory becomes (c_k, eta_k, theta(t_k), 1)."""
         measured = self.measurement_output.Eval(context)
-        discrete_state.set_value(np.concatenate((measured[6:], measured[:3], (1.0,))))
+        theta = PlanarState(self.state_input.Eval(context)).theta
+        discrete_state.set_value(np.concatenate((measured[6:], measured[:3], (theta, 1.0))))
 
 
 class WheelKalmanFilter(LeafSystem):
@@ -137,12 +145,12 @@ class WheelKalmanFilter(LeafSystem):
 
     ``measurement`` is the :class:`SensorStage`'s; the filter reads its pose and its
     counts c_k. ``wheel_torque`` is the command held over the last sample, u_(k-1). At
-    t_k each wheel's estimate x = (phi, phi'[, b]) is predicted under the model's wheel
-    acceleration and corrected by the count's cell
-    (:class:`~fwmr_drake.core.sensors.WheelFilter`)::
+    t_k each wheel's estimate x = (phi, phi'[, b]) is carried by the model's motion
+    from nu = J phi'_hat under u_(k-1) (one RK3 step of nu' = f(nu) + B u,
+    :func:`~fwmr_drake.core.sensors.model_wheel_motion`) and corrected by the count's
+    cell (:class:`~fwmr_drake.core.sensors.WheelFilter`)::
 
-        a        = J+ (f(J phi'_hat) + B u_(k-1))
-        x_k^-    = F x_(k-1) + g a
+        x_k^-    = F x_(k-1) + (J+ int (nu - nu_0), J+ (nu(h) - nu_0)[, 0])
         x_k      = x_k^- + L cell_innovation(phi_k^-, c_k)
 
     ``state`` is the measured pose and nu_hat = J phi'_hat; ``d_hat`` = J b_hat, the
@@ -161,7 +169,7 @@ class WheelKalmanFilter(LeafSystem):
         super().__init__()
         self.dynamics, self.filter = dynamics, filter
         self.jacobian = wheel_jacobian(dynamics.params)
-        self.transition, self.input_map = filter.transition, filter.input_map
+        self.transition = filter.transition
         self.gain = filter.gain
         self.measurement_input = self.DeclareVectorInputPort("measurement",
                                                              MEASUREMENT_SIZE)
@@ -197,11 +205,9 @@ class WheelKalmanFilter(LeafSystem):
         wheels = self._wheels(memory)
         counts = self.measurement_input.Eval(context)[6:]
         torque = self.torque_input.Eval(context)
-        nu = self.jacobian @ wheels[1]
-        acceleration = self.dynamics.wheel_speeds(self.dynamics.acceleration(nu, torque))
-        if self.filter.disturbance:
-            acceleration = acceleration + wheels[2]
-        predicted = self.transition @ wheels + np.outer(self.input_map, acceleration)
+        predicted = self.transition @ wheels
+        predicted[:2] += model_wheel_motion(self.dynamics, self.jacobian @ wheels[1], torque,
+                                            self.filter.period)
         corrected = predicted + np.outer(self.gain, cell_innovation(
             predicted[0], counts, self.filter.quantum))
         if not np.all(np.isfinite(corrected)):
@@ -307,8 +313,8 @@ def add_sensing(builder: DiagramBuilder, config: SimulationConfig,
     predictor for both). The wheel angles integrate the plant's wheel speeds, which for
     the planar plant has none of its own and for the MultibodyPlant, piecewise constant
     over its steps, integrates to its joints' angles. The logs: ``measurement`` (the
-    sensors' pose, velocity and counts) and ``measured_state`` (what the controller
-    reads).
+    sensors' pose, velocity and counts), ``measured_state`` (what the controller reads)
+    and, with encoders, ``wheel_angle`` (the true angles the encoders count).
     """
     spec, period = config.sensors, config.period
     model = MecanumDynamics(config.model_robot)
@@ -325,6 +331,7 @@ def add_sensing(builder: DiagramBuilder, config: SimulationConfig,
         angles = builder.AddNamedSystem("wheel_angles", Integrator(NUM_WHEELS))
         builder.Connect(plant.wheel_speed, angles.get_input_port())
         builder.Connect(angles.get_output_port(), sensors.GetInputPort("wheel_angle"))
+        stage.logged["wheel_angle"] = angles.get_output_port()
     if spec.is_model_based:
         estimator = builder.AddNamedSystem("velocity_estimator", WheelKalmanFilter(
             model, WheelFilter(period, spec.count_quantum,
@@ -362,16 +369,20 @@ def add_sensing(builder: DiagramBuilder, config: SimulationConfig,
 
 def _add_delay(builder: DiagramBuilder, stage: SensingStage, name: str, port,
                period: float, samples: int):
-    """Drake's ``DiscreteTimeDelay`` of ``samples`` periods after ``port``, its buffer
-    filled at the start with the port's initial value (the loop at rest before t = 0)."""
+    """A delay of ``samples`` control periods after ``port``, so that the hold samples at
+    t_k the value of t_(k - samples): Drake's ``DiscreteTimeDelay`` of ``samples - 1``
+    steps, since the hold reads it at t_k before its own update there (0 steps is a
+    one-sample hold). Its buffer starts full of the port's initial value (the loop at
+    rest before t = 0)."""
     size = port.size()
-    delay = builder.AddNamedSystem(f"{name}_delay", DiscreteTimeDelay(period, samples, size))
+    delay = builder.AddNamedSystem(f"{name}_delay",
+                                   DiscreteTimeDelay(period, samples - 1, size))
     builder.Connect(port, delay.get_input_port())
 
     def start_delay(root_context, eta, nu):
         value = port.Eval(port.get_system().GetMyContextFromRoot(root_context))
         delay.GetMyMutableContextFromRoot(root_context).SetDiscreteState(
-            np.tile(value, samples + 1))
+            np.tile(value, samples))
 
     stage.starters.append(start_delay)
     return delay.get_output_port()
