@@ -23,7 +23,7 @@ from fwmr_drake.studies.runs import RunSummary, run_study
 
 LOCAL = Execution(workers=1, cache_dir=None, progress=False)
 SHIPPED = ("cases", "gains", "alpha", "robustness", "sampling", "rollers", "discretization",
-           "real_wheels", "observer_noise")
+           "real_wheels", "observer_noise", "sensing")
 
 
 @pytest.fixture
@@ -90,7 +90,7 @@ def test_the_registry_holds_every_shipped_study_in_report_order():
     for name, study in registered().items():
         assert study.name == name and study.help and study.title
     assert {name for name, study in registered().items() if study.long_running} == {
-        "rollers", "real_wheels"}
+        "rollers", "real_wheels", "sensing"}
     assert registered()["cases"].uses == ("sampling",)
     assert registered()["real_wheels"].uses == ("observer_noise",)
 
@@ -128,7 +128,7 @@ def test_study_name_runs_a_study_defined_in_one_file(trivial, tmp_path, capsys):
 def test_paper_runs_every_registered_study_and_renders_its_section(trivial, tmp_path):
     studies = {name: study for name, study in report.report_studies().items()
                if name == "trivial"}
-    assert set(report.report_studies()) >= {"trivial", *SHIPPED} - {"rollers", "real_wheels"}
+    assert set(report.report_studies()) >= {"trivial", *SHIPPED} - {"rollers", "real_wheels", "sensing"}
     path = report.write_report(tmp_path, LOCAL, studies=studies)
     text = path.read_text()
     assert "## A trivial study" in text and "![final error](report/trivial_final_error.png)" \
