@@ -48,7 +48,6 @@ from functools import cached_property
 import numpy as np
 import scipy.linalg
 
-from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.validation import require_choice, require_non_negative, require_whole
 
 ENCODER_DECODINGS = (1, 2, 4)
@@ -278,29 +277,47 @@ def cell_innovation(predicted_angle, counts, quantum: float) -> np.ndarray:
     return np.maximum(low - predicted, 0.0) - np.maximum(predicted - (low + quantum), 0.0)
 
 
+def model_step(dynamics, state, wheel_torque, period: float) -> list[float]:
+    """One RK3 step (:func:`fwmr_drake.core.integration.rk3_step`'s tableau) of the model
+    eta' = Q^T nu, nu' = f(nu) + B tau under the held ``wheel_torque``, from ``state`` =
+    (eta, nu), with the integral of nu over the step appended: 9 floats. (On Python
+    floats: the estimators take two such steps a sample.)"""
+    actuation = (dynamics.torque_map @ np.asarray(wheel_torque, dtype=float)).tolist()
+    drift = dynamics.drift_components
+
+    def rate(x):
+        theta, u, v, omega = x[2:6]
+        du, dv, domega = drift(u, v, omega)
+        c, s = math.cos(theta), math.sin(theta)
+        return (c * u - s * v, s * u + c * v, omega, actuation[0] + du,
+                actuation[1] + dv, actuation[2] + domega, u, v, omega)
+
+    h = period
+    x = [*map(float, state), 0.0, 0.0, 0.0]
+    k1 = rate(x)
+    k2 = rate([a + 0.5 * h * b for a, b in zip(x, k1)])
+    k3 = rate([a - h * b + 2 * h * c for a, b, c in zip(x, k1, k2)])
+    return [a + h / 6 * b + 4 * h / 6 * c + h / 6 * d for a, b, c, d in zip(x, k1, k2, k3)]
+
+
 def model_wheel_motion(dynamics, nu, wheel_torque, period: float):
     """What the model adds over one sample to wheels turning at J+ nu at its start,
     under the held ``wheel_torque``: ``(angle, speed)``, the wheel angles beyond
-    h J+ nu and the change of the wheel speeds, J+ (integral of nu - nu_0) and
-    J+ (nu(h) - nu_0), from one RK3 step of nu' = f(nu) + B tau with its integral."""
+    h J+ nu and the change of the wheel speeds, J+ (integral of nu - h nu_0) and
+    J+ (nu(h) - nu_0) (:func:`model_step`)."""
     nu = np.asarray(nu, dtype=float)
-
-    def rate(t, x):
-        return np.concatenate((dynamics.acceleration(x[:3], wheel_torque), x[:3] - nu))
-
-    moved = rk3_step(rate, 0.0, np.concatenate((nu, np.zeros(3))), period)
-    return dynamics.wheel_speeds(moved[3:]), dynamics.wheel_speeds(moved[:3] - nu)
+    moved = np.array(model_step(dynamics, [0.0, 0.0, 0.0, *nu.tolist()], wheel_torque,
+                                period))
+    return (dynamics.wheel_speeds(moved[6:] - period * nu),
+            dynamics.wheel_speeds(moved[3:6] - nu))
 
 
 def predict_over_delay(dynamics, state, commands, period: float) -> np.ndarray:
-    """The state ``(eta, nu)`` carried over the delay: one RK3 step of the model
-    ``dynamics.state_rate`` per period under each wheel-torque command sent since the
-    state was measured, oldest first."""
-    state = np.asarray(state, dtype=float)
+    """The state ``(eta, nu)`` carried over the delay: one :func:`model_step` per period
+    under each wheel-torque command sent since the state was measured, oldest first."""
     for command in commands:
-        state = rk3_step(lambda t, x, u=command: dynamics.state_rate(x, u), 0.0, state,
-                         period)
-    return state
+        state = model_step(dynamics, state, command, period)[:6]
+    return np.asarray(state, dtype=float)
 
 
 @dataclass(frozen=True)

@@ -262,9 +262,10 @@ class DelayPredictor(LeafSystem):
             "state", 6, self._calc_state,
             prerequisites_of_calc={self.xd_ticket(), self.all_input_ports_ticket()})
 
-    def _commands(self, context) -> np.ndarray:
+    def _commands(self, context) -> list:
+        """u_(k-d) .. u_(k-1), oldest first."""
         kept = context.get_discrete_state_vector().value().reshape(self.delay, NUM_WHEELS)
-        return np.vstack((kept[1:], self.torque_input.Eval(context)))
+        return [*kept[1:], self.torque_input.Eval(context)]
 
     def _calc_state(self, context, output: BasicVector) -> None:
         output.SetFromVector(predict_over_delay(
@@ -272,7 +273,7 @@ class DelayPredictor(LeafSystem):
             self.period))
 
     def _sample(self, context, discrete_state) -> None:
-        discrete_state.set_value(self._commands(context).ravel())
+        discrete_state.set_value(np.concatenate(self._commands(context)))
 
 
 @dataclass
