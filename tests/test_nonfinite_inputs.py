@@ -12,7 +12,8 @@ import pytest
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import DiagramBuilder
 
-from fwmr_drake.core.model import RobotParameters
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters
+from fwmr_drake.core.sensors import SensorSpec, WheelFilter
 from fwmr_drake.core.trajectories import SCurveReference
 from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.multibody.adapter import MultibodyToPlanarAdapter
@@ -24,6 +25,7 @@ from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver
 from fwmr_drake.drake.systems.plant import MecanumPlant
 from fwmr_drake.drake.systems.reference import ReferenceSource
+from fwmr_drake.drake.systems.sensors import DelayPredictor, SensorStage, WheelKalmanFilter
 
 PACKAGE = Path(__file__).resolve().parents[1] / "fwmr_drake"
 BAD = (math.nan, math.inf, -math.inf)
@@ -51,6 +53,12 @@ def _systems():
         "ForceBasedMoveBody": ForceBasedMoveBody(),
         "DisturbanceObserver": DisturbanceObserver(),
         "ReferenceSource": ReferenceSource(SCurveReference()),
+        "SensorStage": SensorStage(SensorSpec(
+            encoder_cpr=768, gyro_noise=1e-4, pose="odometry"), MecanumDynamics(), 0.01,
+            1.0, 0),
+        "WheelKalmanFilter": WheelKalmanFilter(MecanumDynamics(),
+                                               WheelFilter(0.01, 0.008, disturbance=True)),
+        "DelayPredictor": DelayPredictor(MecanumDynamics(), 0.01, 2),
     }
     systems.update(_multibody_systems())
     return systems

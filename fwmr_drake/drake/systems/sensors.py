@@ -27,10 +27,18 @@ from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, wheel_jacobian
 from fwmr_drake.core.sensors import (SensorSpec, WheelFilter, cell_innovation,
                                      encoder_counts, gyro_errors, model_wheel_motion,
                                      odometry_step, predict_over_delay)
-from fwmr_drake.core.validation import NonFiniteSignal
+from fwmr_drake.core.validation import NonFiniteSignal, require_finite_signal
 from fwmr_drake.drake.systems.plant import PlanarState, PlantPorts
 
 MEASUREMENT_SIZE = 6 + NUM_WHEELS   # (eta, nu) as measured, then the counts
+
+
+def _read(system, port, context) -> np.ndarray:
+    """The value of ``system``'s input ``port``; :class:`NonFiniteSignal` if it is not
+    finite."""
+    value = port.Eval(context)
+    require_finite_signal(type(system).__name__, port.get_name(), value, context.get_time())
+    return value
 
 
 class SensorMemory(namedview("SensorMemory", (
@@ -106,10 +114,10 @@ class SensorStage(LeafSystem):
 
     def _calc_measurement(self, context, output: BasicVector) -> None:
         memory = SensorMemory(context.get_discrete_state_vector().value())
-        true = PlanarState(self.state_input.Eval(context))
+        true = PlanarState(_read(self, self.state_input, context))
         nu, counts = np.array(true.nu), np.zeros(NUM_WHEELS)
         if self.angle_input is not None:
-            counts = encoder_counts(self.angle_input.Eval(context), self.spec.count_quantum)
+            counts = encoder_counts(_read(self, self.angle_input, context), self.spec.count_quantum)
             nu = self.jacobian @ ((counts - memory.counts) * (self.spec.count_quantum
                                                               / self.period))
         if self.gyro is not None:
@@ -125,7 +133,7 @@ class SensorStage(LeafSystem):
     def _sample(self, context, discrete_state) -> None:
         """At t_k the memory becomes (c_k, eta_k, theta(t_k), 1)."""
         measured = self.measurement_output.Eval(context)
-        theta = PlanarState(self.state_input.Eval(context)).theta
+        theta = PlanarState(_read(self, self.state_input, context)).theta
         discrete_state.set_value(np.concatenate((measured[6:], measured[:3], (theta, 1.0))))
 
 
@@ -203,8 +211,8 @@ class WheelKalmanFilter(LeafSystem):
             value.set_value(np.append(memory[:-1], 1.0))
             return
         wheels = self._wheels(memory)
-        counts = self.measurement_input.Eval(context)[6:]
-        torque = self.torque_input.Eval(context)
+        counts = _read(self, self.measurement_input, context)[6:]
+        torque = _read(self, self.torque_input, context)
         predicted = self.transition @ wheels
         predicted[:2] += model_wheel_motion(self.dynamics, self.jacobian @ wheels[1], torque,
                                             self.filter.period)
@@ -217,7 +225,7 @@ class WheelKalmanFilter(LeafSystem):
 
     def _calc_state(self, context, output: BasicVector) -> None:
         wheels = self._wheels(self._estimate.Eval(context))
-        pose = self.measurement_input.Eval(context)[:3]
+        pose = _read(self, self.measurement_input, context)[:3]
         output.SetFromVector(np.concatenate((pose, self.jacobian @ wheels[1])))
 
     def _calc_d_hat(self, context, output: BasicVector) -> None:
@@ -265,11 +273,11 @@ class DelayPredictor(LeafSystem):
     def _commands(self, context) -> list:
         """u_(k-d) .. u_(k-1), oldest first."""
         kept = context.get_discrete_state_vector().value().reshape(self.delay, NUM_WHEELS)
-        return [*kept[1:], self.torque_input.Eval(context)]
+        return [*kept[1:], _read(self, self.torque_input, context)]
 
     def _calc_state(self, context, output: BasicVector) -> None:
         output.SetFromVector(predict_over_delay(
-            self.dynamics, self.state_input.Eval(context), self._commands(context),
+            self.dynamics, _read(self, self.state_input, context), self._commands(context),
             self.period))
 
     def _sample(self, context, discrete_state) -> None:
