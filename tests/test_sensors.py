@@ -183,3 +183,4 @@ def test_bad_sensing_options_are_one_line_and_exit_code_2(arguments, fragment, c
         code = exit_.code
     lines = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and fragment in lines[0], lines
+

@@ -171,6 +171,9 @@ MOTOR_OPTIONS = (
     RunOption("--motor", "motor", "DC-motor stage: ideal (torque = command) or limited "
               f"({DcMotorParameters().supply_voltage:g} V saturation and back-EMF)",
               type=str, choices=MOTOR_MODES),
+    RunOption("--torque-limit", "wheel_torque_limit", "the drives' wheel-torque limit "
+              "[N m], > 0, which scales the four commands together to keep the direction "
+              "of motion", metavar="N_M", default_text="none"),
     RunOption("--velocity-noise", "velocity_noise", "standard deviation of the noise on "
               "the measured body velocity [m/s, m/s, rad/s], >= 0", metavar="STD",
               default=0.0),

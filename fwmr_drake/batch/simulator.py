@@ -22,7 +22,7 @@ hold latched at the initial state as the diagram latches it. ``tests/test_batch.
 checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
-period, alpha, motor mode, robot and controller model, the disturbance observer and the
+period, alpha, motor mode and torque limit, robot and controller model, the disturbance observer and the
 velocity noise, the law's discretization and prediction, and ideal sensors: the sensing
 stage is the Drake diagram's, :func:`batch_refusal`); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
@@ -47,7 +47,7 @@ from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.measurement import run_velocity_noise
-from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, limit_wheel_torques
 from fwmr_drake.core.observer import DisturbanceFilter
 from fwmr_drake.core.results import Result, initial_state
 
@@ -78,7 +78,8 @@ def batch_key(config: SimulationConfig) -> tuple:
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
             config.motor, config.plant, config.robot, config.model_robot, config.observer,
             config.observer_options, config.velocity_noise, config.noise_seed,
-            config.law_discretization, config.prediction, config.sensors)
+            config.law_discretization, config.prediction, config.sensors,
+            config.wheel_torque_limit)
 
 
 def batch_refusal(config: SimulationConfig) -> str | None:
@@ -138,8 +139,12 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
         return predicted_control(state, held_torque, trajectory.evaluate(t + period / 2),
                                  gains, model, discretization, period / 2)
 
+    limit = first.wheel_torque_limit
+
     def applied(command, state):
         """The wheel torque the motor stage delivers at ``state``."""
+        if limit is not None:
+            command = limit_wheel_torques(command, limit)
         if motor is None:
             return command
         return motor.delivered_torque(command, plant.wheel_speeds(state[..., 3:]))

@@ -292,6 +292,9 @@ class SimulationConfig:
             (:class:`fwmr_drake.core.sensors.SensorSpec`): the exact state by default;
             anything else needs a sampled controller, no velocity_noise, and a
             ``kalman-disturbance`` estimator no observer.
+        wheel_torque_limit: the drives' torque limit [N m], > 0, which scales the four
+            commanded torques together (:func:`fwmr_drake.core.model.limit_wheel_torques`);
+            ``None``: none.
     """
 
     case: str
@@ -314,6 +317,7 @@ class SimulationConfig:
     implicit_step: float | None = None
     prediction: str = "none"
     sensors: SensorSpec = SensorSpec()
+    wheel_torque_limit: float | None = None
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -379,6 +383,8 @@ class SimulationConfig:
                              f"{self.observer!r}: the prediction integrates the model, which "
                              "does not hold the observer's estimate")
         self._check_sensors()
+        if self.wheel_torque_limit is not None:
+            set_checked(self, require_positive, "wheel_torque_limit")
 
     def _check_sensors(self) -> None:
         require_instance("sensors", self.sensors, SensorSpec)

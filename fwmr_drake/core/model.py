@@ -341,6 +341,19 @@ class MecanumDynamics:
         return 0.5 * np.einsum("...i,ij,...j->...", nu, self.inertia, nu)
 
 
+
+def limit_wheel_torques(torque, limit: float | None):
+    """The wheel torques ``torque`` (shape ``(..., 4)``) scaled all together by
+    min(1, limit / max_i |tau_i|), so that none exceeds ``limit`` [N m] and the body
+    acceleration B tau keeps its direction (it scales by the same factor), as a drive's
+    current limit should; ``None`` passes them unchanged."""
+    torque = np.asarray(torque, dtype=float)
+    if limit is None:
+        return torque
+    peak = np.max(np.abs(torque), axis=-1, keepdims=True)
+    return torque * (limit / np.maximum(peak, limit))
+
+
 @dataclass(frozen=True)
 class DcMotorParameters:
     """A 12 V permanent-magnet DC motor with a 64:1 gearbox, one per wheel.

@@ -199,6 +199,7 @@ class RunRecord:
             "implicit_step": config.law_discretization.step,
             "prediction": config.prediction,
             "motor": config.motor,
+            "wheel_torque_limit": config.wheel_torque_limit,
             "plant": config.plant.name,
             "duration": config.duration,
             "initial_error": list(config.initial_error),

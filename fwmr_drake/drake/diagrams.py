@@ -149,7 +149,8 @@ def build_closed_loop(
     controller = builder.AddNamedSystem("controller", FiniteTimeController(
         config.gains, config.model_robot, config.law_discretization, config.prediction,
         config.period))
-    motors = builder.AddNamedSystem("motors", DcMotorStage(config.motor))
+    motors = builder.AddNamedSystem("motors", DcMotorStage(
+        config.motor, torque_limit=config.wheel_torque_limit))
 
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))

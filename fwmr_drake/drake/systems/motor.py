@@ -5,8 +5,8 @@ from __future__ import annotations
 from pydrake.systems.framework import BasicVector, LeafSystem
 
 from fwmr_drake.core.config import MOTOR_MODES
-from fwmr_drake.core.model import NUM_WHEELS, DcMotorParameters
-from fwmr_drake.core.validation import require_finite_signal
+from fwmr_drake.core.model import NUM_WHEELS, DcMotorParameters, limit_wheel_torques
+from fwmr_drake.core.validation import require_finite_signal, require_positive
 
 
 class DcMotorStage(LeafSystem):
@@ -29,14 +29,20 @@ class DcMotorStage(LeafSystem):
         V = clip(R tau_cmd / (eta_g N k_t) + N k_t rho', -V_s, V_s),
         tau = eta_g N k_t (V - N k_t rho') / R,
 
-    so below saturation the command passes unchanged. All ports are 4-vectors in the
+    so below saturation the command passes unchanged. With a ``torque_limit``, the
+    command is first scaled, all four wheels together, so that none exceeds it
+    (:func:`~fwmr_drake.core.model.limit_wheel_torques`: the drive's current limit, which
+    keeps the direction of motion). All ports are 4-vectors in the
     wheel order front-left, rear-left, rear-right, front-right; torques in N m, speeds
     in rad/s. A non-finite input raises
     :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
     """
 
-    def __init__(self, mode: str = "ideal", parameters: DcMotorParameters | None = None):
+    def __init__(self, mode: str = "ideal", parameters: DcMotorParameters | None = None,
+                 torque_limit: float | None = None):
         super().__init__()
+        self.torque_limit = (None if torque_limit is None
+                             else require_positive("torque_limit", torque_limit))
         if mode not in MOTOR_MODES:
             raise ValueError(f"motor mode must be one of {', '.join(MOTOR_MODES)}, "
                              f"got {mode!r}")
@@ -55,13 +61,17 @@ class DcMotorStage(LeafSystem):
                 prerequisites_of_calc={self.torque_command_input.ticket(),
                                        self.wheel_speed_input.ticket()})
 
+    def _command(self, context):
+        command = self._finite(context, "torque_command", self.torque_command_input)
+        return command if self.torque_limit is None else limit_wheel_torques(
+            command, self.torque_limit)
+
     def _calc_ideal(self, context, output: BasicVector):
-        output.SetFromVector(self._finite(context, "torque_command",
-                                          self.torque_command_input))
+        output.SetFromVector(self._command(context))
 
     def _calc_limited(self, context, output: BasicVector):
         output.SetFromVector(self.parameters.delivered_torque(
-            self._finite(context, "torque_command", self.torque_command_input),
+            self._command(context),
             self._finite(context, "wheel_speed", self.wheel_speed_input)))
 
     @staticmethod
