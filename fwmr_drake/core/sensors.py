@@ -7,8 +7,9 @@ Sampled at the control period h, at t_k = k h:
   count c_k = floor(phi(t_k) / q) of the wheel angle phi, with the quantum
   q = 2 pi / (cpr decoding) [rad] (:func:`encoder_counts`);
 * a gyro on the yaw rate averaged over the last sample, plus b_k + n_k: white noise
-  n_k of density N [rad/s/sqrt(Hz)] (standard deviation N / sqrt(h) per sample), a bias b_k that starts at ``gyro_bias`` and walks with density
-  ``gyro_bias_walk`` [rad/s/sqrt(s)] (:func:`gyro_errors`), seeded;
+  n_k of density N [rad/s/sqrt(Hz)] (standard deviation N / sqrt(h) per sample), a
+  bias b_k that starts at ``gyro_bias`` and walks with density ``gyro_bias_walk``
+  [rad/s/sqrt(s)] (:func:`gyro_errors`), seeded;
 * the pose, exact (motion capture) or dead-reckoned from the measured velocity
   (odometry: encoders for u and v, the gyro, if there is one, for omega);
 * a delay of ``delay_samples`` samples between the measurement and the controller.

@@ -197,10 +197,11 @@ class SensingTable(StudyResult):
         study = self.study
         lines = [f"## {study.title}", "",
                  f"{CASES[study.case].title} on the planar plant (the Drake diagram), "
-                 f"{study.run_duration:g} s, alpha = 0.75, sampled every 0.01 s, the pose exact unless the row says "
-                 "odometry. Band: max |e_i| over the last 10% of the run; settling of e "
-                 "into 1e-3, 1e-4, 1e-6 [s] (\"-\": never); TV of tau_bar summed over its "
-                 "components; peak wheel torque; the odometry's largest position drift. A "
+                 f"{study.run_duration:g} s, alpha = 0.75, sampled every 0.01 s, the pose "
+                 "exact unless the row says odometry. Band: max |e_i| over the last 10% "
+                 "of the run; settling of e into 1e-3, 1e-4, 1e-6 [s] (\"-\": never); TV "
+                 "of tau_bar summed over its components; peak wheel torque; the "
+                 "odometry's largest position drift. A "
                  f"row with gyro noise gives the median over {study.seeds} seeds and, in "
                  "brackets, their range. Without an estimator the velocity is the count "
                  "differences over one sample; kalman is the wheels' Kalman filter driven "
@@ -284,11 +285,13 @@ def odometry_heading_drifts_with_the_bias(table: SensingTable) -> Finding:
     expected = NEXUS.gyro_bias * duration
     drifts = np.concatenate([table.values(law, "nexus, odometry", "heading_drift")
                              for law in table.study.laws])
+    positions = [np.median(table.values(law, "nexus, odometry", "drift"))
+                 for law in table.study.laws]
     error = np.abs(drifts / expected - 1.0)
     return Finding(f"Dead reckoning with the nexus gyro drifts in heading by its bias "
                    f"times the run's length, within {ODOMETRY_HEADING_TOLERANCE:.0%}",
                    bool(np.all(error <= ODOMETRY_HEADING_TOLERANCE)),
                    f"Final heading drift {drifts.min():.4f} to {drifts.max():.4f} rad "
                    f"against {expected:.4f} rad; largest position drift "
-                   + ", ".join(f"{law} {np.median(table.values(law, 'nexus, odometry', 'drift')):.2e} m"
-                               for law in table.study.laws) + " (median).")
+                   + ", ".join(f"{law} {drift:.2e} m" for law, drift
+                               in zip(table.study.laws, positions)) + " (median).")

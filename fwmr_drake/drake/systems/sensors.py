@@ -74,9 +74,10 @@ class SensorStage(LeafSystem):
         eta_k   = eta(t_k), or eta_(k-1) + h Q(theta_mid)^T nu_k   (odometry)
 
     (the encoders and the gyro both give the mean rate over the last sample, the gyro
-    the heading's change wrapped to (-pi, pi]) with the gyro's errors of :func:`fwmr_drake.core.sensors.gyro_errors`, drawn for the
-    whole run from the seed. :meth:`set_initial` starts the memory at the initial state
-    as if the encoders had counted the sample before the run at the initial speed.
+    the heading's change wrapped to (-pi, pi]) with the gyro's errors of
+    :func:`fwmr_drake.core.sensors.gyro_errors`, drawn for the whole run from the seed.
+    :meth:`set_initial` starts the memory at the initial state as if the encoders had
+    counted the sample before the run at the initial speed.
 
     Args:
         spec: the sensors.
@@ -117,9 +118,9 @@ class SensorStage(LeafSystem):
         true = PlanarState(_read(self, self.state_input, context))
         nu, counts = np.array(true.nu), np.zeros(NUM_WHEELS)
         if self.angle_input is not None:
-            counts = encoder_counts(_read(self, self.angle_input, context), self.spec.count_quantum)
-            nu = self.jacobian @ ((counts - memory.counts) * (self.spec.count_quantum
-                                                              / self.period))
+            quantum = self.spec.count_quantum
+            counts = encoder_counts(_read(self, self.angle_input, context), quantum)
+            nu = self.jacobian @ ((counts - memory.counts) * (quantum / self.period))
         if self.gyro is not None:
             turn = wrap_angle(true.theta - memory.true_theta)
             nu[2] = turn / self.period + self.gyro[int(round(context.get_time()
