@@ -184,3 +184,20 @@ def test_bad_sensing_options_are_one_line_and_exit_code_2(arguments, fragment, c
     lines = capsys.readouterr().err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and fragment in lines[0], lines
 
+
+
+@pytest.mark.slow
+def test_a_run_with_sensors_writes_their_columns_and_its_scenario_reproduces_it(tmp_path):
+    first, again = tmp_path / "first", tmp_path / "again"
+    assert main(["case1", "--sensors", "nexus", "--estimator", "kalman", "--pose",
+                 "odometry", "--delay-samples", "2", "--duration", "1", "--no-animation",
+                 "--out", str(first)]) == 0
+    header = (first / "timeseries.csv").read_text().splitlines()[0].split(",")
+    assert {"e_1", "z2_3", "tau_bar_1", "measured_state_6", "measurement_10",
+            "wheel_angle_4"} <= set(header)
+    config = parse_scenario((first / "scenario.yaml").read_text())
+    assert config.sensors == replace(NEXUS, estimator="kalman", pose="odometry",
+                                     delay_samples=2)
+    assert main(["run", str(first / "scenario.yaml"), "--no-animation",
+                 "--out", str(again)]) == 0
+    assert (again / "timeseries.csv").read_text() == (first / "timeseries.csv").read_text()
