@@ -174,6 +174,10 @@ MOTOR_OPTIONS = (
     RunOption("--torque-limit", "wheel_torque_limit", "the drives' wheel-torque limit "
               "[N m], > 0, which scales the four commands together to keep the direction "
               "of motion", metavar="N_M", default_text="none"),
+    RunOption("--battery-resistance", "battery_resistance", "the internal resistance "
+              "of the battery that feeds the limited motors [ohm], in [0, "
+              f"{DcMotorParameters().armature_resistance:g}]; needs --motor limited",
+              metavar="OHM", default=0.0),
     RunOption("--velocity-noise", "velocity_noise", "standard deviation of the noise on "
               "the measured body velocity [m/s, m/s, rad/s], >= 0", metavar="STD",
               default=0.0),

@@ -47,7 +47,7 @@ from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.measurement import run_velocity_noise
-from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, limit_wheel_torques
+from fwmr_drake.core.model import MecanumDynamics, limit_wheel_torques
 from fwmr_drake.core.observer import DisturbanceFilter
 from fwmr_drake.core.results import Result, initial_state
 
@@ -79,7 +79,7 @@ def batch_key(config: SimulationConfig) -> tuple:
             config.motor, config.plant, config.robot, config.model_robot, config.observer,
             config.observer_options, config.velocity_noise, config.noise_seed,
             config.law_discretization, config.prediction, config.sensors,
-            config.wheel_torque_limit)
+            config.wheel_torque_limit, config.battery_resistance)
 
 
 def batch_refusal(config: SimulationConfig) -> str | None:
@@ -120,7 +120,7 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     plant = MecanumDynamics(first.robot)
     model = MecanumDynamics(first.model_robot)
     gains = _stack_gains(configs)
-    motor = DcMotorParameters() if first.motor == "limited" else None
+    motor = first.motor_parameters if first.motor == "limited" else None
     disturbance = np.array([config.disturbance_torque for config in configs])
     x = np.array([np.concatenate(initial_state(config)) for config in configs])
     single = len(configs) == 1

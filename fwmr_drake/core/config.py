@@ -17,7 +17,7 @@ import numpy as np
 
 from fwmr_drake.core.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
                                          Discretization)
-from fwmr_drake.core.model import RobotParameters
+from fwmr_drake.core.model import DcMotorParameters, RobotParameters
 from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.core.sensors import SensorSpec
 from fwmr_drake.core.trajectories import Trajectory
@@ -295,6 +295,9 @@ class SimulationConfig:
         wheel_torque_limit: the drives' torque limit [N m], > 0, which scales the four
             commanded torques together (:func:`fwmr_drake.core.model.limit_wheel_torques`);
             ``None``: none.
+        battery_resistance: the internal resistance [ohm] of the battery that feeds the
+            limited motors (:class:`fwmr_drake.core.model.DcMotorParameters`); 0 is a
+            stiff supply.
     """
 
     case: str
@@ -318,6 +321,7 @@ class SimulationConfig:
     prediction: str = "none"
     sensors: SensorSpec = SensorSpec()
     wheel_torque_limit: float | None = None
+    battery_resistance: float = 0.0
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -385,6 +389,17 @@ class SimulationConfig:
         self._check_sensors()
         if self.wheel_torque_limit is not None:
             set_checked(self, require_positive, "wheel_torque_limit")
+        set_checked(self, require_non_negative, "battery_resistance")
+        if self.battery_resistance:
+            if self.motor != "limited":
+                raise ValueError("battery_resistance needs motor 'limited' (ideal motors "
+                                 "draw no current)")
+            self.motor_parameters   # raises ValueError for a resistance out of range
+
+    @property
+    def motor_parameters(self) -> DcMotorParameters:
+        """The limited motors' parameters, with the run's battery."""
+        return DcMotorParameters(battery_resistance=self.battery_resistance)
 
     def _check_sensors(self) -> None:
         require_instance("sensors", self.sensors, SensorSpec)

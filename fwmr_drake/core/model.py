@@ -370,6 +370,10 @@ class DcMotorParameters:
         torque_constant: k_t [N m/A] at the motor shaft (= back-EMF constant [V s/rad]).
         gear_ratio: N, motor speed over wheel speed.
         gearbox_efficiency: eta_g in (0, 1], applied to the delivered torque.
+        battery_resistance: R_b [ohm], the internal resistance of the battery behind the
+            drives, in [0, R]: 0 is a stiff supply at V_s; otherwise the drives clip to
+            the bus voltage V_b of :meth:`bus_voltage`, V_s being the battery's
+            open-circuit voltage.
     """
 
     supply_voltage: float = 12.0
@@ -377,10 +381,16 @@ class DcMotorParameters:
     torque_constant: float = 0.0134
     gear_ratio: float = 64.0
     gearbox_efficiency: float = 0.7
+    battery_resistance: float = 0.0
 
     def __post_init__(self) -> None:
         set_checked(self, require_positive, "supply_voltage", "armature_resistance",
                     "torque_constant", "gear_ratio", "gearbox_efficiency")
+        set_checked(self, require_non_negative, "battery_resistance")
+        if self.battery_resistance > self.armature_resistance:
+            raise ValueError(f"battery_resistance must lie in [0, "
+                             f"{self.armature_resistance:g}] ohm (the armature's), got "
+                             f"{self.battery_resistance!r}")
         if self.gearbox_efficiency > 1.0:
             raise ValueError("gearbox_efficiency must lie in (0, 1], "
                              f"got {self.gearbox_efficiency!r}")
@@ -421,6 +431,41 @@ class DcMotorParameters:
         unchanged.
         """
         back_emf = self.back_emf_per_wheel_speed * np.asarray(wheel_speed, dtype=float)
-        voltage = np.clip(self.required_voltage(torque_command, wheel_speed),
-                          -self.supply_voltage, self.supply_voltage)
+        required = self.required_voltage(torque_command, wheel_speed)
+        bus = (self.supply_voltage if not self.battery_resistance
+               else self.bus_voltage(required, back_emf))
+        voltage = np.clip(required, -bus, bus)
         return self.wheel_torque_per_amp * (voltage - back_emf) / self.armature_resistance
+
+    def bus_voltage(self, required, back_emf):
+        """The drives' bus voltage V_b behind a battery of internal resistance R_b, shape
+        ``(..., 1)`` for voltages of shape ``(..., 4)``.
+
+        The drives are ideal choppers: the battery gives the power the motors draw,
+        P = sum_i V_i I_i with V_i = clip(V_req_i, -V_b, V_b) and
+        I_i = (V_i - e_i) / R (e_i = N k_t rho'_i the back-EMF), so
+        V_b^2 - V_s V_b + R_b P = 0. With the n drives that saturate (V_i = s_i V_b,
+        s_i = sign V_req_i) it is the quadratic
+
+            (1 + n R_b / R) V_b^2 - (V_s + R_b sum_sat s_i e_i / R) V_b + R_b P_unsat = 0,
+
+        whose larger root (V_s as R_b -> 0) is taken; the saturated set is found again
+        at that root, at most once per wheel. (A drain the battery cannot deliver, a
+        negative discriminant, gives the root of a zero one.)
+        """
+        required, back_emf = np.broadcast_arrays(np.asarray(required, dtype=float),
+                                                 np.asarray(back_emf, dtype=float))
+        ratio = self.battery_resistance / self.armature_resistance
+        bus = np.full(required.shape[:-1] + (1,), self.supply_voltage)
+        for _ in range(required.shape[-1] + 1):
+            saturated = np.abs(required) > bus
+            unsaturated_power = np.sum(np.where(saturated, 0.0, required * (
+                required - back_emf)), axis=-1, keepdims=True) / self.armature_resistance
+            a = 1.0 + ratio * np.sum(saturated, axis=-1, keepdims=True)
+            b = self.supply_voltage + ratio * np.sum(
+                np.where(saturated, np.sign(required) * back_emf, 0.0), axis=-1,
+                keepdims=True)
+            discriminant = np.maximum(
+                b * b - 4.0 * a * self.battery_resistance * unsaturated_power, 0.0)
+            bus = (b + np.sqrt(discriminant)) / (2.0 * a)
+        return bus

@@ -200,6 +200,7 @@ class RunRecord:
             "prediction": config.prediction,
             "motor": config.motor,
             "wheel_torque_limit": config.wheel_torque_limit,
+            "battery_resistance": config.battery_resistance,
             "plant": config.plant.name,
             "duration": config.duration,
             "initial_error": list(config.initial_error),

@@ -150,7 +150,7 @@ def build_closed_loop(
         config.gains, config.model_robot, config.law_discretization, config.prediction,
         config.period))
     motors = builder.AddNamedSystem("motors", DcMotorStage(
-        config.motor, torque_limit=config.wheel_torque_limit))
+        config.motor, config.motor_parameters, torque_limit=config.wheel_torque_limit))
 
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))
