@@ -20,8 +20,8 @@ The velocity the controller reads comes from the encoders by ``estimator``:
   wheel, mapped to the body by J (what naive code does); the gyro, if fitted, gives
   omega;
 * ``kalman``: a steady-state Kalman filter per wheel on (angle, speed), driven by the
-  wheel acceleration J+ (f(nu) + B tau) that the controller's model predicts for the
-  command tau it sent (:class:`WheelFilter`); the measurement is the count's cell
+  wheels' motion that the controller's model, nu' = f(nu) + B tau, predicts for the
+  command tau it sent (:class:`WheelFilter`, :func:`model_wheel_motion`); the measurement is the count's cell
   [c q, (c + 1) q), whose innovation is the distance of the predicted angle to that cell
   (zero inside it), so a filter whose model predicts the wheel exactly stays on the
   model's prediction instead of following the quantisation. Its omega is the encoders'
@@ -49,7 +49,8 @@ from functools import cached_property
 import numpy as np
 import scipy.linalg
 
-from fwmr_drake.core.validation import require_choice, require_non_negative, require_whole
+from fwmr_drake.core.validation import (require_choice, require_finite, require_non_negative,
+                                        require_whole, set_checked)
 
 ENCODER_DECODINGS = (1, 2, 4)
 POSE_SOURCES = ("exact", "odometry")
@@ -101,22 +102,19 @@ class SensorSpec:
             raise ValueError(f"encoder_decoding must be one of 1, 2, 4, "
                              f"got {self.encoder_decoding!r}")
         object.__setattr__(self, "encoder_decoding", int(self.encoder_decoding))
-        for name in ("gyro_noise", "gyro_bias_walk"):
-            object.__setattr__(self, name, require_non_negative(name, getattr(self, name)))
-        bias = float(self.gyro_bias) if isinstance(self.gyro_bias, (int, float)) else math.nan
-        if not math.isfinite(bias) or isinstance(self.gyro_bias, bool):
-            raise ValueError(f"gyro_bias must be a finite number, got {self.gyro_bias!r}")
-        object.__setattr__(self, "gyro_bias", bias)
+        set_checked(self, require_non_negative, "gyro_noise", "gyro_bias_walk")
+        set_checked(self, require_finite, "gyro_bias")
         require_choice("pose", self.pose, POSE_SOURCES)
         object.__setattr__(self, "delay_samples", require_whole(
             "delay_samples", self.delay_samples, 0, MAX_DELAY_SAMPLES))
         if self.estimator is not None:
             require_choice("estimator", self.estimator, ESTIMATORS)
         if not self.has_encoders:
-            for needs, what in ((self.estimator, f"estimator {self.estimator!r}"),
-                                (self.pose == "odometry" or None, "pose 'odometry'")):
-                if needs is not None:
-                    raise ValueError(f"{what} needs encoders: give encoder_cpr")
+            if self.estimator is not None:
+                raise ValueError(f"estimator {self.estimator!r} needs encoders: give "
+                                 "encoder_cpr")
+            if self.pose == "odometry":
+                raise ValueError("pose 'odometry' needs encoders: give encoder_cpr")
 
     @property
     def has_encoders(self) -> bool:
@@ -152,10 +150,6 @@ class SensorSpec:
                     "custom")
 
 
-def _degrees(value: float) -> float:
-    return math.radians(value)
-
-
 # The Nexus 4WD: 12-count encoders behind a 64:1 gearbox read 1x, an MPU-6050-class gyro
 # (0.05 deg/s rms over a 100 Hz bandwidth, a 0.2 deg/s zero-rate offset), one sample of
 # computation delay, the pose by motion capture (the paper's period, 0.01 s, is the
@@ -163,8 +157,8 @@ def _degrees(value: float) -> float:
 SENSOR_PRESETS: dict[str, SensorSpec] = {
     "ideal": SensorSpec(),
     "nexus": SensorSpec(encoder_cpr=768, encoder_decoding=1,
-                        gyro_noise=_degrees(0.05) / math.sqrt(100.0),
-                        gyro_bias=_degrees(0.2), delay_samples=1),
+                        gyro_noise=math.radians(0.05) / math.sqrt(100.0),
+                        gyro_bias=math.radians(0.2), delay_samples=1),
 }
 
 
