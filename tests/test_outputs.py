@@ -14,11 +14,12 @@ from fwmr_drake.core.results import RunRecord
 from fwmr_drake.drake.diagrams import simulate
 
 # The keys metrics.json has had (users' scripts read them), in order, with the law's and
-# the observer's three since they came.
+# the observer's three since they came, and the sensors' and the drives' three.
 METRICS_KEYS = [
     "case", "alpha", "k_eta", "k_z", "period", "discretization", "implicit_step",
     "prediction", "motor", "plant", "duration",
-    "initial_error", "initial_z2", "velocity_noise", "noise_seed", "observer", "bound_T",
+    "initial_error", "initial_z2", "velocity_noise", "noise_seed", "observer", "sensors",
+    "wheel_torque_limit", "battery_resistance", "bound_T",
     "settling_time_eta", "settling_time_z2", "settling_time_eta_components",
     "settling_time_z2_components", "tv_tau_bar", "max_abs_tau_bar", "max_abs_wheel_torque", "settled_within_bound",
     "final_abs_eta_error", "steady_band_eta", "steady_band_z2", "upsilon",

@@ -199,8 +199,6 @@ class RunRecord:
             "implicit_step": config.law_discretization.step,
             "prediction": config.prediction,
             "motor": config.motor,
-            "wheel_torque_limit": config.wheel_torque_limit,
-            "battery_resistance": config.battery_resistance,
             "plant": config.plant.name,
             "duration": config.duration,
             "initial_error": list(config.initial_error),
@@ -210,6 +208,8 @@ class RunRecord:
             "observer": config.observer,
             **(asdict(self.observer) if self.observer is not None else {}),
             "sensors": {"preset": config.sensors.name, **asdict(config.sensors)},
+            "wheel_torque_limit": config.wheel_torque_limit,
+            "battery_resistance": config.battery_resistance,
             **({f"odometry_drift_{name}": value for name, value in
                 asdict(self.odometry).items()} if self.odometry is not None else {}),
             **asdict(self.metrics),
