@@ -25,7 +25,7 @@ from fwmr_drake.viz.tables import markdown_table
 NEXUS = SENSOR_PRESETS["nexus"]
 SETTLING_BANDS = (1e-3, 1e-4, 1e-6)
 MAX_SEEDS = 100
-# The targets: the Nexus preset without an estimator ends in a band within
+# The targets the study checks: the Nexus preset without an estimator ends in a band within
 # NEXUS_BAND and raises the TV more than NEXUS_TV_FACTOR times over the exact state's;
 # with the Kalman filter, the band is within KALMAN_BAND_FACTOR of the exact state's with
 # the same delay (or below ROUNDING_BAND) and the TV within KALMAN_TV_FACTOR of its.
