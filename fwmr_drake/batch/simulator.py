@@ -22,8 +22,9 @@ hold latched at the initial state as the diagram latches it. ``tests/test_batch.
 checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
-period, alpha, motor mode, robot and controller model, the disturbance observer and the
-velocity noise, the law's discretization and prediction); its members may differ in the
+period, alpha, motor mode and torque limit, robot and controller model, the disturbance observer and the
+velocity noise, the law's discretization and prediction, and ideal sensors: the sensing
+stage is the Drake diagram's, :func:`batch_refusal`); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
 (:class:`DisturbanceFilter`) and the noise (:func:`fwmr_drake.core.measurement.run_velocity_noise`)
 enter at each sample as in the Drake diagram.
@@ -46,7 +47,7 @@ from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.measurement import run_velocity_noise
-from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake.core.model import MecanumDynamics, limit_wheel_torques
 from fwmr_drake.core.observer import DisturbanceFilter
 from fwmr_drake.core.results import Result, initial_state
 
@@ -77,7 +78,21 @@ def batch_key(config: SimulationConfig) -> tuple:
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
             config.motor, config.plant, config.robot, config.model_robot, config.observer,
             config.observer_options, config.velocity_noise, config.noise_seed,
-            config.law_discretization, config.prediction)
+            config.law_discretization, config.prediction, config.sensors,
+            config.wheel_torque_limit, config.battery_resistance)
+
+
+def batch_refusal(config: SimulationConfig) -> str | None:
+    """Why the batch cannot simulate ``config`` (``None`` if it can): it integrates the
+    planar plant, and its controller reads the exact state (or the velocity noise); the
+    sensing stage's encoders, gyro, estimators and delays are Drake systems only."""
+    if not isinstance(config.plant, PlanarPlant):
+        return f"the batch simulator integrates the planar plant only, got plant " \
+               f"{config.plant.name!r}"
+    if not config.sensors.is_ideal:
+        return (f"the batch simulator models ideal sensors only, got sensors "
+                f"{config.sensors.name!r}; the Drake diagram simulates the sensing stage")
+    return None
 
 
 def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
@@ -94,9 +109,9 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if not configs:
         raise ValueError("simulate_batch needs at least one configuration")
     first = configs[0]
-    if not isinstance(first.plant, PlanarPlant):
-        raise ValueError(f"the batch simulator integrates the planar plant only, "
-                         f"got plant {first.plant.name!r}")
+    refusal = batch_refusal(first)
+    if refusal is not None:
+        raise ValueError(refusal)
     if any(batch_key(config) != batch_key(first) for config in configs):
         raise ValueError("a batch must share reference, duration, period, alpha, motor, "
                          "plant, robot models, discretization and prediction; use "
@@ -105,7 +120,7 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     plant = MecanumDynamics(first.robot)
     model = MecanumDynamics(first.model_robot)
     gains = _stack_gains(configs)
-    motor = DcMotorParameters() if first.motor == "limited" else None
+    motor = first.motor_parameters if first.motor == "limited" else None
     disturbance = np.array([config.disturbance_torque for config in configs])
     x = np.array([np.concatenate(initial_state(config)) for config in configs])
     single = len(configs) == 1
@@ -124,8 +139,12 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
         return predicted_control(state, held_torque, trajectory.evaluate(t + period / 2),
                                  gains, model, discretization, period / 2)
 
+    limit = first.wheel_torque_limit
+
     def applied(command, state):
         """The wheel torque the motor stage delivers at ``state``."""
+        if limit is not None:
+            command = limit_wheel_torques(command, limit)
         if motor is None:
             return command
         return motor.delivered_torque(command, plant.wheel_speeds(state[..., 3:]))
