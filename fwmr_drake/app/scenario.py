@@ -162,12 +162,14 @@ def from_schema(value, hint, key: str):
                 and type(None) in typing.get_args(schema):
             return None
         raise _KeyProblem(key, "missing, and it has no default")
+    hint = _strip_optional(hint)   # a value given for an optional field is its type's
+    schema = _schema_type(hint)
     if schema in _PRIMITIVES or schema is Path:
         return value
     if schema is np.ndarray:
         return _nested_tuple(value.tolist())
     if typing.get_origin(schema) is list:
-        element = _element(_strip_optional(hint))
+        element = _element(hint)
         return tuple(from_schema(item, element, f"{key}[{index}]")
                      for index, item in enumerate(value))
     cls = type(value).config_type
