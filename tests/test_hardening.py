@@ -4,16 +4,25 @@ and asserts the documented outcome: one line and exit code 2, or a run that work
 
 from __future__ import annotations
 
-import argparse
+import os
+import subprocess
+import sys
+import tracemalloc
 from functools import partial
+from pathlib import Path
 
+import numpy as np
 import pytest
 
-from fwmr_drake.app.cli import build_parser
+from fwmr_drake.app.cli import build_parser, main
 from fwmr_drake.app.run_options import CONFIG_OPTIONS, RunOption, command_options, run_config
-from fwmr_drake.app.scenario import dump_scenario, parse_scenario
+from fwmr_drake.app.scenario import MAX_NODES, dump_scenario, parse_scenario
 from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import PLANTS
+from fwmr_drake.core.trajectories import MAX_WAYPOINTS, WaypointReference
+from fwmr_drake.core.validation import MAX_INPUT_BYTES, MESSAGE_CHARACTERS
+
+ROOT = Path(__file__).resolve().parents[1]
 
 # ------------------------------------------------------------ scenario round trip
 
@@ -72,3 +81,115 @@ def test_every_run_option_survives_the_scenario_file_it_writes(command, capsys):
         for argv, config in built:
             assert parse_scenario(dump_scenario(config)) == config, " ".join(argv)
     capsys.readouterr()
+
+
+# ------------------------------------------------------------ bad input, one line
+
+
+def _refused(argv, capsys) -> str:
+    """The one error line of the command ``argv``, which must exit 2 without a
+    traceback."""
+    with pytest.raises(SystemExit) as raised:
+        main(argv)
+    err = capsys.readouterr().err
+    assert raised.value.code == 2, err
+    assert err.count("\n") == 1 and err.startswith("run.py: error: "), err[:2000]
+    assert len(err) < MESSAGE_CHARACTERS + 100, len(err)
+    return err
+
+
+def _scenario(tmp_path, text: str) -> str:
+    path = tmp_path / "attack.yaml"
+    path.write_text(text)
+    return str(path)
+
+
+def _waypoints_csv(path, count: int, header: str = "t,x,y\n"):
+    t = np.arange(count) * 0.01
+    rows = "".join(f"{a:.2f},{0.05 * a:.4f},{0.01 * np.sin(a):.4f}\n" for a in t)
+    path.write_text(header + rows)
+    return str(path)
+
+
+def test_ten_thousand_waypoints_build_in_bounded_memory(tmp_path):
+    """A dense 2N x 3N solve took more than 9 GB at N = 10 000; the banded spline takes
+    megabytes."""
+    csv_file = _waypoints_csv(tmp_path / "long.csv", 10_000)
+    tracemalloc.start()
+    try:
+        reference = WaypointReference.from_csv(csv_file)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert len(reference.times) == 10_000
+    assert peak < 200e6, peak   # the dense system alone: 2N * 3N * 8 B = 4.8 GB
+
+
+def test_more_waypoints_than_the_limit_are_one_line(tmp_path, capsys):
+    csv_file = _waypoints_csv(tmp_path / "longer.csv", MAX_WAYPOINTS + 1)
+    err = _refused(["track", "--path", csv_file], capsys)
+    assert f"at most {MAX_WAYPOINTS} waypoints" in err
+
+
+ALIAS_BOMB = ('a: &a ["x","x","x","x","x","x","x","x","x"]\n'
+              + "".join(f"{chr(98 + i)}: &{chr(98 + i)} [*{chr(97 + i)},*{chr(97 + i)},"
+                        f"*{chr(97 + i)},*{chr(97 + i)},*{chr(97 + i)},*{chr(97 + i)}]\n"
+                        for i in range(8))
+              + "case: *i\n")
+
+
+@pytest.mark.parametrize("text, fragment", [
+    (ALIAS_BOMB, "YAML aliases (*name) are not accepted"),
+    ("", "got an empty file"),
+    ("# only a comment\n", "got an empty file"),
+    ("case: case1\nduration: " + "1" * 401 + "\n", "duration: expected a number, got 1111"),
+    ("case: " + "[" * 20_000 + "]" * 20_000 + "\n", "nested deeper than 32 levels"),
+    ("case: case1\nduration: 3\nduration: 4\n", "the key 'duration' is given twice"),
+    ("case: [" + "0, " * (MAX_NODES + 1) + "]\n", f"more than {MAX_NODES} YAML nodes"),
+    ("case: [" + "123456789, " * 5000 + "]\n", "case: expected a string, got [123456789"),
+], ids=["alias-bomb", "empty", "comment-only", "401-digits", "deep", "duplicate-key",
+        "nodes", "long-value"])
+def test_a_hostile_scenario_is_one_line_with_exit_code_2(text, fragment, tmp_path, capsys):
+    assert fragment in _refused(["run", _scenario(tmp_path, text)], capsys)
+
+
+def test_a_scenario_larger_than_the_limit_is_refused_before_parsing(tmp_path, capsys):
+    text = "case: case1\ntrajectory: !WaypointReference\n  times: [" \
+        + ", ".join(f"{i}.0" for i in range(200_000)) + "]\n"
+    err = _refused(["run", _scenario(tmp_path, text)], capsys)
+    assert f"larger than {MAX_INPUT_BYTES} bytes" in err
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("option", ["run", "track"])
+def test_a_fifo_or_a_device_is_refused_without_reading_it(option, tmp_path):
+    """A FIFO blocked the reader forever, /dev/zero read until memory ran out."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    for source in (fifo, Path("/dev/zero")):
+        argv = ["run", str(source)] if option == "run" else ["track", "--path", str(source)]
+        done = subprocess.run([sys.executable, "run.py", *argv], capture_output=True,
+                              text=True, timeout=60, cwd=ROOT)
+        assert done.returncode == 2 and done.stderr.count("\n") == 1, done.stderr
+        assert f"cannot read {source}: not a regular file" in done.stderr
+
+
+def test_a_csv_field_over_the_reader_limit_names_the_file_and_line(tmp_path, capsys):
+    path = tmp_path / "field.csv"
+    path.write_text("t,x,y\n0,0,0\n1," + "9" * 500_000 + ",0\n")
+    err = _refused(["track", "--path", str(path)], capsys)
+    assert f"{path} line 3: field larger than field limit" in err
+
+
+def test_a_csv_with_a_byte_order_mark_reads_like_one_without(tmp_path):
+    plain = _waypoints_csv(tmp_path / "plain.csv", 5)
+    marked = tmp_path / "marked.csv"
+    marked.write_bytes(b"\xef\xbb\xbf" + Path(plain).read_bytes())
+    assert WaypointReference.from_csv(marked) == WaypointReference.from_csv(plain)
+
+
+def test_a_csv_that_is_not_utf8_names_the_file(tmp_path, capsys):
+    path = tmp_path / "latin1.csv"
+    path.write_bytes(b"t,x,y\n0,0,0\n1,1,0\n# caf\xe9\n")
+    assert f"cannot read {path}: not UTF-8 text" in _refused(
+        ["track", "--path", str(path)], capsys)

@@ -215,7 +215,7 @@ def test_a_missing_file_is_one_line_with_exit_code_2(tmp_path, capsys):
         main(["run", str(tmp_path / "none.yaml")])
     assert raised.value.code == 2
     assert capsys.readouterr().err == \
-        f"run.py: error: {tmp_path / 'none.yaml'}: cannot read: No such file or directory\n"
+        f"run.py: error: cannot read {tmp_path / 'none.yaml'}: No such file or directory\n"
 
 
 def test_a_paper_case_file_takes_the_cases_values_for_the_keys_it_leaves_out():

@@ -33,6 +33,7 @@ from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.feasibility import reference_demand
 from fwmr_drake.core.results import RunRecord
+from fwmr_drake.core.validation import message_line
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.viz.tables import format_seconds
 
@@ -316,12 +317,12 @@ def main(argv: list[str] | None = None) -> int:
     try:
         args.handler(args)
     except ScenarioError as error:   # names its file and key already
-        parser.exit(2, f"{parser.prog}: error: {error}\n")
+        parser.exit(2, f"{parser.prog}: error: {message_line(str(error))}\n")
     except ValueError as error:
         parser.exit(2, f"{parser.prog}: error: "
-                       f"{name_option(str(error), args.option_names)}\n")
+                       f"{message_line(name_option(str(error), args.option_names))}\n")
     except DivergenceError as error:
-        parser.exit(1, f"{parser.prog}: error: {error}\n")
+        parser.exit(1, f"{parser.prog}: error: {message_line(str(error))}\n")
     except OSError as error:   # a write that failed after the checks: a full disk, say
         parser.exit(1, f"{parser.prog}: error: cannot write "
                        f"{error.filename or 'the outputs'}: {error.strerror or error}\n")

@@ -44,9 +44,17 @@ from fwmr_drake.app.files import write_text_atomic
 from fwmr_drake.core.cases import CASES, at_rest_z2, case_config
 from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.trajectories import WaypointReference
+from fwmr_drake.core.validation import message_line, quoted, read_input_file
 
 SCENARIO_FILE = "scenario.yaml"
 _PRIMITIVES = (bool, int, float, str)
+#: The most YAML nodes (scalars, lists, mappings) a scenario holds: a paper case spelled
+#: out is about 200, MAX_WAYPOINTS listed inline about 80 000; parsing costs about 10 us
+#: a node.
+MAX_NODES = 100_000
+#: The deepest nesting of a scenario's lists and mappings: a config nests under 10 deep,
+#: and the YAML reader recurses once per level.
+MAX_DEPTH = 32
 
 
 class ScenarioError(ValueError):
@@ -213,13 +221,13 @@ def _check(node, schema, key: str) -> None:
         _check_number(node, schema, key)
     elif schema in (str, Path):
         if not isinstance(node, str):
-            raise _KeyProblem(key, f"expected a string, got {node!r}")
+            raise _KeyProblem(key, f"expected a string, got {quoted(node)}")
     elif schema is bool:
         if not isinstance(node, bool):
-            raise _KeyProblem(key, f"expected true or false, got {node!r}")
+            raise _KeyProblem(key, f"expected true or false, got {quoted(node)}")
     elif schema is np.ndarray:
         if not isinstance(node, list):
-            raise _KeyProblem(key, f"expected a list of numbers, got {node!r}")
+            raise _KeyProblem(key, f"expected a list of numbers, got {quoted(node)}")
         for index, item in enumerate(node):
             if isinstance(item, list):
                 _check(item, np.ndarray, f"{key}[{index}]")
@@ -227,7 +235,7 @@ def _check(node, schema, key: str) -> None:
                 _check_number(item, float, f"{key}[{index}]")
     elif origin is list:
         if not isinstance(node, list):
-            raise _KeyProblem(key, f"expected a list, got {node!r}")
+            raise _KeyProblem(key, f"expected a list, got {quoted(node)}")
         for index, item in enumerate(node):
             _check(item, args[0], f"{key}[{index}]")
     elif origin in (typing.Union, types.UnionType):
@@ -241,7 +249,7 @@ def _check(node, schema, key: str) -> None:
             tags = [f"!{member.__name__}" for member in members]
             if not isinstance(node, dict):
                 raise _KeyProblem(key, f"expected a mapping tagged one of {', '.join(tags)}, "
-                                       f"got {node!r}")
+                                       f"got {quoted(node)}")
             tag = node.get("_tag", tags[0])
             if tag not in tags:
                 raise _KeyProblem(key, f"unknown type {tag}, expected one of {', '.join(tags)}")
@@ -249,7 +257,7 @@ def _check(node, schema, key: str) -> None:
             strangers = [name for name in node if name not in names and name != "_tag"]
             if "_tag" not in node and strangers:
                 raise _KeyProblem(key, f"has no type tag, so it reads as {tags[0]}, which "
-                                       f"takes no {strangers[0]!r}; tag it with one of "
+                                       f"takes no {quoted(strangers[0])}; tag it with one of "
                                        f"{', '.join(tags)}")
             _check({k: v for k, v in node.items() if k != "_tag"},
                    members[tags.index(tag)], key)
@@ -257,7 +265,7 @@ def _check(node, schema, key: str) -> None:
         names = [item.name for item in dataclasses.fields(schema)]
         if not isinstance(node, dict):
             raise _KeyProblem(key or schema.__name__,
-                              f"expected a mapping of {', '.join(names)}, got {node!r}")
+                              f"expected a mapping of {', '.join(names)}, got {quoted(node)}")
         hints = _field_hints(schema)
         for name, item in node.items():
             if name == "_tag":
@@ -271,13 +279,13 @@ def _check(node, schema, key: str) -> None:
 def _check_number(node, kind: type, key: str) -> None:
     expected = "a whole number" if kind is int else "a number"
     if isinstance(node, bool) or not isinstance(node, (int, float, str)):
-        raise _KeyProblem(key, f"expected {expected}, got {node!r}")
+        raise _KeyProblem(key, f"expected {expected}, got {quoted(node)}")
     try:
         number = float(node)
-    except ValueError:
-        raise _KeyProblem(key, f"expected {expected}, got {node!r}") from None
+    except (ValueError, OverflowError):   # a word, or an integer of hundreds of digits
+        raise _KeyProblem(key, f"expected {expected}, got {quoted(node)}") from None
     if kind is int and not number.is_integer():
-        raise _KeyProblem(key, f"expected {expected}, got {node!r}")
+        raise _KeyProblem(key, f"expected {expected}, got {quoted(node)}")
 
 
 # --------------------------------------------------------------------------- files
@@ -291,11 +299,9 @@ def load_scenario(path) -> SimulationConfig:
     """
     path = Path(path)
     try:
-        text = path.read_text()
-    except OSError as error:
-        raise ScenarioError(f"{path}: cannot read: {error.strerror}") from None
-    except UnicodeDecodeError:
-        raise ScenarioError(f"{path}: not a text file") from None
+        text = read_input_file(path)
+    except ValueError as error:
+        raise ScenarioError(str(error)) from None
     return parse_scenario(text, path)
 
 
@@ -303,14 +309,17 @@ def parse_scenario(text: str, path: Path = Path("<scenario>")) -> SimulationConf
     """The :class:`SimulationConfig` of the scenario ``text``; ``path`` names it in the
     errors and anchors the CSV files it names."""
     try:
-        document = yaml_load(data=text)
+        document = yaml_load(data=text) if _check_structure(text) else None
     except yaml.YAMLError as error:
         raise ScenarioError(f"{path}: {_syntax_error(error)}") from None
+    except _KeyProblem as problem:
+        raise ScenarioError(f"{path}: {problem}") from None
     schema = schema_of(SimulationConfig)
     try:
         if not isinstance(document, dict):
             raise _KeyProblem("(top level)", "a scenario is a mapping of keys, got "
-                                             f"{document!r}")
+                                             + ("an empty file" if document is None
+                                                else quoted(document)))
         _read_waypoint_file(document, path.parent)
         _check(document, schema, "")
         given, case = set(document), document.get("case")
@@ -319,7 +328,7 @@ def parse_scenario(text: str, path: Path = Path("<scenario>")) -> SimulationConf
         for item in dataclasses.fields(SimulationConfig):
             if item.name not in document and item.default is dataclasses.MISSING \
                     and item.default_factory is dataclasses.MISSING:
-                raise _KeyProblem(item.name, f"required, since case {case!r} is not "
+                raise _KeyProblem(item.name, f"required, since case {quoted(case)} is not "
                                              f"one of {', '.join(CASES)}")
         loaded = yaml_load_typed(schema=schema, data=yaml_dump(document))
         config = from_schema(loaded, SimulationConfig, "")
@@ -330,8 +339,46 @@ def parse_scenario(text: str, path: Path = Path("<scenario>")) -> SimulationConf
         return config
     except _KeyProblem as problem:
         raise ScenarioError(f"{path}: {problem}") from None
-    except (RuntimeError, ValueError) as error:   # anything Drake's loader finds beyond _check
-        raise ScenarioError(f"{path}: {str(error).splitlines()[0]}") from None
+    except (RuntimeError, ValueError, OverflowError) as error:   # what Drake's loader
+        raise ScenarioError(f"{path}: {message_line(str(error))}") from None  # finds beyond _check
+
+
+def _check_structure(text: str) -> int:
+    """The number of YAML nodes in ``text``, read as a stream of events (no tree is
+    built); raise _KeyProblem for an alias (one line of YAML can stand for billions of
+    nodes), more than :data:`MAX_NODES` nodes, nesting deeper than :data:`MAX_DEPTH`, or
+    a key given twice in one mapping (the loader would keep the last silently)."""
+    nodes, open_nodes = 0, []   # per open list or mapping: [is_mapping, keys, at_key]
+    for event in yaml.parse(text, Loader=yaml.SafeLoader):
+        if isinstance(event, yaml.AliasEvent):
+            raise _KeyProblem(_where(event), "YAML aliases (*name) are not accepted")
+        if not isinstance(event, yaml.NodeEvent):
+            if isinstance(event, yaml.CollectionEndEvent):
+                open_nodes.pop()
+            continue
+        nodes += 1
+        if nodes > MAX_NODES:
+            raise _KeyProblem(_where(event), f"more than {MAX_NODES} YAML nodes, the "
+                                             "limit of a scenario")
+        parent = open_nodes[-1] if open_nodes else None
+        if parent is not None and parent[0]:
+            if parent[2] and isinstance(event, yaml.ScalarEvent):
+                if event.value in parent[1]:
+                    raise _KeyProblem(_where(event), f"the key {quoted(event.value)} "
+                                                     "is given twice")
+                parent[1].add(event.value)
+            parent[2] = not parent[2]
+        if isinstance(event, yaml.CollectionStartEvent):
+            open_nodes.append([isinstance(event, yaml.MappingStartEvent), set(), True])
+            if len(open_nodes) > MAX_DEPTH:
+                raise _KeyProblem(_where(event), f"nested deeper than {MAX_DEPTH} "
+                                                 "levels, the limit of a scenario")
+    return nodes
+
+
+def _where(event: yaml.Event) -> str:
+    mark = event.start_mark
+    return f"line {mark.line + 1}, column {mark.column + 1}"
 
 
 def _syntax_error(error: yaml.YAMLError) -> str:
@@ -349,7 +396,8 @@ def _read_waypoint_file(document: dict, folder: Path) -> None:
             and "csv" in node):
         return
     if not isinstance(node["csv"], str):
-        raise _KeyProblem("trajectory.csv", f"expected a file name, got {node['csv']!r}")
+        raise _KeyProblem("trajectory.csv", "expected a file name, got "
+                                            f"{quoted(node['csv'])}")
     given = [key for key in ("times", "x", "y", "theta") if key in node]
     if given:
         raise _KeyProblem("trajectory.csv", f"names a file, so {', '.join(given)} must "

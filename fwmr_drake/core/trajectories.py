@@ -18,6 +18,7 @@ The references:
 from __future__ import annotations
 
 import csv
+import io
 import math
 from abc import ABC, abstractmethod
 from dataclasses import dataclass, field
@@ -28,12 +29,15 @@ import numpy as np
 from scipy.interpolate import PPoly, make_interp_spline
 
 from fwmr_drake.core.components import arctan2, cos, pack, sin
-from fwmr_drake.core.validation import (require_finite, require_positive, require_vector,
-                                        set_checked)
+from fwmr_drake.core.validation import (quoted, read_input_file, require_finite,
+                                        require_positive, require_vector, set_checked)
 
 Reference = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 HEADINGS = ("tangent", "fixed", "file")   # the heading modes of PlanarPath
+#: The most waypoints a WaypointReference takes: its spline costs time and memory in
+#: proportion to them (about 1 kB each), and a path sampled at 1 ms for 20 s has this many.
+MAX_WAYPOINTS = 20_000
 MIN_TANGENT_SPEED = 1e-6   # [m/s]: below it the tangent heading atan2(y', x') is undefined
 
 
@@ -407,6 +411,8 @@ class WaypointReference(PlanarPath):
         count = len(times)
         if count < 2:
             raise ValueError(f"times must hold at least 2 waypoints, got {count}")
+        if count > MAX_WAYPOINTS:
+            raise ValueError(f"times must hold at most {MAX_WAYPOINTS} waypoints, got {count}")
         object.__setattr__(self, "times", require_vector("times", times, count))
         if not np.all(np.diff(times) > 0.0):
             raise ValueError("times must be strictly increasing, got "
@@ -442,24 +448,28 @@ class WaypointReference(PlanarPath):
             ValueError: naming the file and line of a malformed row.
         """
         path = Path(path)
-        rows = []
+        rows, lines = [], []
         try:
-            with path.open(newline="") as handle:
-                lines = [(number, row) for number, row in enumerate(csv.reader(handle), 1)
-                         if row and "".join(row).strip()
-                         and not row[0].lstrip().startswith("#")]
-        except OSError as error:
-            raise ValueError(f"waypoints: cannot read {path}: {error.strerror}") from None
+            text = read_input_file(path)
+        except ValueError as error:
+            raise ValueError(f"waypoints: {error}") from None
+        reader = csv.reader(io.StringIO(text, newline=""))
+        try:
+            for number, row in enumerate(reader, 1):
+                if row and "".join(row).strip() and not row[0].lstrip().startswith("#"):
+                    lines.append((number, row))
+        except csv.Error as error:
+            raise ValueError(f"{path} line {reader.line_num}: {error}") from None
         if lines and not _is_numeric(lines[0][1]):
             number, header = lines.pop(0)
             names = [name.strip().lower() for name in header]
             if names not in (["t", "x", "y"], ["t", "x", "y", "theta"]):
                 raise ValueError(f"{path} line {number}: the header must be 't, x, y' or "
-                                 f"'t, x, y, theta', got {', '.join(header)!r}")
+                                 f"'t, x, y, theta', got {quoted(', '.join(header))}")
         for number, row in lines:
             if len(row) not in (3, 4) or not _is_numeric(row):
                 raise ValueError(f"{path} line {number}: expected 3 or 4 numbers "
-                                 f"(t, x, y[, theta]), got {','.join(row)!r}")
+                                 f"(t, x, y[, theta]), got {quoted(','.join(row))}")
             rows.append([float(cell) for cell in row])
         if len({len(row) for row in rows}) > 1:
             raise ValueError(f"{path}: every row needs the same columns, t, x, y[, theta]")

@@ -7,8 +7,62 @@ allowed range; the CLI turns that message into a one-line error and exit code 2.
 from __future__ import annotations
 
 import math
+import os
+import stat
 
 import numpy as np
+
+#: [bytes] The largest input file (a scenario, a waypoint CSV) read: a scenario spelled
+#: out in full is a few kB and 10 000 waypoints are under 300 kB, while reading and
+#: parsing cost grows with the size (and a device such as /dev/zero never ends).
+MAX_INPUT_BYTES = 1 << 20
+#: [characters] How much of a bad value an error message quotes.
+QUOTED_CHARACTERS = 80
+#: [characters] The longest error line (a message that quotes several values).
+MESSAGE_CHARACTERS = 400
+
+
+def quoted(value) -> str:
+    """``repr(value)``, cut to :data:`QUOTED_CHARACTERS` (an error line stays short
+    whatever the input held)."""
+    text = repr(value)
+    if len(text) <= QUOTED_CHARACTERS:
+        return text
+    return f"{text[:QUOTED_CHARACTERS - 3]}... ({len(text)} characters)"
+
+
+def message_line(text: str) -> str:
+    """The first line of an error message, cut to :data:`MESSAGE_CHARACTERS`."""
+    line = (text.splitlines() or [""])[0]
+    return line if len(line) <= MESSAGE_CHARACTERS else line[:MESSAGE_CHARACTERS - 3] + "..."
+
+
+def read_input_file(path) -> str:
+    """The UTF-8 text (a byte-order mark dropped) of the regular file ``path``, of at
+    most :data:`MAX_INPUT_BYTES`.
+
+    It is opened without blocking (a FIFO would wait for a writer forever) and checked
+    to be a regular file before it is read.
+
+    Raises:
+        ValueError: ``cannot read PATH: why``, in one line: it cannot be opened, is not
+            a regular file, is too large, or is not UTF-8 text.
+    """
+    try:
+        descriptor = os.open(path, os.O_RDONLY | os.O_NONBLOCK | os.O_CLOEXEC)
+    except OSError as error:
+        raise ValueError(f"cannot read {path}: {error.strerror}") from None
+    with os.fdopen(descriptor, "rb") as handle:
+        if not stat.S_ISREG(os.fstat(descriptor).st_mode):
+            raise ValueError(f"cannot read {path}: not a regular file")
+        data = handle.read(MAX_INPUT_BYTES + 1)
+    if len(data) > MAX_INPUT_BYTES:
+        raise ValueError(f"cannot read {path}: larger than {MAX_INPUT_BYTES} bytes, the "
+                         "limit of an input file")
+    try:
+        return data.decode("utf-8-sig")
+    except UnicodeDecodeError as error:
+        raise ValueError(f"cannot read {path}: not UTF-8 text (byte {error.start})") from None
 
 
 def require_finite(name: str, value: float) -> float:
@@ -20,7 +74,7 @@ def require_positive(name: str, value: float) -> float:
     """Return ``value`` as a float if it is finite and > 0."""
     value = _as_float(name, value)
     if not value > 0.0:
-        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+        raise ValueError(f"{name} must be finite and > 0, got {quoted(value)}")
     return value
 
 
@@ -28,7 +82,7 @@ def require_non_negative(name: str, value: float) -> float:
     """Return ``value`` as a float if it is finite and >= 0."""
     value = _as_float(name, value)
     if not value >= 0.0:
-        raise ValueError(f"{name} must be finite and >= 0, got {value!r}")
+        raise ValueError(f"{name} must be finite and >= 0, got {quoted(value)}")
     return value
 
 
@@ -36,14 +90,14 @@ def require_alpha(alpha: float, name: str = "alpha") -> float:
     """The finite-time exponent must lie in (1/2, 1]; 1 is the asymptotic law."""
     value = _as_float(name, alpha)
     if not 0.5 < value <= 1.0:
-        raise ValueError(f"{name} must lie in (0.5, 1], got {value!r}")
+        raise ValueError(f"{name} must lie in (0.5, 1], got {quoted(value)}")
     return value
 
 
 def require_choice(name: str, value, choices) -> str:
     """Return ``value`` if it is one of ``choices``."""
     if value not in choices:
-        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {value!r}")
+        raise ValueError(f"{name} must be one of {', '.join(choices)}, got {quoted(value)}")
     return value
 
 
@@ -52,12 +106,12 @@ def require_vector(name: str, value, length: int) -> tuple[float, ...]:
     try:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be {length} finite numbers, got {value!r}") from None
+        raise ValueError(f"{name} must be {length} finite numbers, got {quoted(value)}") from None
     if array.shape != (length,):
         raise ValueError(
             f"{name} must be {length} finite numbers, got shape {array.shape}")
     if not np.all(np.isfinite(array)):
-        raise ValueError(f"{name} must be {length} finite numbers, got {value!r}")
+        raise ValueError(f"{name} must be {length} finite numbers, got {quoted(value)}")
     return tuple(float(x) for x in array)
 
 
@@ -70,12 +124,12 @@ def require_spd(name: str, value) -> tuple[tuple[float, ...], ...]:
         array = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
         raise ValueError(f"{name} must be a symmetric positive definite 3x3 matrix "
-                         f"or 3 positive diagonal entries, got {value!r}") from None
+                         f"or 3 positive diagonal entries, got {quoted(value)}") from None
     if array.shape == (3,):
         array = np.diag(array)
     if array.shape != (3, 3) or not np.all(np.isfinite(array)):
         raise ValueError(f"{name} must be a symmetric positive definite 3x3 matrix "
-                         f"or 3 positive diagonal entries, got {value!r}")
+                         f"or 3 positive diagonal entries, got {quoted(value)}")
     if not np.allclose(array, array.T, rtol=0.0, atol=1e-12):
         raise ValueError(f"{name} must be symmetric, got {array.tolist()}")
     smallest = float(np.linalg.eigvalsh(array)[0])
@@ -88,14 +142,14 @@ def require_spd(name: str, value) -> tuple[tuple[float, ...], ...]:
 def require_whole(name: str, value, low: int, high: int) -> int:
     """Return ``value`` as an int if it is a whole number in [low, high]."""
     if isinstance(value, (str, bytes, bool, np.bool_)):
-        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {quoted(value)}")
     try:
         whole = int(value)
         exact = whole == value
     except (TypeError, ValueError, OverflowError):
         exact = False
     if not exact or not low <= whole <= high:
-        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {value!r}")
+        raise ValueError(f"{name} must be a whole number in [{low}, {high}], got {quoted(value)}")
     return whole
 
 
@@ -104,7 +158,7 @@ def require_instance(name: str, value, kind: type, allow_none: bool = False):
     if (value is None and allow_none) or isinstance(value, kind):
         return value
     raise ValueError(f"{name} must be a {kind.__name__}"
-                     f"{' or None' if allow_none else ''}, got {value!r}")
+                     f"{' or None' if allow_none else ''}, got {quoted(value)}")
 
 
 def set_checked(instance, check, *names: str) -> None:
@@ -118,19 +172,19 @@ def set_checked(instance, check, *names: str) -> None:
 def require_flag(name: str, value) -> bool:
     """Return ``value`` as a bool if it is one (numpy's included)."""
     if not isinstance(value, (bool, np.bool_)):
-        raise ValueError(f"{name} must be True or False, got {value!r}")
+        raise ValueError(f"{name} must be True or False, got {quoted(value)}")
     return bool(value)
 
 
 def _as_float(name: str, value) -> float:
     if isinstance(value, (str, bytes, bool, np.bool_)):   # float() would take "4", True
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {quoted(value)}")
     try:
         value = float(value)
     except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite number, got {value!r}") from None
+        raise ValueError(f"{name} must be a finite number, got {quoted(value)}") from None
     if not math.isfinite(value):
-        raise ValueError(f"{name} must be a finite number, got {value!r}")
+        raise ValueError(f"{name} must be a finite number, got {quoted(value)}")
     return value
 
 
