@@ -13,8 +13,9 @@ another key's file is never served, and hands the data to the task's own schema 
 schema is recomputed and rewritten, with a one-line warning that names the file.
 
 The cache folder is created with mode 0700 and must belong to the current user and be
-writable by nobody else (:func:`fwmr_drake.app.files.private_directory`): whoever can
-write there could plant entries. By default it is ``$XDG_CACHE_HOME/fwmr-drake``, or
+writable by nobody else, as must every folder above it (or be sticky), and its entries
+must belong to the current user (:func:`fwmr_drake.app.files.private_directory`):
+whoever can write there could plant entries. By default it is ``$XDG_CACHE_HOME/fwmr-drake``, or
 ``~/.cache/fwmr-drake``.
 """
 
@@ -22,9 +23,11 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import os
 import platform
 import sys
+import weakref
 import zipfile
 from functools import lru_cache
 from importlib import metadata
@@ -34,10 +37,13 @@ import numpy as np
 from tqdm import tqdm
 
 import fwmr_drake
-from fwmr_drake.app.files import atomic_file, private_directory
+from fwmr_drake.app.files import open_private, private_directory
+from fwmr_drake.core.validation import message_line
 from fwmr_drake.drake.multibody import models
 
 FORMAT = 1                    # the entry layout; bump it when the layout changes
+MAX_ENTRY_BYTES = 1 << 28     # the largest entry read: one task's result, a few runs' logs
+MAX_DOCUMENT_BYTES = 1 << 24  # its JSON document: the key and the result's plain data
 ARRAY = "__array__"           # the JSON object {"__array__": member} stands for an array
 # Modules that only present results; editing them keeps the cache valid.
 PRESENTATION_ONLY = ("app", "viz")
@@ -157,10 +163,17 @@ class ResultCache:
     A task that is cached provides ``encode_result(result)``, its result as data that
     :func:`encode` takes, and ``decode_result(data)``, which rebuilds the result from
     that data and raises ``ValueError`` if the data does not fit its schema.
+
+    The folder is checked and opened once, on construction
+    (:func:`~fwmr_drake.app.files.private_directory`); its subfolders and entries are
+    opened relative to it, never through a link, and only if they belong to the
+    current user (an entry of another user's is ignored and recomputed).
     """
 
     def __init__(self, directory: Path) -> None:
-        self.directory = private_directory(directory, "--cache")
+        self.directory = Path(directory).expanduser()
+        self._folder = private_directory(self.directory, "--cache")
+        weakref.finalize(self, os.close, self._folder)
         self._models = models_version()
 
     def path(self, task) -> Path:
@@ -170,49 +183,105 @@ class ResultCache:
     def load(self, task, missing):
         """``task``'s cached result, or ``missing`` if there is none that fits."""
         path = self.path(task)
-        if not path.is_file():
-            return missing
         try:
-            return task.decode_result(self._read(path, cache_key(task, self._models)))
-        except (InvalidEntry, ValueError, TypeError, KeyError, OSError, EOFError,
-                zipfile.BadZipFile) as error:
+            folder = open_private(path.parent.name, self._folder, directory=True)
+            try:
+                descriptor = open_private(path.name, folder)
+            finally:
+                os.close(folder)
+            with os.fdopen(descriptor, "rb") as handle:
+                return task.decode_result(_read_entry(handle, cache_key(task, self._models)))
+        except FileNotFoundError:
+            return missing
+        except Exception as error:   # whatever the file holds, it is only recomputed
             _warn(f"ignoring the cache entry {path}: {_reason(error)}; recomputing it")
             return missing
 
-    @staticmethod
-    def _read(path: Path, key: dict):
-        with np.load(path, allow_pickle=False) as archive:
-            members = {name: archive[name] for name in archive.files}
-        entry = members.pop("entry", None)
-        if entry is None or entry.shape != () or entry.dtype.kind != "U":
-            raise InvalidEntry("it has no entry document")
-        document = json.loads(str(entry[()]))
-        if not isinstance(document, dict) or set(document) != {"key", "data"}:
-            raise InvalidEntry("its entry document is not {key, data}")
-        if document["key"] != key:
-            raise InvalidEntry("it was stored for another key")
-        if any(array.dtype.kind not in "biuf" for array in members.values()):
-            raise InvalidEntry("it holds non-numeric arrays")
-        return decode(document["data"], members)
-
     def store(self, task, result) -> None:
-        """Write ``task``'s entry atomically; a failed write leaves nothing behind and
+        """Write ``task``'s entry atomically (a temporary file beside it, then a rename,
+        both relative to the opened folder); a failed write leaves nothing behind and
         only warns (the run's results do not depend on it)."""
         path = self.path(task)
         arrays: dict[str, np.ndarray] = {}
         document = {"key": cache_key(task, self._models),
                     "data": encode(task.encode_result(result), arrays)}
+        temporary = f".{path.name}.{os.getpid()}.tmp"
+        folder = None
         try:
-            path.parent.mkdir(mode=0o700, exist_ok=True)
-            with atomic_file(path) as handle:
-                np.savez(handle, entry=np.array(json.dumps(document)), **arrays)
+            try:
+                os.mkdir(path.parent.name, mode=0o700, dir_fd=self._folder)
+            except FileExistsError:
+                pass
+            folder = open_private(path.parent.name, self._folder, directory=True)
+            descriptor = os.open(temporary, os.O_WRONLY | os.O_CREAT | os.O_EXCL
+                                 | os.O_NOFOLLOW | os.O_CLOEXEC, 0o600, dir_fd=folder)
+            try:
+                with os.fdopen(descriptor, "wb") as handle:
+                    np.savez(handle, entry=np.array(json.dumps(document)), **arrays)
+                    handle.flush()
+                    os.fsync(handle.fileno())
+                os.replace(temporary, path.name, src_dir_fd=folder, dst_dir_fd=folder)
+            except BaseException:
+                os.unlink(temporary, dir_fd=folder)
+                raise
         except OSError as error:
             _warn(f"could not write the cache entry {path}: {_reason(error)}")
+        finally:
+            if folder is not None:
+                os.close(folder)
+
+
+def _read_entry(handle, key: dict):
+    """The data of the entry in the open file ``handle`` if it was stored for ``key``.
+
+    The sizes are checked before anything is read: the file's, and each member's from
+    the archive's directory and its array header (stored uncompressed, as ``np.savez``
+    writes them, so that no member expands beyond the file); the key is compared
+    before any result array is read."""
+    size = os.fstat(handle.fileno()).st_size
+    if size > MAX_ENTRY_BYTES:
+        raise InvalidEntry(f"it is larger than {MAX_ENTRY_BYTES} bytes")
+    with zipfile.ZipFile(handle) as archive:
+        members = {info.filename: info for info in archive.infolist()}
+        if any(info.compress_type != zipfile.ZIP_STORED for info in members.values()):
+            raise InvalidEntry("it holds compressed members")
+        if sum(info.file_size for info in members.values()) > size:
+            raise InvalidEntry("its members claim more bytes than the file holds")
+        entry = members.pop("entry.npy", None)
+        if entry is None or entry.file_size > MAX_DOCUMENT_BYTES:
+            raise InvalidEntry("it has no entry document of at most "
+                               f"{MAX_DOCUMENT_BYTES} bytes")
+        text = _read_member(archive, entry, "U")
+        if text.shape != ():
+            raise InvalidEntry("it has no entry document")
+        document = json.loads(str(text[()]))
+        if not isinstance(document, dict) or set(document) != {"key", "data"}:
+            raise InvalidEntry("its entry document is not {key, data}")
+        if document["key"] != key:
+            raise InvalidEntry("it was stored for another key")
+        arrays = {name.removesuffix(".npy"): _read_member(archive, info, "biuf")
+                  for name, info in members.items()}
+    return decode(document["data"], arrays)
+
+
+def _read_member(archive: zipfile.ZipFile, info: zipfile.ZipInfo, kinds: str) -> np.ndarray:
+    """The array of one member, after its header showed a dtype of ``kinds`` and a size
+    that the member holds."""
+    with archive.open(info) as member:
+        version = np.lib.format.read_magic(member)
+        shape, _, dtype = (np.lib.format.read_array_header_1_0 if version == (1, 0)
+                           else np.lib.format.read_array_header_2_0)(member)
+    if dtype.kind not in kinds or dtype.hasobject:
+        raise InvalidEntry(f"its member {info.filename} is not of a numeric kind")
+    if math.prod(shape) * dtype.itemsize > info.file_size:
+        raise InvalidEntry(f"its member {info.filename} claims more data than it holds")
+    with archive.open(info) as member:
+        return np.lib.format.read_array(member, allow_pickle=False)
 
 
 def _reason(error: BaseException) -> str:
     text = getattr(error, "strerror", None) or str(error) or type(error).__name__
-    return " ".join(text.split())
+    return message_line(" ".join(text.split()))
 
 
 def _warn(message: str) -> None:

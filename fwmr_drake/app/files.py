@@ -3,6 +3,7 @@ and into folders that only the current user can write."""
 
 from __future__ import annotations
 
+import errno
 import json
 import os
 import shutil
@@ -52,32 +53,78 @@ def write_text_atomic(path: Path, text: str) -> None:
     write_bytes_atomic(path, text.encode("utf-8"))
 
 
-def private_directory(path: Path, option: str) -> Path:
-    """Create ``path`` (and its parents) with mode 0700 if it is missing, and check that
-    it is a folder of the current user that nobody else can write.
+def private_directory(path: Path, option: str) -> int:
+    """Create ``path`` (and its parents) with mode 0700 if it is missing, check that
+    neither it nor any folder above it can be changed by another user, and return a
+    descriptor of it, opened without following a link, for opening what it holds
+    (:func:`open_private`).
+
+    Every folder above must belong to the current user or to root and be writable by
+    nobody else, or be sticky (``/tmp``): whoever can write a folder above could swap
+    in one of their own. ``path`` itself must belong to the current user and be
+    writable by nobody else.
 
     Raises:
-        ValueError: naming ``option`` if ``path`` is not a folder, belongs to another
-            user, or is writable by its group or by others (anyone who can write there
-            could plant files that the program then reads as its own).
+        ValueError: naming ``option`` and the folder at fault.
     """
     path = Path(path).expanduser()
     try:
         path.mkdir(mode=PRIVATE_MODE, parents=True, exist_ok=True)
-        info = path.stat()
+        real = Path(os.path.realpath(path))
+        for folder in reversed(real.parents):
+            _require_safe_folder(os.stat(folder), folder, option, own=False)
+        descriptor = os.open(real, os.O_RDONLY | os.O_DIRECTORY | os.O_NOFOLLOW
+                             | os.O_CLOEXEC)
     except OSError as error:
-        raise ValueError(f"{option} {str(path)!r}: cannot create the folder "
-                         f"({error.strerror or error})") from None
+        reason = ("not a folder" if error.errno in (errno.ENOTDIR, errno.EEXIST)
+                  else f"cannot create or open the folder ({error.strerror or error})")
+        raise ValueError(f"{option} {str(path)!r}: {reason}") from None
+    try:
+        _require_safe_folder(os.fstat(descriptor), path, option, own=True)
+    except ValueError:
+        os.close(descriptor)
+        raise
+    return descriptor
+
+
+def _require_safe_folder(info: os.stat_result, path: Path, option: str, own: bool) -> None:
+    """Raise ValueError unless ``info`` is a folder that only the current user (or, for
+    a folder above, root, or anyone under a sticky bit) can change."""
+    what = f"{option} {str(path)!r}" if own else f"{option}: the folder above {str(path)!r}"
     if not stat.S_ISDIR(info.st_mode):
         raise ValueError(f"{option} {str(path)!r} is not a folder")
-    if info.st_uid != os.getuid():
-        raise ValueError(f"{option} {str(path)!r} belongs to another user (uid "
-                         f"{info.st_uid}); use a folder of your own")
-    if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH):
-        raise ValueError(f"{option} {str(path)!r} is writable by other users (mode "
+    owners = (os.getuid(),) if own else (os.getuid(), 0)
+    if info.st_uid not in owners:
+        raise ValueError(f"{what} belongs to another user (uid {info.st_uid}); use a "
+                         "folder of your own")
+    sticky = not own and info.st_mode & stat.S_ISVTX
+    if info.st_mode & (stat.S_IWGRP | stat.S_IWOTH) and not sticky:
+        raise ValueError(f"{what} is writable by other users (mode "
                          f"{stat.S_IMODE(info.st_mode):04o}); use a private folder "
-                         f"(mode 0700)")
-    return path
+                         "(mode 0700)")
+
+
+def open_private(name: str, folder: int, directory: bool = False) -> int:
+    """A descriptor of the file (or, with ``directory``, the folder) ``name`` in the
+    private folder ``folder`` (a descriptor), opened without following a link and
+    checked to belong to the current user.
+
+    Raises:
+        OSError: it is missing, is a link, or cannot be opened.
+        PermissionError: it belongs to another user, or a folder is writable by others.
+    """
+    flags = os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK | os.O_CLOEXEC
+    descriptor = os.open(name, flags | (os.O_DIRECTORY if directory else 0), dir_fd=folder)
+    info = os.fstat(descriptor)
+    kind = stat.S_ISDIR if directory else stat.S_ISREG
+    problem = ("belongs to another user" if info.st_uid != os.getuid()
+               else "is writable by other users" if directory
+               and info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+               else None if kind(info.st_mode) else "is not a regular file")
+    if problem is not None:
+        os.close(descriptor)
+        raise PermissionError(errno.EPERM, f"it {problem}")
+    return descriptor
 
 
 def prepare_directory(path, option: str) -> Path:
