@@ -20,8 +20,10 @@ import numpy as np
 import pytest
 
 from fwmr_drake.app.cache import ResultCache, cache_key
+from fwmr_drake.app import cli, files
 from fwmr_drake.app.cli import build_parser, main
 from fwmr_drake.app.execution import Execution
+from fwmr_drake.app.files import MANIFEST, STAGING_PREFIX, RunFolder
 from fwmr_drake.app.run_options import CONFIG_OPTIONS, RunOption, command_options, run_config
 from fwmr_drake.app.scenario import MAX_NODES, dump_scenario, parse_scenario
 from fwmr_drake.core.cases import CASES, case_config
@@ -340,3 +342,155 @@ def test_a_corrupt_entry_is_recomputed_without_loading_it(attack, tmp_path, caps
     assert len(warning[0]) < MESSAGE_CHARACTERS + 200
     assert peak < 50e6, peak
     assert execution.map([task]) == [2.0] and capsys.readouterr().err == ""   # rewritten
+
+
+# ------------------------------------------------------------ run folders
+
+
+def _earlier_run(directory: Path) -> RunFolder:
+    """A folder holding an earlier run's metrics.json and timeseries.csv."""
+    with RunFolder(directory) as folder:
+        folder.path("metrics.json").write_text("old metrics")
+        folder.path("timeseries.csv").write_text("old series")
+    return folder
+
+
+@pytest.mark.skipif(os.getuid() != 0, reason="needs root to give files away")
+def test_a_planted_manifest_removes_none_of_your_files(tmp_path):
+    """In a shared --out another user's manifest listed the victim's file, and the
+    victim's own run deleted it."""
+    shared = tmp_path / "shared"
+    shared.mkdir(mode=0o1777)
+    shared.chmod(0o1777)
+    mine = shared / "results.csv"
+    mine.write_text("mine")
+    manifest = shared / MANIFEST
+    for owner, mode in ((OTHER_UID, 0o644), (0, 0o666)):   # theirs; mine, but writable
+        manifest.write_text(json.dumps(["results.csv"]))
+        os.chown(manifest, owner, owner)
+        manifest.chmod(mode)
+        with RunFolder(shared) as folder:
+            folder.path("metrics.json").write_text("{}")
+        assert mine.read_text() == "mine"
+    # A manifest of your own removes only your files, and only of the program's kinds.
+    theirs, notes = shared / "theirs.png", shared / "notes.txt"
+    for path in (theirs, notes):
+        path.write_text("keep")
+    os.chown(theirs, OTHER_UID, OTHER_UID)
+    manifest.unlink()
+    _write_manifest(shared, ["theirs.png", "notes.txt", "results.csv"])
+    with RunFolder(shared) as folder:
+        folder.path("metrics.json").write_text("{}")
+    assert theirs.exists() and notes.exists() and not mine.exists()
+
+
+def _write_manifest(directory: Path, names) -> None:
+    (directory / MANIFEST).write_text(json.dumps(names))
+    (directory / MANIFEST).chmod(0o644)
+
+
+@pytest.mark.parametrize("case", ["ABSOLUTE", "../x", "", ".hidden", "a/b"])
+def test_a_scenario_case_is_a_plain_name_not_a_path(case, tmp_path, capsys, monkeypatch):
+    """Without --out the case named the output folder: an absolute path or ../ wrote
+    elsewhere, and '' wrote into results/ itself."""
+    monkeypatch.chdir(tmp_path)
+    case = str(tmp_path / "elsewhere") if case == "ABSOLUTE" else case
+    text = f"case: {json.dumps(case)}\n" + "".join(
+        f"{line}\n" for line in dump_scenario(case_config("case1")).splitlines()
+        if not line.startswith("case:"))
+    assert "case: case must be a plain name" in _refused(["run", _scenario(tmp_path, text)],
+                                                   capsys)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["attack.yaml"]
+
+
+def test_a_failed_rename_puts_every_earlier_file_back(tmp_path, monkeypatch):
+    """One failed rename left new and old files mixed, and a .staging folder."""
+    folder = _earlier_run(tmp_path / "run")
+    renames = []
+
+    def second_rename_fails(source, target, **options):
+        renames.append(target)
+        if len(renames) == 4:   # two set aside, one moved in; the second fails
+            raise OSError(28, "No space left on device")
+        original_replace(source, target, **options)
+
+    original_replace = os.replace
+    monkeypatch.setattr(files.os, "replace", second_rename_fails)
+    folder = RunFolder(tmp_path / "run")
+    folder.path("metrics.json").write_text("new metrics")
+    folder.path("timeseries.csv").write_text("new series")
+    with pytest.raises(OSError):
+        folder.finish()
+    out = tmp_path / "run"
+    assert (out / "metrics.json").read_text() == "old metrics"
+    assert (out / "timeseries.csv").read_text() == "old series"
+    assert sorted(p.name for p in out.iterdir()) == [MANIFEST, "metrics.json",
+                                                     "timeseries.csv"]
+
+
+def test_a_target_that_is_a_folder_stops_the_finish_before_any_rename(tmp_path):
+    _earlier_run(tmp_path / "run")
+    folder = RunFolder(tmp_path / "run")
+    folder.path("metrics.json").write_text("new metrics")
+    folder.path("plot.png").write_text("new plot")
+    (tmp_path / "run" / "plot.png").mkdir()
+    with pytest.raises(ValueError, match="plot.png is not a regular file"):
+        folder.finish()
+    assert (tmp_path / "run" / "metrics.json").read_text() == "old metrics"
+    assert not list((tmp_path / "run").glob(f"{STAGING_PREFIX}*"))
+
+
+def test_stale_staging_folders_are_swept_and_live_ones_kept(tmp_path):
+    out = tmp_path / "run"
+    out.mkdir()
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"],
+                          capture_output=True, text=True).stdout.strip()
+    stale, legacy, live = (out / f"{STAGING_PREFIX}{dead}-x", out / f"{STAGING_PREFIX}abc",
+                           out / f"{STAGING_PREFIX}{os.getppid()}-y")
+    for folder in (stale, legacy, live):
+        folder.mkdir()
+        (folder / "animation.html").write_text("partial")
+    RunFolder(out)
+    assert not stale.exists() and not legacy.exists() and live.exists()
+
+
+def test_a_full_disk_while_writing_the_animation_leaves_nothing(tmp_path, monkeypatch,
+                                                                 capsys):
+    """The animated run wrote its HTML outside the run folder's context: a full disk
+    left a .staging folder behind."""
+    def full_disk(meshcat, path):
+        Path(path).write_text("partial")
+        raise OSError(28, "No space left on device", str(path))
+
+    monkeypatch.setattr(cli, "write_html", full_disk)
+    out = tmp_path / "new"
+    with pytest.raises(SystemExit) as raised:
+        main(["case1", "--duration", "0.05", "--out", str(out)])
+    assert raised.value.code == 1
+    assert "No space left on device" in capsys.readouterr().err
+    assert not out.exists()
+
+
+# ------------------------------------------------------------ bounds and leftovers
+
+
+@pytest.mark.parametrize("argv, fragment", [
+    (["case3", "--plant-step", "1e-9"], "--plant-step must lie in [1e-05, 0.5] s"),
+    (["case1", "--velocity-noise", "1e6"], "--velocity-noise must lie in [0, 1]"),
+    (["case3", "--initial-error", "400", "0", "0"],
+     "--initial-error (400, 0) m starts the robot off the multibody ground"),
+])
+def test_a_value_beyond_its_bound_is_one_line(argv, fragment, capsys):
+    assert fragment in _refused(argv, capsys)
+
+
+@pytest.mark.parametrize("argv", [
+    ["case1", "--json", "/proc/none/metrics.json"],
+    ["study", "sampling", "--scheduler", "tcp://127.0.0.1:9"],
+], ids=["case-bad-json", "study-bad-scheduler"])
+def test_an_error_leaves_no_empty_output_folder(argv, tmp_path, capsys):
+    out = tmp_path / "new" / "out"
+    with pytest.raises(SystemExit) as raised:
+        main([*argv, "--out", str(out)])
+    assert raised.value.code == 2, capsys.readouterr().err
+    assert not (tmp_path / "new").exists()

@@ -180,25 +180,31 @@ def prepare_file(path, option: str) -> Path:
 
 MANIFEST = ".fwmr-run.json"   # the files that the run in a folder wrote
 STAGING_PREFIX = ".staging-"  # the hidden folder a run's files wait in until it is done
+#: The kinds of file a run writes; a run folder holds, and removes, no other.
+OUTPUT_SUFFIXES = (".csv", ".html", ".json", ".md", ".png", ".yaml")
 
 
 class RunFolder:
     """One run's output folder, written as a unit.
 
     The run writes its files (through :meth:`path`) into a hidden staging folder inside
-    the output folder; :meth:`finish` renames each into place, removes the files that
-    an earlier run wrote there (listed in its :data:`MANIFEST`) and this one did not,
-    and records this run's files. A run that fails calls :meth:`discard`, which leaves
-    the earlier run's files as they were and nothing of its own. Files the program did
-    not write are never touched. As a context manager it finishes on success and
-    discards on any exception.
+    the output folder (named after the process, so that a later run removes it if its
+    process died); :meth:`finish` renames each into place, removes the files that an
+    earlier run wrote there (listed in its :data:`MANIFEST`) and this one did not, and
+    records this run's files. A run that fails calls :meth:`discard`, which leaves the
+    earlier run's files as they were and nothing of its own, not even the folders it
+    created. Files the program did not write are never touched: a manifest counts
+    only if it is the current user's and nobody else can write it, and it removes only
+    the current user's files of the program's kinds (:data:`OUTPUT_SUFFIXES`). As a
+    context manager it finishes on success and discards on any exception.
     """
 
     def __init__(self, directory, option: str = "--out") -> None:
-        self.created = bool(str(directory)) and not Path(directory).exists()
+        self._created = _missing_folders(Path(directory)) if str(directory) else []
         self.directory = prepare_directory(directory, option)
         self.written: list[str] = []
         self._staging: Path | None = None
+        _sweep_staging(self.directory)
 
     def __enter__(self) -> "RunFolder":
         return self
@@ -209,37 +215,80 @@ class RunFolder:
         else:
             self.discard()
 
+    @contextmanager
+    def discarded_on_error(self) -> Iterator["RunFolder"]:
+        """A block (the run before its files are written, say) after whose exception,
+        an interrupt included, the folder is discarded."""
+        try:
+            yield self
+        except BaseException:
+            self.discard()
+            raise
+
     def path(self, name: str) -> Path:
         """Where to write the file ``name`` of this run (in the staging folder)."""
-        if Path(name).name != name or name in ("", ".", "..", MANIFEST):
-            raise ValueError(f"a run's file must be a plain file name, got {name!r}")
+        if not _is_output_name(name):
+            raise ValueError(f"a run's file must be a plain file name ending in one of "
+                             f"{', '.join(OUTPUT_SUFFIXES)}, got {name!r}")
         if self._staging is None:
-            self._staging = Path(tempfile.mkdtemp(prefix=STAGING_PREFIX,
+            self._staging = Path(tempfile.mkdtemp(prefix=f"{STAGING_PREFIX}{os.getpid()}-",
                                                   dir=self.directory))
         if name not in self.written:
             self.written.append(name)
         return self._staging / name
 
     def finish(self) -> None:
-        """Move this run's files into place, remove the earlier run's leftovers and
-        record this run's files."""
-        for name in self.written:
-            staged = self._staging / name
-            if staged.exists():
-                os.replace(staged, self.directory / name)
+        """Move this run's files into place, all or none, then remove the earlier run's
+        leftovers and record this run's files.
+
+        Raises:
+            ValueError: if a file's place holds something other than a regular file
+                (nothing is moved then).
+            OSError: if a rename fails; the files already moved are moved back.
+        """
+        staged = [name for name in self.written if (self._staging / name).exists()]
+        for name in staged:
+            target = self.directory / name
+            if target.is_symlink() or (target.exists() and not target.is_file()):
+                self.discard()
+                raise ValueError(f"{target} is not a regular file; the run's files were "
+                                 "not written")
+        previous = self._staging / ".previous" if staged else None
+        moved: list[tuple[str, bool]] = []   # (name, an earlier file was set aside)
+        try:
+            if previous is not None:
+                previous.mkdir()
+            for name in staged:
+                target = self.directory / name
+                had = target.exists()
+                if had:
+                    os.replace(target, previous / name)
+                moved.append((name, had))
+                os.replace(self._staging / name, target)
+        except BaseException:
+            for name, had in reversed(moved):
+                if had:
+                    os.replace(previous / name, self.directory / name)
+                elif not (self._staging / name).exists():
+                    (self.directory / name).unlink(missing_ok=True)
+            self.discard()
+            raise
         manifest = self.directory / MANIFEST
-        for name in _listed_files(manifest):
+        for name in _trusted_listing(manifest):
             if name not in self.written:
-                (self.directory / name).unlink(missing_ok=True)
+                _remove_own_file(self.directory / name)
         write_text_atomic(manifest, json.dumps(sorted(self.written)) + "\n")
         self._remove_staging()
 
     def discard(self) -> None:
-        """After a failed run: drop its staged files, and the folder too if this run
-        created it and nothing else is in it."""
+        """After a failed run: drop its staged files, and the folders this run created
+        if nothing else is in them."""
         self._remove_staging()
-        if self.created and not any(self.directory.iterdir()):
-            self.directory.rmdir()
+        for folder in reversed(self._created):
+            try:
+                folder.rmdir()
+            except OSError:   # not empty, or gone: keep what is there
+                break
 
     def _remove_staging(self) -> None:
         if self._staging is not None:
@@ -247,14 +296,75 @@ class RunFolder:
             self._staging = None
 
 
-def _listed_files(manifest: Path) -> list[str]:
-    """The plain file names in a manifest (anything else in it is ignored, so that a
-    doctored manifest cannot make :meth:`RunFolder.finish` remove files elsewhere)."""
+def _missing_folders(path: Path) -> list[Path]:
+    """The folders of ``path`` that do not exist yet, outermost first."""
+    missing = []
+    while not path.exists() and path != path.parent:
+        missing.append(path)
+        path = path.parent
+    return missing[::-1]
+
+
+def _is_output_name(name) -> bool:
+    return (isinstance(name, str) and name == Path(name).name and name != MANIFEST
+            and not name.startswith(".") and name.endswith(OUTPUT_SUFFIXES))
+
+
+def _is_own(info: os.stat_result) -> bool:
+    return info.st_uid == os.getuid() and not info.st_mode & (stat.S_IWGRP | stat.S_IWOTH)
+
+
+def _trusted_listing(manifest: Path) -> list[str]:
+    """The output names in ``manifest`` if it is the current user's regular file that
+    nobody else can write (another user's could list your files for removal); anything
+    else in it is ignored, so that a doctored manifest cannot remove files elsewhere."""
     try:
-        names = json.loads(manifest.read_text())
-    except (OSError, ValueError):
+        descriptor = os.open(manifest, os.O_RDONLY | os.O_NOFOLLOW | os.O_NONBLOCK)
+    except OSError:
         return []
-    if not isinstance(names, list):
-        return []
-    return [name for name in names if isinstance(name, str) and name
-            and name == Path(name).name and name not in (".", "..", MANIFEST)]
+    with os.fdopen(descriptor, "rb") as handle:
+        info = os.fstat(descriptor)
+        if not (stat.S_ISREG(info.st_mode) and _is_own(info)) or info.st_size > 1 << 20:
+            return []
+        try:
+            names = json.loads(handle.read())
+        except ValueError:
+            return []
+    return [name for name in names if _is_output_name(name)] if isinstance(names, list) \
+        else []
+
+
+def _remove_own_file(path: Path) -> None:
+    """Remove ``path`` if it is a regular file of the current user's (never a link)."""
+    try:
+        info = path.lstat()
+    except OSError:
+        return
+    if stat.S_ISREG(info.st_mode) and info.st_uid == os.getuid():
+        path.unlink(missing_ok=True)
+
+
+def _sweep_staging(directory: Path) -> None:
+    """Remove the staging folders of runs whose process is gone (killed, or stopped by
+    a full disk before it could clean up), if they are the current user's."""
+    for entry in directory.glob(f"{STAGING_PREFIX}*"):
+        pid = entry.name.removeprefix(STAGING_PREFIX).split("-", 1)[0]
+        try:
+            info = entry.lstat()
+        except OSError:
+            continue
+        if not (stat.S_ISDIR(info.st_mode) and info.st_uid == os.getuid()):
+            continue
+        if pid.isdigit() and (int(pid) == os.getpid() or _alive(int(pid))):
+            continue
+        shutil.rmtree(entry, ignore_errors=True)
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except PermissionError:   # another user's process
+        return True
+    return True
