@@ -227,7 +227,9 @@ def _run_case(args) -> None:
 def _run_track(args) -> None:
     _check_output_flags(args)
     trajectory = path_reference(args)
-    name = args.path if args.path in PATHS else Path(args.path).stem
+    # The run's name (and default folder) is the path's, or the file's made plain.
+    name = args.path if args.path in PATHS else re.sub(r"[^A-Za-z0-9_.+-]", "_",
+                                                       Path(args.path).stem)[:50]
 
     def build(**fields) -> SimulationConfig:
         """By default on the path, at rest, for one lap."""
@@ -259,16 +261,13 @@ def _run_config(config: SimulationConfig, args) -> None:
     _warn_if_unfollowable(config)
     # Every output path is checked (and its folder made) before the run.
     folder = RunFolder(args.out or RESULTS / config.case, "--out")
-    for option, path in (("--json", args.json), ("--html", args.html)):
-        if path is not None:
-            prepare_file(path, option)
-    html = None if args.no_animation else args.html or folder.path("animation.html")
-    meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
-    try:
+    with folder.discarded_on_error():
+        for option, path in (("--json", args.json), ("--html", args.html)):
+            if path is not None:
+                prepare_file(path, option)
+        html = None if args.no_animation else args.html or folder.path("animation.html")
+        meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
         result = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
-    except DivergenceError:
-        folder.discard()
-        raise
     record = write_run(result, folder)
     if args.json:
         write_json(record.metrics_json(), args.json)
@@ -290,8 +289,10 @@ def _run_all(args) -> None:
             if args.main_duration is not None:
                 config = config.with_changes(duration=args.main_duration)
             folder = RunFolder(RESULTS / name, "results/")
-            html = None if args.no_animation else folder.path("animation.html")
-            record = write_run(_simulate(config, html), folder)
+            with folder.discarded_on_error():
+                html = None if args.no_animation else folder.path("animation.html")
+                result = _simulate(config, html)
+            record = write_run(result, folder)
             records.append(record)
             _print_run(record, folder.directory)
     write_summary(records, RESULTS / "summary.md")

@@ -81,12 +81,13 @@ def execution_of(args):
 def run_study_command(args) -> None:
     from fwmr_drake.app.report import write_study
     study = registered()[args.study_name].from_arguments(args)
-    prepare_directory(args.out, "--out")
-    print(f"{args.study_name}: "
-          f"{write_study(args.study_name, study, args.out, execution_of(args))}")
+    execution = execution_of(args)   # a bad --cache or --scheduler leaves no folder
+    # write_study's run folder checks --out before the study runs.
+    print(f"{args.study_name}: {write_study(args.study_name, study, args.out, execution)}")
 
 
 def run_paper(args) -> None:
     from fwmr_drake.app.report import write_report
+    execution = execution_of(args)
     prepare_directory(args.out, "--out")
-    print(f"report: {write_report(args.out, execution_of(args), rollers=args.rollers)}")
+    print(f"report: {write_report(args.out, execution, rollers=args.rollers)}")

@@ -22,7 +22,8 @@ from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.core.trajectories import Trajectory
 from fwmr_drake.core.validation import (require_choice, require_finite, require_flag,
                                         require_instance, require_non_negative,
-                                        require_positive, require_vector, set_checked)
+                                        require_plain_name, require_positive,
+                                        require_vector, set_checked)
 
 DEFAULT_PERIOD = 0.01   # [s] the paper's sampling time of the controller
 MOTOR_MODES = ("ideal", "limited")   # see fwmr_drake.drake.systems.motor.DcMotorStage
@@ -54,6 +55,12 @@ MIN_PERIOD, MAX_PERIOD = 1e-4, 0.5
 # The plant's integration step between control samples is at most this [s]: a period of
 # P takes ceil(P / MAX_PLANT_STEP) equal substeps (see plant_substeps).
 MAX_PLANT_STEP = 0.01
+# The MultibodyPlant's step is at least this [s], a tenth of MIN_PERIOD: every step is a
+# contact solve, and at a nanosecond step one simulated second would take days.
+MIN_MULTIBODY_STEP = 1e-5
+# The velocity noise's standard deviation is at most this [m/s, m/s, rad/s]: the paper's
+# references move well below 1 m/s and 1 rad/s, so more noise leaves nothing measured.
+MAX_VELOCITY_NOISE = 1.0
 MAX_SAMPLES = 1_000_000   # logged samples per run: duration / (period or DEFAULT_PERIOD)
 
 
@@ -183,6 +190,9 @@ class MultibodyRobotPlant(PlantSpec):
         require_choice("contact_approximation", self.contact_approximation,
                        CONTACT_APPROXIMATIONS)
         set_checked(self, require_positive, "time_step")
+        if not MIN_MULTIBODY_STEP <= self.time_step <= MAX_PERIOD:
+            raise ValueError(f"time_step must lie in [{MIN_MULTIBODY_STEP:g}, "
+                             f"{MAX_PERIOD:g}] s, got {self.time_step:g}")
         require_choice("wheels", self.wheels, WHEEL_MODELS)
         if (isinstance(self.rollers, bool) or not isinstance(self.rollers, (int, np.integer))
                 or not MIN_ROLLERS <= self.rollers <= MAX_ROLLERS):
@@ -313,6 +323,7 @@ class SimulationConfig:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
                            ("gains", ControlGains), ("robot", RobotParameters)):
             require_instance(name, getattr(self, name), kind)
+        require_plain_name("case", self.case)   # it names the run's output folder
         require_instance("controller_robot", self.controller_robot, RobotParameters,
                          allow_none=True)
         object.__setattr__(self, "initial_error",
@@ -348,6 +359,9 @@ class SimulationConfig:
                                  "got period 0")
             self.observer_options.filter_time(self.period)
         set_checked(self, require_non_negative, "velocity_noise")
+        if self.velocity_noise > MAX_VELOCITY_NOISE:
+            raise ValueError(f"velocity_noise must lie in [0, {MAX_VELOCITY_NOISE:g}], "
+                             f"got {self.velocity_noise:g}")
         if self.velocity_noise > 0.0 and not self.period > 0.0:
             raise ValueError("velocity_noise needs a sampled controller (period > 0), "
                              "got period 0")

@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import math
 import os
+import re
 import stat
 
 import numpy as np
@@ -98,6 +99,20 @@ def require_choice(name: str, value, choices) -> str:
     """Return ``value`` if it is one of ``choices``."""
     if value not in choices:
         raise ValueError(f"{name} must be one of {', '.join(choices)}, got {quoted(value)}")
+    return value
+
+
+PLAIN_NAME = re.compile(r"[A-Za-z0-9][A-Za-z0-9_.+-]{0,63}")
+
+
+def require_plain_name(name: str, value: str) -> str:
+    """Return ``value`` if it is a plain name, fit for a file or folder: up to 64
+    letters, digits, ``_ . + -``, not starting with a dot or a dash (no ``/``, ``..``
+    or empty name)."""
+    if not (isinstance(value, str) and PLAIN_NAME.fullmatch(value)):
+        raise ValueError(f"{name} must be a plain name (up to 64 letters, digits, "
+                         f"'_', '.', '+', '-', starting with a letter or digit), "
+                         f"got {quoted(value)}")
     return value
 
 

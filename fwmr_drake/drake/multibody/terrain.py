@@ -68,12 +68,15 @@ def require_path_on_ground(scene_graph, ground_geometry, config) -> None:
     path = np.asarray(config.trajectory.evaluate(t)[0])[:, :2]
     reach = np.abs(path - centre) + np.abs(np.array(config.initial_error[:2])) + PATH_MARGIN
     outside = np.nonzero(np.any(reach > half, axis=1))[0]
+    ground = (f"the multibody ground (|x - {centre[0]:g}| <= {half[0]:g} m, "
+              f"|y - {centre[1]:g}| <= {half[1]:g} m)")
+    if outside.size and outside[0] == 0:
+        raise ValueError(f"initial_error ({config.initial_error[0]:g}, "
+                         f"{config.initial_error[1]:g}) m starts the robot off {ground}")
     if outside.size:
         first = outside[0]
         x, y = path[first]
         raise ValueError(
-            f"duration {config.duration:g} s takes the robot off the multibody ground "
-            f"(|x - {centre[0]:g}| <= {half[0]:g} m, "
-            f"|y - {centre[1]:g}| <= {half[1]:g} m): "
-            f"its reference reaches ({x:.1f}, {y:.1f}) m at t = {t[first]:.1f} s; use a "
-            f"duration of at most {t[max(first - 1, 0)]:.1f} s")
+            f"duration {config.duration:g} s takes the robot off {ground}: its reference "
+            f"reaches ({x:.1f}, {y:.1f}) m at t = {t[first]:.1f} s; use a duration of at "
+            f"most {t[first - 1]:.1f} s")
