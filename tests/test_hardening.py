@@ -8,8 +8,10 @@ import io
 import json
 import os
 import shutil
+import signal
 import subprocess
 import sys
+import time
 import tracemalloc
 import zipfile
 from dataclasses import dataclass
@@ -494,3 +496,84 @@ def test_an_error_leaves_no_empty_output_folder(argv, tmp_path, capsys):
         main([*argv, "--out", str(out)])
     assert raised.value.code == 2, capsys.readouterr().err
     assert not (tmp_path / "new").exists()
+
+
+# ------------------------------------------------------------ signals
+
+
+def _children(pid: int) -> set[int]:
+    """The live child processes of ``pid`` (from /proc; a zombie counts as gone)."""
+    found = set()
+    for stat_file in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat_file.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[1]) == pid and fields[0] != "Z":
+            found.add(int(stat_file.parent.name))
+    return found
+
+
+def _alive(pid: int) -> bool:
+    try:
+        state = Path(f"/proc/{pid}/stat").read_text().rsplit(")", 1)[1].split()[0]
+    except OSError:
+        return False
+    return state != "Z"
+
+
+def _default_sigint():
+    signal.signal(signal.SIGINT, signal.SIG_DFL)   # not ignored, as in a background job
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("signum, code", [(signal.SIGINT, 130), (signal.SIGTERM, 143)],
+                         ids=["SIGINT", "SIGTERM"])
+def test_an_interrupted_study_stops_its_workers_and_leaves_nothing(signum, code, tmp_path):
+    """SIGTERM left a study's workers running for minutes; Ctrl-C printed a traceback."""
+    out, cache_dir = tmp_path / "out", tmp_path / "cache"
+    process = subprocess.Popen(
+        [sys.executable, "run.py", "study", "sampling", "--workers", "2", "--cache",
+         str(cache_dir), "--out", str(out)], cwd=ROOT, stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE, text=True, preexec_fn=_default_sigint,
+        env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        workers: set[int] = set()
+        for _ in range(600):
+            workers |= _children(process.pid)
+            if len(workers) >= 2:
+                break
+            time.sleep(0.1)
+        assert len(workers) >= 2, "the study started no workers"
+        time.sleep(1.0)
+        process.send_signal(signum)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert process.returncode == code, err
+    assert err == "run.py: interrupted\n"
+    time.sleep(0.5)
+    assert not [pid for pid in workers if _alive(pid)]
+    assert not out.exists()                       # no staging folder, no empty folders
+    assert not [p for p in cache_dir.rglob("*") if p.is_file() and p.suffix != ".npz"]
+
+
+@pytest.mark.slow
+def test_an_interrupted_animated_run_leaves_no_staging_folder(tmp_path):
+    out = tmp_path / "out"
+    process = subprocess.Popen([sys.executable, "run.py", "case1", "--out", str(out)],
+                               cwd=ROOT, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                               text=True, preexec_fn=_default_sigint,
+                               env={**os.environ, "PYTHONPATH": str(ROOT)})
+    try:
+        for _ in range(600):
+            if list(out.glob(f"{STAGING_PREFIX}*")):
+                break
+            time.sleep(0.1)
+        assert list(out.glob(f"{STAGING_PREFIX}*")), "the run staged nothing"
+        process.send_signal(signal.SIGINT)
+        _, err = process.communicate(timeout=60)
+    finally:
+        process.kill()
+    assert (process.returncode, err) == (130, "run.py: interrupted\n")
+    assert not out.exists()

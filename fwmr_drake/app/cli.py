@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
 from functools import partial
 from pathlib import Path
@@ -312,11 +313,27 @@ def _print_run(record: RunRecord, out: Path) -> None:
           f"real-time factor {record.real_time_factor:.0f} -> {out}")
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt, so that the
+    same clean-up runs: the workers stopped, no partial outputs or cache entries."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv``; errors exit with one line: 2 for bad input, 1 for
+    a failed run, 130 for Ctrl-C and 143 for SIGTERM (``interrupted``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         args.handler(args)
+    except KeyboardInterrupt:
+        parser.exit(130, f"{parser.prog}: interrupted\n")
+    except Terminated:
+        parser.exit(143, f"{parser.prog}: interrupted\n")
     except ScenarioError as error:   # names its file and key already
         parser.exit(2, f"{parser.prog}: error: {message_line(str(error))}\n")
     except ValueError as error:
@@ -327,6 +344,8 @@ def main(argv: list[str] | None = None) -> int:
     except OSError as error:   # a write that failed after the checks: a full disk, say
         parser.exit(1, f"{parser.prog}: error: cannot write "
                        f"{error.filename or 'the outputs'}: {error.strerror or error}\n")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -14,6 +14,7 @@ them.
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import struct
 import sys
@@ -36,6 +37,13 @@ TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
 
 def _run_task(task):
     return task.run()
+
+
+def _ignore_interrupts() -> None:
+    """A local worker's start: Ctrl-C, which the terminal sends to every process of the
+    group, is the main process's to handle (it stops the workers); SIGTERM kills."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
 
 
 @dataclass(frozen=True)
@@ -101,11 +109,20 @@ class Execution:
             for index, task in zip(indices, tasks):
                 yield index, task.run()
             return
-        with ProcessPoolExecutor(max_workers=workers) as pool:
+        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        try:
             futures = {pool.submit(_run_task, task): index
                        for index, task in zip(indices, tasks)}
             for future in as_completed(futures):
                 yield futures[future], future.result()
+        except BaseException:   # an error, an interrupt, or the caller stopped early
+            # The executor's shutdown would wait for the running tasks; stop them now.
+            # (Python 3.14's terminate_workers does this; before it, _processes.)
+            for process in list((pool._processes or {}).values()):
+                process.kill()
+            pool.shutdown(wait=True, cancel_futures=True)
+            raise
+        pool.shutdown(wait=True)
 
 
 _MISSING = object()
