@@ -1,7 +1,10 @@
 """A Dask scheduler that cannot hang the run: dead, silent and garbage peers, and a
 cluster that takes too long. Every fake peer listens on 127.0.0.1 only."""
 
+import asyncio
+import pickle
 import socket
+import struct
 import subprocess
 import sys
 import threading
@@ -22,7 +25,8 @@ LOOPBACK = "127.0.0.1"
 def _fake_peer(behaviour: str):
     """A TCP server on 127.0.0.1 and a free port: ``dead`` (nothing listens),
     ``silent`` (accepts and never sends), ``garbage`` (answers with HTTP), ``closing``
-    (accepts and hangs up). Yields its ``tcp://`` address."""
+    (accepts and hangs up), ``junk`` (sends a real Dask handshake, then junk). Yields
+    its ``tcp://`` address."""
     server = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     server.bind((LOOPBACK, 0))
     port = server.getsockname()[1]
@@ -45,6 +49,14 @@ def _fake_peer(behaviour: str):
                 peer.sendall(b"HTTP/1.1 400 Bad Request\r\nContent-Length: 0\r\n\r\n" * 4)
             elif behaviour == "closing":
                 peer.close()
+            elif behaviour == "junk":
+                peer.sendall(_dask_handshake())
+                peer.settimeout(1.0)
+                try:
+                    peer.recv(1 << 16)          # the client's handshake
+                except OSError:
+                    pass
+                peer.sendall(struct.pack("<Q", 24) + b"\xff" * 24)
 
     thread = threading.Thread(target=serve, daemon=True)
     thread.start()
@@ -56,6 +68,16 @@ def _fake_peer(behaviour: str):
         for peer in accepted:
             peer.close()
         server.close()
+
+
+def _dask_handshake() -> bytes:
+    """The first message a Dask scheduler sends, framed as Dask's TCP comm frames it."""
+    from distributed.comm.tcp import _add_frames_header
+    from distributed.comm.utils import to_frames
+    info = {"compression": None, "python": tuple(sys.version_info)[:3],
+            "pickle-protocol": pickle.HIGHEST_PROTOCOL}
+    frames, _, _ = _add_frames_header(asyncio.run(to_frames(info)))
+    return b"".join(bytes(frame) for frame in frames)
 
 
 @pytest.mark.slow
@@ -70,10 +92,14 @@ def test_a_bad_peer_is_one_value_error_within_the_timeout(behaviour, message):
     assert address in str(error.value) and "--scheduler" in str(error.value)
 
 
-@pytest.mark.parametrize("behaviour", ["dead", "silent", "garbage"])
+@pytest.mark.parametrize("behaviour", ["dead", "silent", "garbage",
+                                       pytest.param("junk", marks=pytest.mark.slow)])
 def test_the_cli_exits_2_with_one_line(behaviour, tmp_path):
     """The commands that once hung, allocated 3 EiB or printed a ``__del__`` traceback
-    (the subprocess's timeout only guards against a hang)."""
+    (the last, a peer that shakes hands and then sends junk, through the half-made
+    client; the subprocess's timeout only guards against a hang)."""
+    if behaviour == "junk":
+        pytest.importorskip("distributed")
     with _fake_peer(behaviour) as address:
         completed = subprocess.run(
             [sys.executable, "run.py", "study", "alpha", "--alphas", "0.75", "--no-cache",

@@ -133,9 +133,13 @@ def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: fl
         from distributed import Client
     except ImportError:
         raise ValueError("--scheduler needs Dask: pip install 'fwmr-drake[cluster]'") from None
+    # The client exists before it connects, so that a failed start (a peer that shakes
+    # hands and then sends junk) is closed here, not by a traceback from its __del__.
+    client = Client.__new__(Client)
     try:
-        client = Client(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
+        client.__init__(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
     except Exception as error:   # whatever Dask raises: one line at the CLI
+        _close(client)
         raise ValueError(f"--scheduler {address!r}: cannot connect ({_one_line(error)})"
                          ) from None
     try:
@@ -148,10 +152,16 @@ def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: fl
                                  f"{task_timeout:g} s (task_timeout)") from None
             yield index, result
     finally:
-        try:
-            client.close(timeout=SCHEDULER_TIMEOUT)
-        except (OSError, TimeoutError):
-            pass   # a scheduler gone by now: the results, or the error, stand
+        _close(client)
+
+
+def _close(client) -> None:
+    """Close a Dask client; a scheduler gone by now changes nothing (the results, or
+    the error, stand)."""
+    try:
+        client.close(timeout=SCHEDULER_TIMEOUT)
+    except Exception:
+        pass
 
 
 def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
