@@ -21,17 +21,18 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fwmr_drake.app.cache import ResultCache, cache_key
+from fwmr_drake.app.cache import MAX_ENTRY_BYTES, ResultCache, cache_key
 from fwmr_drake.app import cli, files
 from fwmr_drake.app.cli import build_parser, main
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.files import MANIFEST, STAGING_PREFIX, RunFolder
 from fwmr_drake.app.run_options import CONFIG_OPTIONS, RunOption, command_options, run_config
-from fwmr_drake.app.scenario import MAX_NODES, dump_scenario, parse_scenario
+from fwmr_drake.app.scenario import MAX_DEPTH, MAX_NODES, dump_scenario, parse_scenario
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import PLANTS
+from fwmr_drake.core.config import MAX_VELOCITY_NOISE, MIN_MULTIBODY_STEP, PLANTS
 from fwmr_drake.core.trajectories import MAX_WAYPOINTS, WaypointReference
-from fwmr_drake.core.validation import MAX_INPUT_BYTES, MESSAGE_CHARACTERS
+from fwmr_drake.core.validation import (MAX_INPUT_BYTES, MESSAGE_CHARACTERS,
+                                        QUOTED_CHARACTERS)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -577,3 +578,13 @@ def test_an_interrupted_animated_run_leaves_no_staging_folder(tmp_path):
         process.kill()
     assert (process.returncode, err) == (130, "run.py: interrupted\n")
     assert not out.exists()
+
+
+def test_the_bad_input_page_quotes_every_limit_of_the_code():
+    page = (ROOT / "docs" / "bad-input.md").read_text()
+    for fragment in (f"| {MAX_INPUT_BYTES} bytes", f"| {MAX_NODES} |", f"| {MAX_DEPTH} levels",
+                     f"| {MAX_WAYPOINTS} |", f"at least {MIN_MULTIBODY_STEP:g} s",
+                     f"at most {MAX_VELOCITY_NOISE:g} m/s", f"| {MAX_ENTRY_BYTES} bytes",
+                     f"at most {QUOTED_CHARACTERS} characters",
+                     f"at most\n{MESSAGE_CHARACTERS} characters"):
+        assert fragment in page, fragment
