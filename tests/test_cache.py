@@ -8,6 +8,8 @@ import shutil
 import stat
 import subprocess
 import sys
+import tracemalloc
+import zipfile
 from dataclasses import dataclass
 from importlib import metadata
 from pathlib import Path
@@ -265,3 +267,120 @@ def test_the_cli_keeps_no_cache_in_a_shared_output_folder(tmp_path: Path):
     assert completed.returncode == 2
     error = completed.stderr.strip().splitlines()
     assert len(error) == 1 and "--cache" in error[0] and "other users" in error[0]
+
+
+# ------------------------------------------------------------ the cache's folders
+# As root, an attacker is simulated by os.chown to another uid (root may give files away).
+
+OTHER_UID = 54321
+
+
+def _forged_entry(tmp_path, task) -> Path:
+    """An entry with ``task``'s valid key and a forged result, written elsewhere."""
+    attacker = ResultCache(tmp_path / "attacker")
+    attacker.store(task, -666.0)
+    return attacker.path(task)
+
+
+@pytest.mark.skipif(os.getuid() != 0, reason="needs root to give folders away")
+@pytest.mark.parametrize("mode, owner, refused", [
+    (0o777, 0, "writable by other users"), (0o755, OTHER_UID, "belongs to another user"),
+    (0o1777, 0, None)], ids=["writable", "foreign", "sticky"])
+def test_a_cache_under_a_folder_another_user_controls_is_refused(mode, owner, refused,
+                                                                 tmp_path):
+    """The check looked at the leaf only: whoever can write a folder above can swap the
+    cache for one of their own."""
+    above = tmp_path / "above"
+    above.mkdir()
+    above.chmod(mode)
+    os.chown(above, owner, owner)
+    if refused is None:
+        ResultCache(above / "cache")
+    else:
+        with pytest.raises(ValueError, match=f"--cache: the folder above .*above.* {refused}"):
+            ResultCache(above / "cache")
+
+
+@pytest.mark.skipif(os.getuid() != 0, reason="needs root to give files away")
+def test_an_entry_of_another_user_is_recomputed_not_served(tmp_path, capsys):
+    task = _Counted(str(tmp_path / "runs.log"), 1.0)
+    execution = _cached(tmp_path / "cache")
+    entry = execution._cache.path(task)
+    entry.parent.mkdir(mode=0o700)
+    shutil.copyfile(_forged_entry(tmp_path, task), entry)
+    os.chown(entry, OTHER_UID, OTHER_UID)
+    assert execution.map([task]) == [2.0]            # not the forged -666
+    assert "belongs to another user" in capsys.readouterr().err
+
+
+def test_a_link_planted_in_the_cache_is_not_followed(tmp_path, capsys):
+    task = _Counted(str(tmp_path / "runs.log"), 1.0)
+    execution = _cached(tmp_path / "cache")
+    entry = execution._cache.path(task)
+    forged = _forged_entry(tmp_path, task)
+    entry.parent.symlink_to(forged.parent, target_is_directory=True)   # the subfolder
+    assert execution.map([task]) == [2.0]
+    entry.parent.unlink()
+    entry.parent.mkdir(mode=0o700)
+    entry.symlink_to(forged)                                            # the entry
+    assert execution.map([task]) == [2.0]
+    assert forged.exists() and ResultCache(tmp_path / "attacker").load(task, None) == -666.0
+    capsys.readouterr()
+
+
+# ------------------------------------------------------------ corrupt cache entries
+
+
+def _entry_zip(entry: Path, document: str, members: dict[str, bytes],
+               compression=zipfile.ZIP_STORED) -> None:
+    """Write ``entry`` as an npz of the JSON ``document`` and raw ``.npy`` members."""
+    buffer = io.BytesIO()
+    np.lib.format.write_array(buffer, np.array(document))
+    with zipfile.ZipFile(entry, "w", compression) as archive:
+        archive.writestr("entry.npy", buffer.getvalue())
+        for name, data in members.items():
+            archive.writestr(name, data)
+
+
+def _npy_header(shape) -> bytes:
+    buffer = io.BytesIO()
+    np.lib.format.write_array_header_1_0(
+        buffer, {"descr": "<f8", "fortran_order": False, "shape": shape})
+    return buffer.getvalue()
+
+
+@pytest.mark.parametrize("attack", ["deep-json", "huge-shape", "zip-bomb"])
+def test_a_corrupt_entry_is_recomputed_without_loading_it(attack, tmp_path, capsys):
+    """A 484-byte entry of deep JSON gave a RecursionError, a header claiming a huge
+    array a MemoryError, a zip bomb loaded 1.5 GB: each on every rerun."""
+    task = _Counted(str(tmp_path / "runs.log"), 1.0)
+    execution = _cached(tmp_path / "cache")
+    execution.map([task])
+    entry = execution._cache.path(task)
+    valid = json.dumps({"key": cache_key(task), "data": {"doubled": 2.0}})
+    if attack == "deep-json":
+        _entry_zip(entry, "[" * 100_000 + "]" * 100_000, {})
+    elif attack == "huge-shape":
+        _entry_zip(entry, valid, {"a0.npy": _npy_header((10**12,))})
+    else:
+        with zipfile.ZipFile(entry, "w", zipfile.ZIP_DEFLATED) as archive:
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.array(valid))
+            archive.writestr("entry.npy", buffer.getvalue())
+            with archive.open("a0.npy", "w", force_zip64=True) as member:
+                count = 1 << 25   # 256 MB of zeros, a few hundred kB compressed
+                member.write(_npy_header((count,)))
+                zeros = bytes(1 << 24)
+                for _ in range(count * 8 // len(zeros)):
+                    member.write(zeros)
+    tracemalloc.start()
+    try:
+        assert execution.map([task]) == [2.0]
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    warning = capsys.readouterr().err.strip().splitlines()
+    assert len(warning) == 1 and str(entry) in warning[0] and "recomputing" in warning[0]
+    assert len(warning[0]) < 600
+    assert peak < 50e6, peak
+    assert execution.map([task]) == [2.0] and capsys.readouterr().err == ""   # rewritten

@@ -4,29 +4,24 @@ and asserts the documented outcome: one line and exit code 2, or a run that work
 
 from __future__ import annotations
 
-import io
 import json
 import os
-import shutil
 import signal
 import subprocess
 import sys
 import time
 import tracemalloc
-import zipfile
-from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from fwmr_drake.app.cache import MAX_ENTRY_BYTES, ResultCache, cache_key
+from fwmr_drake.app.cache import MAX_ENTRY_BYTES
 from fwmr_drake.app import cli, files
 from fwmr_drake.app.cli import build_parser, main
-from fwmr_drake.app.execution import Execution
 from fwmr_drake.app.files import MANIFEST, STAGING_PREFIX, RunFolder
-from fwmr_drake.app.run_options import CONFIG_OPTIONS, RunOption, command_options, run_config
+from fwmr_drake.app.run_options import RunOption, command_options, run_config
 from fwmr_drake.app.scenario import MAX_DEPTH, MAX_NODES, dump_scenario, parse_scenario
 from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import MAX_VELOCITY_NOISE, MIN_MULTIBODY_STEP, PLANTS
@@ -207,147 +202,11 @@ def test_a_csv_that_is_not_utf8_names_the_file(tmp_path, capsys):
         ["track", "--path", str(path)], capsys)
 
 
-# ------------------------------------------------------------ the cache's folders
-# As root, an attacker is simulated by os.chown to another uid (root may give files away).
+# ------------------------------------------------------------ run folders
+# As root, another user is simulated by os.chown to another uid (root may give files away).
 
 OTHER_UID = 54321
 
-
-def _cached(directory) -> Execution:
-    return Execution(workers=1, cache_dir=directory, progress=False)
-
-
-
-@dataclass(frozen=True)
-class _Doubling:
-    """A cached task; its result is ``2 * value``, so a forged entry shows."""
-
-    value: float
-
-    def run(self):
-        return self.value * 2
-
-    def encode_result(self, result):
-        return {"doubled": result}
-
-    def decode_result(self, data):
-        if not isinstance(data, dict) or not isinstance(data.get("doubled"), float):
-            raise ValueError("not a doubled value")
-        return data["doubled"]
-
-
-def _forged_entry(tmp_path, task) -> Path:
-    """An entry with ``task``'s valid key and a forged result, written elsewhere."""
-    attacker = ResultCache(tmp_path / "attacker")
-    attacker.store(task, -666.0)
-    return attacker.path(task)
-
-
-@pytest.mark.skipif(os.getuid() != 0, reason="needs root to give folders away")
-@pytest.mark.parametrize("mode, owner, refused", [
-    (0o777, 0, "writable by other users"), (0o755, OTHER_UID, "belongs to another user"),
-    (0o1777, 0, None)], ids=["writable", "foreign", "sticky"])
-def test_a_cache_under_a_folder_another_user_controls_is_refused(mode, owner, refused,
-                                                                 tmp_path):
-    """The check looked at the leaf only: whoever can write a folder above can swap the
-    cache for one of their own."""
-    above = tmp_path / "above"
-    above.mkdir()
-    above.chmod(mode)
-    os.chown(above, owner, owner)
-    if refused is None:
-        ResultCache(above / "cache")
-    else:
-        with pytest.raises(ValueError, match=f"--cache: the folder above .*above.* {refused}"):
-            ResultCache(above / "cache")
-
-
-@pytest.mark.skipif(os.getuid() != 0, reason="needs root to give files away")
-def test_an_entry_of_another_user_is_recomputed_not_served(tmp_path, capsys):
-    task = _Doubling(1.0)
-    execution = _cached(tmp_path / "cache")
-    entry = execution._cache.path(task)
-    entry.parent.mkdir(mode=0o700)
-    shutil.copyfile(_forged_entry(tmp_path, task), entry)
-    os.chown(entry, OTHER_UID, OTHER_UID)
-    assert execution.map([task]) == [2.0]            # not the forged -666
-    assert "belongs to another user" in capsys.readouterr().err
-
-
-def test_a_link_planted_in_the_cache_is_not_followed(tmp_path, capsys):
-    task = _Doubling(1.0)
-    execution = _cached(tmp_path / "cache")
-    entry = execution._cache.path(task)
-    forged = _forged_entry(tmp_path, task)
-    entry.parent.symlink_to(forged.parent, target_is_directory=True)   # the subfolder
-    assert execution.map([task]) == [2.0]
-    entry.parent.unlink()
-    entry.parent.mkdir(mode=0o700)
-    entry.symlink_to(forged)                                            # the entry
-    assert execution.map([task]) == [2.0]
-    assert forged.exists() and ResultCache(tmp_path / "attacker").load(task, None) == -666.0
-    capsys.readouterr()
-
-
-# ------------------------------------------------------------ corrupt cache entries
-
-
-def _entry_zip(entry: Path, document: str, members: dict[str, bytes],
-               compression=zipfile.ZIP_STORED) -> None:
-    """Write ``entry`` as an npz of the JSON ``document`` and raw ``.npy`` members."""
-    buffer = io.BytesIO()
-    np.lib.format.write_array(buffer, np.array(document))
-    with zipfile.ZipFile(entry, "w", compression) as archive:
-        archive.writestr("entry.npy", buffer.getvalue())
-        for name, data in members.items():
-            archive.writestr(name, data)
-
-
-def _npy_header(shape) -> bytes:
-    buffer = io.BytesIO()
-    np.lib.format.write_array_header_1_0(
-        buffer, {"descr": "<f8", "fortran_order": False, "shape": shape})
-    return buffer.getvalue()
-
-
-@pytest.mark.parametrize("attack", ["deep-json", "huge-shape", "zip-bomb"])
-def test_a_corrupt_entry_is_recomputed_without_loading_it(attack, tmp_path, capsys):
-    """A 484-byte entry of deep JSON gave a RecursionError, a header claiming a huge
-    array a MemoryError, a zip bomb loaded 1.5 GB: each on every rerun."""
-    task = _Doubling(1.0)
-    execution = _cached(tmp_path / "cache")
-    execution.map([task])
-    entry = execution._cache.path(task)
-    valid = json.dumps({"key": cache_key(task), "data": {"doubled": 2.0}})
-    if attack == "deep-json":
-        _entry_zip(entry, "[" * 100_000 + "]" * 100_000, {})
-    elif attack == "huge-shape":
-        _entry_zip(entry, valid, {"a0.npy": _npy_header((10**12,))})
-    else:
-        with zipfile.ZipFile(entry, "w", zipfile.ZIP_DEFLATED) as archive:
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.array(valid))
-            archive.writestr("entry.npy", buffer.getvalue())
-            with archive.open("a0.npy", "w", force_zip64=True) as member:
-                count = 1 << 25   # 256 MB of zeros, a few hundred kB compressed
-                member.write(_npy_header((count,)))
-                zeros = bytes(1 << 24)
-                for _ in range(count * 8 // len(zeros)):
-                    member.write(zeros)
-    tracemalloc.start()
-    try:
-        assert execution.map([task]) == [2.0]
-        peak = tracemalloc.get_traced_memory()[1]
-    finally:
-        tracemalloc.stop()
-    warning = capsys.readouterr().err.strip().splitlines()
-    assert len(warning) == 1 and str(entry) in warning[0] and "recomputing" in warning[0]
-    assert len(warning[0]) < MESSAGE_CHARACTERS + 200
-    assert peak < 50e6, peak
-    assert execution.map([task]) == [2.0] and capsys.readouterr().err == ""   # rewritten
-
-
-# ------------------------------------------------------------ run folders
 
 
 def _earlier_run(directory: Path) -> RunFolder:
