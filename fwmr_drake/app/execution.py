@@ -33,6 +33,7 @@ from fwmr_drake.core.validation import require_positive
 SCHEDULER_TIMEOUT = 3.0     # [s] to connect to a Dask scheduler and read its handshake
 HANDSHAKE_LIMIT = 1 << 16   # [bytes] a Dask handshake is under 100
 TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
+WORKER_STOP_TIMEOUT = 5.0   # [s] for a stopped local worker to clean up before a SIGKILL
 
 
 def _run_task(task):
@@ -41,9 +42,31 @@ def _run_task(task):
 
 def _ignore_interrupts() -> None:
     """A local worker's start: Ctrl-C, which the terminal sends to every process of the
-    group, is the main process's to handle (it stops the workers); SIGTERM kills."""
+    group, is the main process's to handle; the SIGTERM by which it stops the workers
+    ends the task as an exception would, so that the task cleans up after itself (its
+    run folder's staging files, say)."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    signal.signal(signal.SIGTERM, _exit_on_term)
+
+
+def _exit_on_term(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now instead of after their tasks: SIGTERM, then SIGKILL
+    to any still running after WORKER_STOP_TIMEOUT. (Python 3.14's terminate_workers
+    does this; before it, the pool's processes are its ``_processes``.)"""
+    processes = list((pool._processes or {}).values())
+    for process in processes:
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + WORKER_STOP_TIMEOUT
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 @dataclass(frozen=True)
@@ -80,6 +103,10 @@ class Execution:
         object.__setattr__(self, "_cache",
                            None if self.cache_dir is None else ResultCache(self.cache_dir))
 
+    def worker_count(self, tasks: int) -> int:
+        """How many local processes run ``tasks`` tasks (1: in this process)."""
+        return max(1, min(self.workers or os.cpu_count() or 1, tasks))
+
     def map(self, tasks: Sequence, description: str = "tasks") -> list:
         """Run every task (or load it from the cache); results in the order of ``tasks``."""
         tasks = list(tasks)
@@ -104,23 +131,19 @@ class Execution:
         if self.scheduler is not None:
             yield from _run_on_dask(self.scheduler, tasks, indices, self.task_timeout)
             return
-        workers = min(self.workers or os.cpu_count() or 1, len(tasks))
-        if workers == 1:
+        if self.worker_count(len(tasks)) == 1:
             for index, task in zip(indices, tasks):
                 yield index, task.run()
             return
-        pool = ProcessPoolExecutor(max_workers=workers, initializer=_ignore_interrupts)
+        pool = ProcessPoolExecutor(max_workers=self.worker_count(len(tasks)),
+                                   initializer=_ignore_interrupts)
         try:
             futures = {pool.submit(_run_task, task): index
                        for index, task in zip(indices, tasks)}
             for future in as_completed(futures):
                 yield futures[future], future.result()
-        except BaseException:   # an error, an interrupt, or the caller stopped early
-            # The executor's shutdown would wait for the running tasks; stop them now.
-            # (Python 3.14's terminate_workers does this; before it, _processes.)
-            for process in list((pool._processes or {}).values()):
-                process.kill()
-            pool.shutdown(wait=True, cancel_futures=True)
+        except BaseException:   # an error, an interrupt, or the caller stopped early:
+            _stop_workers(pool)  # the pool's own shutdown would wait for the tasks
             raise
         pool.shutdown(wait=True)
 
