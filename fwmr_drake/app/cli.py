@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import argparse
 import re
+import signal
 import sys
 from dataclasses import dataclass
 from functools import partial
@@ -36,6 +37,7 @@ from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.feasibility import reference_demand
 from fwmr_drake.core.results import Result, RunRecord
+from fwmr_drake.core.validation import message_line
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.viz.hump_plots import comparison_figure
 from fwmr_drake.viz.tables import format_seconds
@@ -238,7 +240,9 @@ def _run_case(args) -> None:
 def _run_track(args) -> None:
     _check_output_flags(args)
     trajectory = path_reference(args)
-    name = args.path if args.path in PATHS else Path(args.path).stem
+    # The run's name (and default folder) is the path's, or the file's made plain.
+    name = args.path if args.path in PATHS else re.sub(r"[^A-Za-z0-9_.+-]", "_",
+                                                       Path(args.path).stem)[:50]
 
     def build(**fields) -> SimulationConfig:
         """By default on the path, at rest, for one lap."""
@@ -270,16 +274,13 @@ def _run_config(config: SimulationConfig, args) -> None:
     _warn_if_unfollowable(config)
     # Every output path is checked (and its folder made) before the run.
     folder = RunFolder(args.out or RESULTS / config.case, "--out")
-    for option, path in (("--json", args.json), ("--html", args.html)):
-        if path is not None:
-            prepare_file(path, option)
-    html = None if args.no_animation else args.html or folder.path("animation.html")
-    meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
-    try:
+    with folder.discarded_on_error():
+        for option, path in (("--json", args.json), ("--html", args.html)):
+            if path is not None:
+                prepare_file(path, option)
+        html = None if args.no_animation else args.html or folder.path("animation.html")
+        meshcat = _live_meshcat(args.meshcat_host or "localhost") if args.meshcat else None
         result, size = _simulate(config, html, meshcat, 1.0 if args.realtime else 0.0)
-    except DivergenceError:
-        folder.discard()
-        raise
     record = write_run(result, folder)
     if args.json:
         write_json(record.metrics_json(), args.json)
@@ -302,12 +303,9 @@ class MainJobRun:
 
     def run(self) -> tuple[Result, RunRecord, int | None]:
         folder = RunFolder(self.directory, "results/")
-        html = folder.path("animation.html") if self.animation else None
-        try:
+        with folder.discarded_on_error():
+            html = folder.path("animation.html") if self.animation else None
             result, size = _simulate(self.config, html, progress=False)
-        except BaseException:
-            folder.discard()
-            raise
         return result, write_run(result, folder), size
 
 
@@ -373,21 +371,39 @@ def _print_run(record: RunRecord, out: Path, realtime: bool = False) -> None:
              f"real-time factor {record.real_time_factor:.0f}") + f" -> {out}")
 
 
+class Terminated(BaseException):
+    """SIGTERM, raised in the main thread like Ctrl-C's KeyboardInterrupt, so that the
+    same clean-up runs: the workers stopped, no partial outputs or cache entries."""
+
+
+def _terminate(signum, frame):
+    raise Terminated
+
+
 def main(argv: list[str] | None = None) -> int:
+    """Run the command line ``argv``; errors exit with one line: 2 for bad input, 1 for
+    a failed run, 130 for Ctrl-C and 143 for SIGTERM (``interrupted``)."""
     parser = build_parser()
     args = parser.parse_args(argv)
+    previous = signal.signal(signal.SIGTERM, _terminate)
     try:
         args.handler(args)
+    except KeyboardInterrupt:
+        parser.exit(130, f"{parser.prog}: interrupted\n")
+    except Terminated:
+        parser.exit(143, f"{parser.prog}: interrupted\n")
     except ScenarioError as error:   # names its file and key already
-        parser.exit(2, f"{parser.prog}: error: {error}\n")
+        parser.exit(2, f"{parser.prog}: error: {message_line(str(error))}\n")
     except ValueError as error:
         parser.exit(2, f"{parser.prog}: error: "
-                       f"{name_option(str(error), args.option_names)}\n")
+                       f"{message_line(name_option(str(error), args.option_names))}\n")
     except DivergenceError as error:
-        parser.exit(1, f"{parser.prog}: error: {error}\n")
+        parser.exit(1, f"{parser.prog}: error: {message_line(str(error))}\n")
     except OSError as error:   # a write that failed after the checks: a full disk, say
         parser.exit(1, f"{parser.prog}: error: cannot write "
                        f"{error.filename or 'the outputs'}: {error.strerror or error}\n")
+    finally:
+        signal.signal(signal.SIGTERM, previous)
     return 0
 
 

@@ -14,6 +14,7 @@ them.
 from __future__ import annotations
 
 import os
+import signal
 import socket
 import struct
 import sys
@@ -32,10 +33,40 @@ from fwmr_drake.core.validation import require_positive
 SCHEDULER_TIMEOUT = 3.0     # [s] to connect to a Dask scheduler and read its handshake
 HANDSHAKE_LIMIT = 1 << 16   # [bytes] a Dask handshake is under 100
 TASK_TIMEOUT = 600.0        # [s] to wait for each result from a Dask cluster
+WORKER_STOP_TIMEOUT = 5.0   # [s] for a stopped local worker to clean up before a SIGKILL
 
 
 def _run_task(task):
     return task.run()
+
+
+def _ignore_interrupts() -> None:
+    """A local worker's start: Ctrl-C, which the terminal sends to every process of the
+    group, is the main process's to handle; the SIGTERM by which it stops the workers
+    ends the task as an exception would, so that the task cleans up after itself (its
+    run folder's staging files, say)."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    signal.signal(signal.SIGTERM, _exit_on_term)
+
+
+def _exit_on_term(signum, frame):
+    raise SystemExit(128 + signum)
+
+
+def _stop_workers(pool: ProcessPoolExecutor) -> None:
+    """Stop the pool's workers now instead of after their tasks: SIGTERM, then SIGKILL
+    to any still running after WORKER_STOP_TIMEOUT. (Python 3.14's terminate_workers
+    does this; before it, the pool's processes are its ``_processes``.)"""
+    processes = list((pool._processes or {}).values())
+    for process in processes:
+        process.terminate()
+    pool.shutdown(wait=False, cancel_futures=True)
+    deadline = time.monotonic() + WORKER_STOP_TIMEOUT
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join()
 
 
 @dataclass(frozen=True)
@@ -104,11 +135,17 @@ class Execution:
             for index, task in zip(indices, tasks):
                 yield index, task.run()
             return
-        with ProcessPoolExecutor(max_workers=self.worker_count(len(tasks))) as pool:
+        pool = ProcessPoolExecutor(max_workers=self.worker_count(len(tasks)),
+                                   initializer=_ignore_interrupts)
+        try:
             futures = {pool.submit(_run_task, task): index
                        for index, task in zip(indices, tasks)}
             for future in as_completed(futures):
                 yield futures[future], future.result()
+        except BaseException:   # an error, an interrupt, or the caller stopped early:
+            _stop_workers(pool)  # the pool's own shutdown would wait for the tasks
+            raise
+        pool.shutdown(wait=True)
 
 
 _MISSING = object()
@@ -119,9 +156,13 @@ def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: fl
         from distributed import Client
     except ImportError:
         raise ValueError("--scheduler needs Dask: pip install 'fwmr-drake[cluster]'") from None
+    # The client exists before it connects, so that a failed start (a peer that shakes
+    # hands and then sends junk) is closed here, not by a traceback from its __del__.
+    client = Client.__new__(Client)
     try:
-        client = Client(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
+        client.__init__(address, timeout=SCHEDULER_TIMEOUT, set_as_default=False)
     except Exception as error:   # whatever Dask raises: one line at the CLI
+        _close(client)
         raise ValueError(f"--scheduler {address!r}: cannot connect ({_one_line(error)})"
                          ) from None
     try:
@@ -134,10 +175,16 @@ def _run_on_dask(address: str, tasks: list, indices: list[int], task_timeout: fl
                                  f"{task_timeout:g} s (task_timeout)") from None
             yield index, result
     finally:
-        try:
-            client.close(timeout=SCHEDULER_TIMEOUT)
-        except (OSError, TimeoutError):
-            pass   # a scheduler gone by now: the results, or the error, stand
+        _close(client)
+
+
+def _close(client) -> None:
+    """Close a Dask client; a scheduler gone by now changes nothing (the results, or
+    the error, stand)."""
+    try:
+        client.close(timeout=SCHEDULER_TIMEOUT)
+    except Exception:
+        pass
 
 
 def check_scheduler(address: str, timeout: float = SCHEDULER_TIMEOUT) -> None:
