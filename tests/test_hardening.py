@@ -39,7 +39,7 @@ _NUMBERS = ("0.001", "0.02", "0.5", "0.8", "2", "3", "8")
 def _words(option: RunOption) -> list[list[str]]:
     """Candidate command-line values of ``option`` other than its default."""
     if option.choices is not None:
-        return [[choice] for choice in option.choices if choice != option.default]
+        return [[str(choice)] for choice in option.choices if choice != option.default]
     if option.flag == "--plant":
         return [[name] for name in PLANTS]
     numbers = [n for n in _NUMBERS if option.type is not int or float(n).is_integer()]
