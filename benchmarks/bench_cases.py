@@ -21,6 +21,7 @@ import sys
 
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import FiniteTimeBackstepping
 from fwmr_drake.drake.diagrams import simulate
 
 TARGET_WALL_TIME = {"explicit": 0.25, "implicit": 0.35}  # seconds per 25 s case
@@ -38,7 +39,9 @@ def time_laws(repeat: int) -> bool:
     runs = [(case, alpha, "explicit") for case in ("case1", "case2") for alpha in (0.75, 1.0)]
     runs += [(case, 0.75, "implicit") for case in ("case1", "case2")]
     for case, alpha, discretization in runs:
-        config = case_config(case, alpha=alpha, discretization=discretization)
+        config = case_config(case, alpha=alpha,
+                             controller=FiniteTimeBackstepping(
+                                 discretization=discretization))
         wall = min(simulate(config).wall_time for _ in range(repeat))
         target = TARGET_WALL_TIME[discretization]
         ok = wall <= target * config.duration / 25.0
@@ -58,7 +61,8 @@ def time_observer(repeat: int) -> bool:
     met = True
     for case in ("case1", "case2"):
         for driver, run in (("diagram", simulate), ("batch", _batch_run)):
-            configs = {name: case_config(case, observer=name) for name in OBSERVERS}
+            configs = {name: case_config(case, controller=FiniteTimeBackstepping(observer=name))
+                       for name in OBSERVERS}
             best = dict.fromkeys(OBSERVERS, float("inf"))
             for _ in range(repeat):
                 for name, config in configs.items():

@@ -20,6 +20,8 @@ import importlib
 _EXPORTS = {
     "CASES": "fwmr_drake.core.cases",
     "case_config": "fwmr_drake.core.cases",
+    "ControllerSpec": "fwmr_drake.core.config",
+    "FiniteTimeBackstepping": "fwmr_drake.core.config",
     "GazeboPlant": "fwmr_drake.core.config",
     "Hump": "fwmr_drake.core.config",
     "MultibodyRobotPlant": "fwmr_drake.core.config",
@@ -41,7 +43,8 @@ _EXPORTS = {
     "simulate_batch": "fwmr_drake.batch.simulator",
     "build_closed_loop": "fwmr_drake.drake.diagrams",
     "simulate": "fwmr_drake.drake.diagrams",
-    "FiniteTimeController": "fwmr_drake.drake.systems.controller",
+    "ControllerSystem": "fwmr_drake.drake.controllers.base",
+    "FiniteTimeController": "fwmr_drake.drake.controllers.finite_time",
     "DcMotorStage": "fwmr_drake.drake.systems.motor",
     "MecanumPlant": "fwmr_drake.drake.systems.plant",
     "ReferenceSource": "fwmr_drake.drake.systems.reference",

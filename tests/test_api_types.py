@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant
+from fwmr_drake.core.config import FiniteTimeBackstepping, GazeboPlant, Hump, MultibodyRobotPlant
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics, RobotParameters
 from fwmr_drake.core.observer import ObserverOptions
@@ -66,11 +66,20 @@ def test_robot_parameters_mass_string_is_refused():
     ("case", 1), ("plant", None), ("motor", 3), ("trajectory", "scurve"),
     ("gains", "fast"), ("robot", {"mass": 4.0}), ("controller_robot", 4.0),
     ("initial_error", "abc"), ("duration", "10"), ("period", True),
-    ("discretization", 1), ("implicit_step", "0.02"), ("prediction", None),
+    ("controller", "pid"), ("velocity_noise", "0.1"),
 ])
 def test_simulation_config_refuses_wrong_types_naming_the_field(field, bad):
     with pytest.raises(ValueError, match=field):
         dataclasses.replace(case_config("case1"), **{field: bad})
+
+
+@pytest.mark.parametrize("field, bad", [
+    ("discretization", 1), ("implicit_step", "0.02"), ("prediction", None),
+    ("observer", "kalman"), ("observer_options", {"gate_speed": 1.0}),
+])
+def test_the_finite_time_spec_refuses_wrong_types_naming_the_field(field, bad):
+    with pytest.raises(ValueError, match=field):
+        FiniteTimeBackstepping(**{field: bad})
 
 
 def test_the_multibody_spec_refuses_a_hump_of_the_wrong_type():

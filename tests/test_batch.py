@@ -7,7 +7,7 @@ import pytest
 
 from fwmr_drake.batch.simulator import batch_key, simulate_batch
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.core.config import FiniteTimeBackstepping, MultibodyRobotPlant
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.integration import rk3_step
 from fwmr_drake.core.metrics import settling_time, total_variation
@@ -30,17 +30,22 @@ EQUIVALENCE_RUNS = {
     "case1 asymptotic, limited motors": case_config("case1", alpha=1.0, motor="limited"),
     "case2 finite-time, limited motors": case_config("case2", alpha=0.75, motor="limited"),
     "case2 finite-time, disturbed, observer": case_config(
-        "case2", alpha=0.75, observer="dob", disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
+        "case2", alpha=0.75, disturbance_torque=(0.1, -0.05, 0.02, 0.03),
+        controller=FiniteTimeBackstepping(observer="dob")),
     "case1 finite-time, velocity noise, observer": case_config(
-        "case1", alpha=0.75, observer="dob", velocity_noise=1e-4, noise_seed=2),
-    "case1 implicit": case_config("case1", discretization="implicit"),
+        "case1", alpha=0.75, velocity_noise=1e-4, noise_seed=2,
+        controller=FiniteTimeBackstepping(observer="dob")),
+    "case1 implicit": case_config(
+        "case1", controller=FiniteTimeBackstepping(discretization="implicit")),
     "case2 implicit, half-step prediction": case_config(
-        "case2", discretization="implicit", prediction="half-step"),
+        "case2", controller=FiniteTimeBackstepping(discretization="implicit",
+                                            prediction="half-step")),
     "case1 explicit, half-step prediction, limited motors, 0.02 s hold": case_config(
-        "case1", prediction="half-step", motor="limited", period=0.02),
+        "case1", motor="limited", period=0.02,
+        controller=FiniteTimeBackstepping(prediction="half-step")),
     "case1 implicit, disturbed, observer": case_config(
-        "case1", discretization="implicit", observer="dob",
-        disturbance_torque=(0.1, -0.05, 0.02, 0.03)),
+        "case1", disturbance_torque=(0.1, -0.05, 0.02, 0.03),
+        controller=FiniteTimeBackstepping(discretization="implicit", observer="dob")),
 }
 
 

@@ -260,10 +260,11 @@ def test_summary_adds_the_implicit_column_for_cases_1_and_2(tmp_path):
     from fwmr_drake.app.outputs import write_summary
     from fwmr_drake.batch.simulator import simulate_batch
     from fwmr_drake.core.cases import case_config
+    from fwmr_drake.core.config import FiniteTimeBackstepping
     from fwmr_drake.core.results import RunRecord
+    implicit = {"controller": FiniteTimeBackstepping(discretization="implicit")}
     records = [RunRecord.of(simulate_batch([case_config(case, duration=6.0, **options)])[0])
-               for case in ("case1", "case2")
-               for options in ({}, {"alpha": 1.0}, {"discretization": "implicit"})]
+               for case in ("case1", "case2") for options in ({}, {"alpha": 1.0}, implicit)]
     write_summary(records, tmp_path / "summary.md")
     text = (tmp_path / "summary.md").read_text()
     assert text.count("| ours, finite time, implicit |") == 2

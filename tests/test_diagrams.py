@@ -7,7 +7,7 @@ from pydrake.systems.primitives import ZeroOrderHold
 
 from fwmr_drake.core.bounds import lyapunov, lyapunov_rate_bound
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import plant_substeps
+from fwmr_drake.core.config import FiniteTimeBackstepping, plant_substeps
 from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
 from fwmr_drake.drake.diagrams import build_closed_loop, plant_step, simulate
@@ -34,9 +34,11 @@ def test_logged_torques_are_the_law_held_over_each_period(case1_runs):
 
 
 @pytest.mark.parametrize("overrides", [
-    {}, {"discretization": "implicit"}, {"prediction": "half-step"}, {"period": 0.0},
-    {"observer": "dob", "disturbance_torque": (0.05, -0.02, 0.03, 0.01)},
-    {"observer": "dob", "velocity_noise": 1e-4}])
+    {}, {"controller": FiniteTimeBackstepping(discretization="implicit")},
+    {"controller": FiniteTimeBackstepping(prediction="half-step")}, {"period": 0.0},
+    {"controller": FiniteTimeBackstepping(observer="dob"),
+     "disturbance_torque": (0.05, -0.02, 0.03, 0.01)},
+    {"controller": FiniteTimeBackstepping(observer="dob"), "velocity_noise": 1e-4}])
 def test_the_logged_command_is_the_law_at_what_the_controller_read(overrides):
     """tau_bar and the wheel torques are logged as the controller sent them; they are the
     law evaluated afresh at what it read at each sample (the measured state, the
@@ -45,15 +47,17 @@ def test_the_logged_command_is_the_law_at_what_the_controller_read(overrides):
     result = simulate(config)
     measured = result.extra.get("measured_state", np.hstack([result.eta, result.nu]))
     model = MecanumDynamics(config.model_robot)
-    if config.prediction == "half-step":   # the ideal motors apply the held command
+    # the ideal motors apply the held command
+    if config.controller.prediction == "half-step":
         law = predicted_control(
             measured, result.wheel_torque,
             config.trajectory.evaluate(result.t + config.period / 2), config.gains, model,
-            config.law_discretization, config.period / 2)
+            config.error_discretization, config.period / 2)
     else:
         law = control(measured[:, :3], measured[:, 3:],
                       *config.trajectory.evaluate(result.t), config.gains, model,
-                      config.law_discretization, result.extra.get("d_hat"))
+                      config.error_discretization, result.extra.get("d_hat"))
+    # the logged tau_bar is B tau: the law's own tau_bar, to rounding
     np.testing.assert_allclose(result.tau_bar, law.tau_bar, rtol=1e-12, atol=1e-12)
     np.testing.assert_allclose(result.wheel_torque_command, law.wheel_torque, rtol=1e-12,
                                atol=1e-12)
@@ -155,7 +159,8 @@ def test_the_observer_keeps_its_memory_in_its_own_discrete_state():
     gives it the held tau_bar; the observer's memory is its own state, sampled with the
     controller's period."""
     plain = build_closed_loop(case_config("case1"))
-    observed = build_closed_loop(case_config("case1", observer="dob"))
+    observed = build_closed_loop(case_config(
+        "case1", controller=FiniteTimeBackstepping(observer="dob")))
 
     def names(loop):
         return {system.get_name() for system in loop.diagram.GetSystems()}

@@ -8,7 +8,7 @@ import pytest
 import explicit_law_reference as reference
 from fwmr_drake.batch import simulator as batch
 from fwmr_drake.core import control_law
-from fwmr_drake.drake.systems import controller
+from fwmr_drake.drake.controllers import finite_time
 
 RUNS = [(case, driver) for case in reference.UNTIL for driver in ("diagram", "batch")]
 
@@ -39,7 +39,7 @@ def _changed_control(change: float):
 def test_a_changed_law_fails_the_reference_check(driver, stored, monkeypatch):
     """A term of 1e-6 e added to tau_bar (a millionth of the cross term -Q e) moves the
     samples far beyond the tolerance, and so would any real change to the law."""
-    for module in (controller, batch):
+    for module in (finite_time, batch):
         monkeypatch.setattr(module, "control", _changed_control(1e-6))
     result = reference.simulate_with(driver, reference.reference_config("case2"))
     assert reference.worst_deviation(result, stored[f"case2/{driver}"]) \

@@ -13,6 +13,7 @@ from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.components import norm3
+from fwmr_drake.core.config import FiniteTimeBackstepping
 from fwmr_drake.core.control_law import (ControlGains, Discretization, control, resolvent,
                                          resolvent_rate, sig, tracking_errors)
 from fwmr_drake.core.integration import rk3_step
@@ -355,12 +356,14 @@ def test_case1_implicit_settles_e_and_z2_to_1e_6_inside_the_bound(alpha):
     """At the paper's 0.01 s hold the implicit law brings e and z2 to 1e-6 within T and
     on to rounding level, where the explicit law leaves z2 in a limit cycle (alpha
     < 0.9)."""
-    config = case_config("case1", alpha=alpha, discretization="implicit", duration=14.0)
+    config = case_config("case1", alpha=alpha, duration=14.0,
+                         controller=FiniteTimeBackstepping(discretization="implicit"))
     metrics = simulate_batch([config])[0].metrics
     assert metrics.settled_within_bound
     assert max(metrics.settling_time_eta, metrics.settling_time_z2) <= metrics.bound_T
     assert metrics.steady_band_eta < 1e-14 and metrics.steady_band_z2 < 1e-14
-    explicit = simulate_batch([config.with_changes(discretization="explicit")])[0].metrics
+    explicit = simulate_batch([config.with_changes(
+        controller=FiniteTimeBackstepping(discretization="explicit"))])[0].metrics
     assert explicit.bound_T == metrics.bound_T   # T is the paper's, from the same V0
     if alpha < 0.9:
         assert explicit.settling_time_z2 is None and explicit.steady_band_z2 > 1e-6

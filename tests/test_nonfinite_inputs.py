@@ -18,7 +18,7 @@ from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.multibody.adapter import MultibodyToPlanarAdapter
 from fwmr_drake.drake.multibody.robot import add_multibody_robot
 from fwmr_drake.drake.multibody.slip import WheelSlip
-from fwmr_drake.drake.systems.controller import FiniteTimeController
+from fwmr_drake.drake.controllers.finite_time import FiniteTimeController
 from fwmr_drake.drake.systems.gazebo import ForceBasedMoveBody, VelocityCommandConverter
 from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver

@@ -1,12 +1,14 @@
 """The disturbance observer in the closed loop: it cancels what the model leaves out,
 and leaves a matched model alone."""
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.core.config import FiniteTimeBackstepping, MultibodyRobotPlant
 from fwmr_drake.core.metrics import steady_tail
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.drake.diagrams import simulate
@@ -34,10 +36,11 @@ def test_observer_cancels_a_constant_disturbance_where_the_plain_law_holds_a_nei
     implicit law: with the observer e and z2 reach the 1e-6 band and the estimate
     converges to the disturbance; without it the errors stay in a neighbourhood set by
     the disturbance."""
-    base = case_config("case1", period=period, duration=10.0, discretization=discretization,
-                       disturbance_torque=DISTURBANCE_TORQUE)
+    base = case_config("case1", period=period, duration=10.0,
+                       disturbance_torque=DISTURBANCE_TORQUE,
+                       controller=FiniteTimeBackstepping(discretization=discretization))
     plain = simulate(base)
-    observed = simulate(base.with_changes(observer="dob"))
+    observed = simulate(base.with_changes(controller=replace(base.controller, observer="dob")))
     assert _tail_max(plain, "e") > 1e-2 and _tail_max(plain, "z2") > 1e-2
     assert _tail_max(observed, "e") < BAND and _tail_max(observed, "z2") < BAND
     assert observed.metrics.settling_time_eta is not None
@@ -52,7 +55,7 @@ def test_on_a_matched_model_the_observer_stays_small_and_keeps_the_settling_time
                                                                                  alpha):
     config = case_config(case, alpha=alpha, duration=16.0)
     plain, observed = simulate_batch([config])[0], simulate_batch(
-        [config.with_changes(observer="dob")])[0]
+        [config.with_changes(controller=FiniteTimeBackstepping(observer="dob"))])[0]
     assert np.max(np.abs(observed.extra["d_hat"])) < MATCHED_ESTIMATE_BOUND
     for name in ("settling_time_eta", "settling_time_z2"):
         reference, with_observer = (getattr(r.metrics, name) for r in (plain, observed))
@@ -78,9 +81,10 @@ def test_with_velocity_noise_the_estimate_carries_noise_of_about_std_over_t_f():
     gamma = h / T_f, about sigma / T_f."""
     sigma, period = 1e-4, 0.01
     config = case_config("case1", initial_error=(0, 0, 0), initial_z2=(0, 0, 0),
-                         duration=30.0, observer="dob", velocity_noise=sigma, noise_seed=3)
+                         duration=30.0, velocity_noise=sigma, noise_seed=3,
+                         controller=FiniteTimeBackstepping(observer="dob"))
     (result,) = simulate_batch([config])
-    gamma = period / config.observer_options.filter_time(period)
+    gamma = period / config.controller.observer_options.filter_time(period)
     expected = gamma * sigma / period * np.sqrt(2.0 / (2.0 - gamma))
     measured = np.std(result.extra["d_hat"][100:], axis=0)
     np.testing.assert_allclose(measured, expected, rtol=0.15)
@@ -94,8 +98,8 @@ def test_on_12_explicit_rollers_the_observer_shrinks_case_1s_band_over_100_times
                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
     bands = {name: _band(simulate(config), 2.5) for name, config in (
         ("plain", plain),
-        ("implicit + observer", plain.with_changes(discretization="implicit",
-                                                   observer="dob")))}
+        ("implicit + observer", plain.with_changes(controller=FiniteTimeBackstepping(
+            discretization="implicit", observer="dob"))))}
     assert bands["plain"] > 1e-3
     assert bands["implicit + observer"] < 1e-5
     assert bands["plain"] / bands["implicit + observer"] > 100.0

@@ -13,16 +13,18 @@ from fwmr_drake.core.metrics import SlipMetrics
 from fwmr_drake.core.results import RunRecord
 from fwmr_drake.drake.diagrams import simulate
 
-# The keys metrics.json has had (users' scripts read them), in order, with the law's and
-# the observer's three since they came.
+# The keys metrics.json has had (users' scripts read them), in order: the finite-time
+# law's options (discretization to observer) follow the controller's name, and the
+# controller's compute time per step follows the run's timing.
 METRICS_KEYS = [
-    "case", "alpha", "k_eta", "k_z", "period", "discretization", "implicit_step",
-    "prediction", "motor", "plant", "duration",
-    "initial_error", "initial_z2", "velocity_noise", "noise_seed", "observer", "bound_T",
+    "case", "alpha", "k_eta", "k_z", "period", "controller", "discretization",
+    "implicit_step", "prediction", "observer", "motor", "plant", "duration",
+    "initial_error", "initial_z2", "velocity_noise", "noise_seed", "bound_T",
     "settling_time_eta", "settling_time_z2", "settling_time_eta_components",
     "settling_time_z2_components", "tv_tau_bar", "max_abs_tau_bar", "max_abs_wheel_torque", "settled_within_bound",
     "final_abs_eta_error", "steady_band_eta", "steady_band_z2", "upsilon",
-    "upsilon_neighbourhood", "wall_time", "real_time_factor"]
+    "upsilon_neighbourhood", "wall_time", "real_time_factor", "compute_per_step_median",
+    "compute_per_step_p99"]
 # A multibody run also records its contact approximation and plant step.
 MULTIBODY_KEYS = ["contact_approximation", "plant_step"]
 HUMP_KEYS = ["hump", "peak_abs_eta_error_hump", "rms_position_error", "max_chassis_rise",
@@ -53,7 +55,7 @@ def test_metrics_json_keeps_its_keys_and_writes_the_infinite_bound_as_null(tmp_p
 def test_a_multibody_run_over_the_hump_adds_its_slip_and_the_hump_s_keys():
     record = RunRecord.of(simulate(case_config("case3", duration=0.5)))
     slip = [field.name for field in dataclasses.fields(SlipMetrics)]
-    assert list(record.metrics_json()) == (METRICS_KEYS[:-2] + slip + METRICS_KEYS[-2:]
+    assert list(record.metrics_json()) == (METRICS_KEYS[:-4] + slip + METRICS_KEYS[-4:]
                                            + MULTIBODY_KEYS + HUMP_KEYS)
     assert record.metrics_json()["hump"] == {"height": 0.025, "length": 0.3, "x": 1.5,
                                              "width": 2.0}

@@ -18,7 +18,8 @@ from fwmr_drake.app.scenario import (SCENARIO_FILE, ScenarioError, dump_scenario
                                      from_schema, load_scenario, parse_scenario, schema_of,
                                      to_schema)
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import GazeboPlant, Hump, MultibodyRobotPlant, SimulationConfig
+from fwmr_drake.core.config import (FiniteTimeBackstepping, GazeboPlant, Hump,
+                                    MultibodyRobotPlant, SimulationConfig)
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.results import initial_state
@@ -44,7 +45,8 @@ CONFIGS = {
                              plant=MultibodyRobotPlant(contact_approximation="sap",
                                                        time_step=2e-3)),
     "flat_case3": case_config("case3", plant=MultibodyRobotPlant(wheels="rollers", rollers=8),
-                              observer="dob", velocity_noise=0.01, noise_seed=3),
+                              velocity_noise=0.01, noise_seed=3,
+                              controller=FiniteTimeBackstepping(observer="dob")),
     "case3_matched_none": case_config("case3", controller_robot=RobotParameters(mass=4.0)),
 }
 
@@ -134,7 +136,9 @@ def test_a_case_rerun_from_its_scenario_yaml_is_bit_identical(tmp_path):
     assert (first / "timeseries.csv").read_bytes() == (second / "timeseries.csv").read_bytes()
     records = [json.loads((folder / "metrics.json").read_text()) for folder in (first, second)]
     for record in records:
-        del record["wall_time"], record["real_time_factor"]
+        for timing in ("wall_time", "real_time_factor", "compute_per_step_median",
+                       "compute_per_step_p99"):
+            del record[timing]
     assert records[0] == records[1] and records[0]["alpha"] == 0.7
     assert (second / SCENARIO_FILE).read_text() == (first / SCENARIO_FILE).read_text()
     # In memory too: every logged array, to the last bit.

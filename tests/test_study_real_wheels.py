@@ -24,14 +24,14 @@ def test_the_real_wheel_study_runs_each_law_on_each_wheel_and_checks_its_options
     configs = study.configs()
     assert len(configs) == 2 * 3 * len(REAL_WHEEL_LAWS)
     assert [c.plant.name for c in configs[:6:3]] == ["multibody", "multibody-rollers12"]
-    assert [(c.discretization, c.observer) for c in configs[:3]] == list(REAL_WHEEL_LAWS)
+    assert [(c.controller.discretization, c.controller.observer) for c in configs[:3]] == list(REAL_WHEEL_LAWS)
     assert {(c.case, c.gains.alpha, c.duration, c.period, c.motor) for c in configs} == {
         ("case1", 0.75, 15.0, 0.01, "ideal"), ("case2", 0.75, 15.0, 0.01, "ideal")}
     runs = [task for task in study.tasks() if isinstance(task, RollerRun)]
     assert {(task.tail_seconds, task.thresholds) for task in runs} == {(2.5, (1e-3, 1e-4, 1e-6))}
     # the T_f sweep in seconds, the observer's default of 5 periods among them
     sweep = study.sweep_configs()
-    assert [c.observer_options.time_constant for c in sweep[:5]] == list(study.time_constants)
+    assert [c.controller.observer_options.time_constant for c in sweep[:5]] == list(study.time_constants)
     assert 0.05 in study.time_constants
     # every run on explicit rollers, of the table and of the sweep, runs again perturbed
     on_rollers = [c for c in configs + sweep if c.plant.wheels == "rollers"]

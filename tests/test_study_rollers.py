@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from fwmr_drake.core.cases import case_config
-from fwmr_drake.core.config import MultibodyRobotPlant
+from fwmr_drake.core.config import FiniteTimeBackstepping, MultibodyRobotPlant
 from fwmr_drake.studies.real_wheels import RealWheelStudy
 from fwmr_drake.studies.roller_runs import (Detent, DetentTask, RollerRun, RollerRunSummary,
                                             grid, spread_tasks, wheel_results)
@@ -74,8 +74,10 @@ def test_the_roller_studies_run_on_the_multibody_plant_s_default_contact():
 def test_a_roller_run_summarises_the_tail_it_is_given():
     """A 2 s run on 12 rollers: the band over the last 0.5 s, the thresholds asked for,
     the effort and the observer's estimate; the summary passes its own schema check."""
-    config = case_config("case1", duration=2.0, discretization="implicit", observer="dob",
-                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12))
+    config = case_config("case1", duration=2.0,
+                         plant=MultibodyRobotPlant(wheels="rollers", rollers=12),
+                         controller=FiniteTimeBackstepping(
+                             discretization="implicit", observer="dob"))
     task = RollerRun(config, thresholds=(1e-1, 1e-3), tail_seconds=0.5)
     summary = task.run()
     assert task.decode_result(json.loads(json.dumps(task.encode_result(summary)))) == summary

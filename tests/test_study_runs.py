@@ -10,6 +10,7 @@ import pytest
 from fwmr_drake.app.cache import cache_key, key_digest
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import FiniteTimeBackstepping
 from fwmr_drake.studies.alpha import AlphaStudy
 from fwmr_drake.studies.gains import GainStudy
 from fwmr_drake.studies.runs import (RunSummary, chunk_configs, part_summaries, part_tasks,
@@ -33,7 +34,8 @@ class Fixed:
 
 
 def _timeless(summaries):
-    return [dataclasses.replace(s, wall_time=0.0) for s in summaries]
+    return [dataclasses.replace(s, wall_time=0.0, compute_per_step_median=None,
+                                compute_per_step_p99=None) for s in summaries]
 
 
 def test_chunks_are_deterministic_and_share_a_batch_key():
@@ -76,7 +78,9 @@ def test_dask_cluster_gives_the_local_results():
 
 
 def test_a_run_summary_keeps_the_estimate_s_noise_through_the_cache_format():
-    configs = [case_config("case1", duration=2.0, observer=observer) for observer in
+    configs = [case_config("case1", duration=2.0,
+                           controller=FiniteTimeBackstepping(
+                               observer=observer)) for observer in
                ("none", "dob")]
     plain, observed = (RunSummary.of(r) for r in simulate_many(configs))
     assert plain.tail_std_d_hat is None and len(observed.tail_std_d_hat) == 3

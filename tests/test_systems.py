@@ -102,15 +102,10 @@ def test_controller_evaluates_the_law_at_the_current_time():
     context = diagram.CreateDefaultContext()
     context.SetTime(1.234)
     sub = controller.GetMyContextFromRoot(context)
-    np.testing.assert_allclose(controller.GetOutputPort("tau_bar").Eval(sub),
-                               _law_at(1.234).tau_bar)
     np.testing.assert_allclose(controller.GetOutputPort("wheel_torque_command").Eval(sub),
                                _law_at(1.234).wheel_torque)
-    together = [controller.GetOutputPort(name).Eval(sub)
-                for name in ("tau_bar", "wheel_torque_command")]
-    np.testing.assert_array_equal(controller.GetOutputPort("command").Eval(sub),
-                                  np.concatenate(together))
-    assert all(controller.HasDirectFeedthrough(0, port) for port in range(3))
+    assert all(controller.HasDirectFeedthrough(port, 0) for port in range(4))
+    assert len(controller.compute_times) == 1 and controller.compute_times[0] > 0.0
 
 
 def test_controller_refuses_to_output_non_finite_commands():
@@ -120,10 +115,10 @@ def test_controller_refuses_to_output_non_finite_commands():
     for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
         controller.GetInputPort(name).FixValue(context, np.zeros(3))
     with pytest.raises(RuntimeError, match="non-finite command"):
-        controller.GetOutputPort("tau_bar").Eval(context)
+        controller.GetOutputPort("wheel_torque_command").Eval(context)
 
 
-def _controller_output(controller, held=None, d_hat=None, port="wheel_torque_command"):
+def _controller_output(controller, held=None, d_hat=None):
     context = controller.CreateDefaultContext()
     controller.GetInputPort("state").FixValue(context, STATE)
     reference = SCurveReference().evaluate(2.0)
@@ -133,16 +128,15 @@ def _controller_output(controller, held=None, d_hat=None, port="wheel_torque_com
         controller.GetInputPort("held_command").FixValue(context, held)
     if d_hat is not None:
         controller.GetInputPort("d_hat").FixValue(context, d_hat)
-    return controller.GetOutputPort(port).Eval(context)
+    return controller.GetOutputPort("wheel_torque_command").Eval(context)
 
 
 def test_controller_cancels_a_connected_estimate_and_refuses_it_with_a_prediction():
     d_hat = np.array([0.03, -0.02, 0.1])
-    nominal = _controller_output(FiniteTimeController(), port="tau_bar")
-    np.testing.assert_allclose(
-        _controller_output(FiniteTimeController(), d_hat=d_hat, port="tau_bar"),
-        nominal - d_hat, rtol=0, atol=1e-15)
+    torque_map = MecanumDynamics(RobotParameters()).torque_map
+    nominal = torque_map @ _controller_output(FiniteTimeController())
     torque = _controller_output(FiniteTimeController(), d_hat=d_hat)
+    np.testing.assert_allclose(torque_map @ torque, nominal - d_hat, rtol=0, atol=1e-14)
     np.testing.assert_allclose(torque, MecanumDynamics(RobotParameters()).wheel_torques(
         nominal - d_hat), rtol=1e-14)
     predicting = FiniteTimeController(prediction="half-step", period=0.01)

@@ -28,7 +28,7 @@ from fwmr_drake.app.scenario import ScenarioError, load_scenario
 from fwmr_drake.app.study_cli import add_study_commands
 from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA, at_rest_z2,
                                    case_config)
-from fwmr_drake.core.config import PlanarPlant, SimulationConfig
+from fwmr_drake.core.config import FiniteTimeBackstepping, PlanarPlant, SimulationConfig
 from fwmr_drake.core.control_law import ControlGains
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.feasibility import reference_demand
@@ -282,7 +282,8 @@ def _run_all(args) -> None:
         runs = [({"alpha": FINITE_TIME_ALPHA}, case),
                 ({"alpha": ASYMPTOTIC_ALPHA}, f"{case}_asymptotic")]
         if definition.paper is not None:   # Cases 1 and 2: also the implicit law
-            runs.append(({"alpha": FINITE_TIME_ALPHA, "discretization": "implicit"},
+            runs.append(({"alpha": FINITE_TIME_ALPHA, "controller":
+                          FiniteTimeBackstepping(discretization="implicit")},
                          f"{case}_implicit"))
         for overrides, name in runs:
             config = case_config(case, **overrides)
@@ -297,11 +298,19 @@ def _run_all(args) -> None:
     print(f"summary: {RESULTS / 'summary.md'}")
 
 
+def _law_name(controller) -> str:
+    """The controller as a run's line names it: the finite-time law by its options that
+    differ from the paper's, any other controller by its name."""
+    if not isinstance(controller, FiniteTimeBackstepping):
+        return f" {controller.name}"
+    return "".join(f" {value}" for value, default in ((controller.discretization, "explicit"),
+                                                      (controller.prediction, "none"))
+                   if value != default)
+
+
 def _print_run(record: RunRecord, out: Path) -> None:
     config, metrics = record.config, record.metrics
-    law = "".join(f" {value}" for value, default in ((config.discretization, "explicit"),
-                                                     (config.prediction, "none"))
-                  if value != default)
+    law = _law_name(config.controller)
     print(f"{config.case} alpha={config.gains.alpha:g}{law}: settling e "
           f"{format_seconds(metrics.settling_time_eta)}, "
           f"z2 {format_seconds(metrics.settling_time_z2)}, bound T "

@@ -123,7 +123,7 @@ def write_summary(records: list[RunRecord], path: Path) -> None:
              ""]
     by_case: dict[str, dict[str, RunRecord]] = {}
     for record in records:
-        kind = ("implicit" if record.config.discretization == "implicit"
+        kind = ("implicit" if record.config.error_discretization.method == "implicit"
                 else "finite" if record.config.gains.alpha < 1.0 else "asymptotic")
         by_case.setdefault(record.config.case, {})[kind] = record
     for case, runs in by_case.items():
@@ -150,7 +150,7 @@ def write_summary(records: list[RunRecord], path: Path) -> None:
                   f"plant {config.plant.name}, motors {config.motor}."
                   + (" The implicit column evaluates the same law in its implicit "
                      "(resolvent) discretization, lambda = "
-                     f"{implicit.config.law_discretization.step:g} s."
+                     f"{implicit.config.error_discretization.step:g} s."
                      if implicit is not None else ""), ""]
         lines += markdown_table(header, rows)
         lines.append("")

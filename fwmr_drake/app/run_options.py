@@ -3,15 +3,19 @@ sets, its type, its unit and range (in its help) and its documented default.
 
 The tables:
 
-- :data:`LAW_OPTIONS`, :data:`START_OPTIONS`, :data:`MOTOR_OPTIONS` and
-  :data:`OBSERVER_OPTIONS` set fields of :class:`~fwmr_drake.core.config.SimulationConfig`,
-  where a dotted field reaches into the config's gains or observer options
-  (``gains.alpha``, ``observer_options.time_constant``);
+- :data:`LAW_OPTIONS`, :data:`START_OPTIONS` and :data:`MOTOR_OPTIONS` set fields of
+  :class:`~fwmr_drake.core.config.SimulationConfig`, where a dotted field reaches into
+  the config's gains (``gains.alpha``);
 - :data:`PLANT` (``--plant``) picks a spec of :data:`~fwmr_drake.core.config.PLANTS`, and
   :data:`PLANT_OPTIONS` holds each spec type's own options, the fields of that spec they
   set. Every run command offers them all, each applying to the specs of its type, so a new
-  spec adds its options with one entry there; a controller or a sensor spec would get a
-  picking option and a table of the same kind;
+  spec adds its options with one entry there;
+- :data:`CONTROLLER` (``--controller``) picks a controller of the registry
+  (:data:`fwmr_drake.drake.controllers.CONTROLLERS`), and :data:`CONTROLLER_OPTIONS`
+  holds each one's options: the finite-time law's by hand (:data:`FINITE_TIME_OPTIONS`,
+  dotted fields reaching into its observer options), every other controller's derived
+  from its spec's fields (``--pid-kp`` sets ``kp`` of the PID spec, its help the field's
+  entry in the spec's ``Attributes``), so a controller appears by registration only;
 - :data:`HUMP_OPTIONS` move the hump of a case that crosses one;
 - :data:`PATH_OPTIONS`, one entry per built-in path type of ``track --path``.
 
@@ -29,8 +33,11 @@ from collections.abc import Callable, Mapping, Sequence
 from contextlib import contextmanager
 from dataclasses import MISSING, dataclass, fields, replace
 
+import typing
+
 from fwmr_drake.core.config import (CONTACT_APPROXIMATIONS, DEFAULT_PERIOD, MAX_ROLLERS,
                                     MIN_ROLLERS, MOTOR_MODES, PLANTS, WHEEL_MODELS,
+                                    ControllerSpec, FiniteTimeBackstepping,
                                     MultibodyRobotPlant, PlantSpec, SimulationConfig,
                                     plant_spec)
 from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS, ControlGains
@@ -39,6 +46,7 @@ from fwmr_drake.core.observer import (DEFAULT_TIME_CONSTANT_SAMPLES, OBSERVERS,
                                       ObserverOptions)
 from fwmr_drake.core.trajectories import (HEADINGS, CircleReference, FigureEightReference,
                                           LissajousReference, PlanarPath, WaypointReference)
+from fwmr_drake.drake.controllers import CONTROLLERS, controller_spec
 from fwmr_drake.drake.multibody.contact import require_contact_approximation
 
 
@@ -145,6 +153,13 @@ LAW_OPTIONS = (
               metavar=("A", "B", "C"), default=_diagonal(_GAINS.k_z)),
     RunOption("--period", "period", "the controller's sampling period [s], >= 0; 0 is "
               "continuous control", metavar="SECONDS", default=DEFAULT_PERIOD),
+)
+
+_OBSERVER = ObserverOptions()
+_DOB = ("--observer", "dob")
+
+#: The finite-time law's options, fields of its FiniteTimeBackstepping spec.
+FINITE_TIME_OPTIONS = (
     RunOption("--discretization", "discretization", "how the sampled law evaluates "
               "K sig: explicit (the paper's law) or implicit (its resolvent form, which "
               "converges to machine precision under the hold); needs --period > 0",
@@ -154,6 +169,18 @@ LAW_OPTIONS = (
     RunOption("--prediction", "prediction", "none, or half-step: evaluate the law at the "
               "state and reference half a period ahead; needs --period > 0", type=str,
               choices=PREDICTIONS, default="none"),
+    RunOption("--observer", "observer", "none (the paper's law) or dob, the speed-gated "
+              "disturbance observer whose estimate the law cancels", type=str,
+              choices=OBSERVERS, default="none"),
+    RunOption("--observer-time", "observer_options.time_constant", "the observer's filter "
+              "time constant T_f [s], >= the period", metavar="T_F", needs=_DOB,
+              default_text=f"{DEFAULT_TIME_CONSTANT_SAMPLES:g} periods"),
+    RunOption("--observer-gate", "observer_options.gate_speed", "the rim speed [m/s], > 0, "
+              "at which the observer's gate halves its gain", metavar="S_C", needs=_DOB,
+              default=_OBSERVER.gate_speed),
+    RunOption("--observer-limit", "observer_options.limit", "bound of the estimate per "
+              "component [m/s^2, m/s^2, rad/s^2], > 0", nargs=3,
+              metavar=("DX", "DY", "DTH"), needs=_DOB, default=_OBSERVER.limit),
 )
 
 START_OPTIONS = (
@@ -175,28 +202,9 @@ MOTOR_OPTIONS = (
               default=0),
 )
 
-_OBSERVER = ObserverOptions()
-_DOB = ("--observer", "dob")
-
-OBSERVER_OPTIONS = (
-    RunOption("--observer", "observer", "none (the paper's law) or dob, the speed-gated "
-              "disturbance observer whose estimate the law cancels", type=str,
-              choices=OBSERVERS, default="none"),
-    RunOption("--observer-time", "observer_options.time_constant", "the observer's filter "
-              "time constant T_f [s], >= the period", metavar="T_F", needs=_DOB,
-              default_text=f"{DEFAULT_TIME_CONSTANT_SAMPLES:g} periods"),
-    RunOption("--observer-gate", "observer_options.gate_speed", "the rim speed [m/s], > 0, "
-              "at which the observer's gate halves its gain", metavar="S_C", needs=_DOB,
-              default=_OBSERVER.gate_speed),
-    RunOption("--observer-limit", "observer_options.limit", "bound of the estimate per "
-              "component [m/s^2, m/s^2, rad/s^2], > 0", nargs=3,
-              metavar=("DX", "DY", "DTH"), needs=_DOB, default=_OBSERVER.limit),
-)
-
 #: The options that set fields of the config, by the help's section.
 CONFIG_SECTIONS = {"the law": LAW_OPTIONS, "the start": START_OPTIONS,
-                   "the motors and the measurement": MOTOR_OPTIONS,
-                   "the disturbance observer": OBSERVER_OPTIONS}
+                   "the motors and the measurement": MOTOR_OPTIONS}
 CONFIG_OPTIONS = tuple(option for options in CONFIG_SECTIONS.values() for option in options)
 
 PLANT = RunOption("--plant", "plant", f"plant model, one of {', '.join(PLANTS)}",
@@ -217,6 +225,59 @@ PLANT_OPTIONS: dict[type[PlantSpec], tuple[RunOption, ...]] = {
                   metavar="SECONDS"),
     ),
 }
+
+CONTROLLER = RunOption("--controller", "controller", "the controller, one of "
+                       f"{', '.join(CONTROLLERS)}", type=str, choices=tuple(CONTROLLERS),
+                       default=FiniteTimeBackstepping.name, convert=controller_spec)
+
+
+def spec_options(spec_type: type) -> tuple[RunOption, ...]:
+    """The options of a spec type derived from its fields: ``--<name>-<field>`` for each
+    field of a plain type (float, int, str, or a tuple of floats of the default's
+    length), with the field's entry in the class docstring's ``Attributes`` as help."""
+    hints, helps = typing.get_type_hints(spec_type), _attribute_help(spec_type)
+    options = []
+    for item in fields(spec_type):
+        hint, default = hints[item.name], item.default
+        nargs = len(default) if isinstance(default, tuple) else None
+        kind = float if nargs else hint
+        if kind not in (float, int, str):
+            raise TypeError(f"{spec_type.__name__}.{item.name}: a command-line option "
+                            f"needs a float, int, str or tuple field, got {hint}")
+        flag = f"--{spec_type.name}-{item.name.replace('_', '-')}"
+        options.append(RunOption(flag, item.name, helps.get(item.name, item.name),
+                                 type=kind, nargs=nargs, default=default,
+                                 metavar=nargs and tuple("ABCDEFGH"[:nargs])))
+    return tuple(options)
+
+
+def _attribute_help(cls: type) -> dict[str, str]:
+    """Each field's text in the Google-style ``Attributes:`` section of ``cls``'s
+    docstring, joined into one line."""
+    helps, current, inside = {}, None, False
+    for line in (cls.__doc__ or "").splitlines():
+        text = line.strip()
+        if text == "Attributes:":
+            inside = True
+        elif inside and not text:
+            if current is not None:
+                break
+        elif inside:
+            match = re.match(r"(\w+): (.*)", text)
+            if match and match.group(1) in {f.name for f in fields(cls)}:
+                current = match.group(1)
+                helps[current] = match.group(2)
+            elif current is not None:
+                helps[current] += " " + text
+    return helps
+
+
+#: Each controller's options by its spec type: the finite-time law's, every other
+#: registered controller's from its spec's fields.
+CONTROLLER_OPTIONS: dict[type[ControllerSpec], tuple[RunOption, ...]] = {
+    spec_type: FINITE_TIME_OPTIONS if spec_type is FiniteTimeBackstepping
+    else spec_options(spec_type) for spec_type in CONTROLLERS.values()}
+_CONTROLLER_SPECS = {name: spec_type() for name, spec_type in CONTROLLERS.items()}
 
 HUMP_OPTIONS = (
     RunOption("--hump-height", "height", "height of the hump [m], in (0, wheel radius)"),
@@ -270,6 +331,12 @@ def add_run_options(parser: argparse.ArgumentParser, plant: PlantSpec, motor: st
         section = parser.add_argument_group(title)
         for option in options:
             option.add_to(section, given_by_command.get(option.flag))
+    section = parser.add_argument_group("the controller")
+    CONTROLLER.add_to(section)
+    for option in _unique(CONTROLLER_OPTIONS):
+        applies = [name for name, spec in _CONTROLLER_SPECS.items()
+                   if option in CONTROLLER_OPTIONS[type(spec)]]
+        replace(option, help=f"{', '.join(applies)}: {option.help}").add_to(section)
     section = parser.add_argument_group("the plant")
     PLANT.add_to(section, plant.name)
     add_spec_options(section, PLANT_OPTIONS, PLANTS)
@@ -302,7 +369,8 @@ def add_path_options(parser) -> None:
 def command_options(plant: PlantSpec) -> tuple[RunOption, ...]:
     """Every option of a run command whose plant is ``plant``."""
     hump = HUMP_OPTIONS if getattr(plant, "hump", None) is not None else ()
-    return (*CONFIG_OPTIONS, PLANT, *_unique(PLANT_OPTIONS), *hump)
+    return (*CONFIG_OPTIONS, CONTROLLER, *_unique(CONTROLLER_OPTIONS), PLANT,
+            *_unique(PLANT_OPTIONS), *hump)
 
 
 def _unique(table: Mapping[type, Sequence[RunOption]]) -> tuple[RunOption, ...]:
@@ -318,8 +386,8 @@ def run_config(args: argparse.Namespace, build: Callable[..., SimulationConfig],
     Args:
         args: the parsed command line.
         build: makes the command's run from the SimulationConfig fields given
-            (``case_config`` of a case, say); ``gains`` and ``observer_options`` start
-            from their defaults.
+            (``case_config`` of a case, say); ``gains`` starts from its default, and
+            the controller from its spec's.
         plant: the command's plant, whose hump (if any) the run keeps on any plant.
         command: the command's name, for the messages.
 
@@ -332,7 +400,8 @@ def run_config(args: argparse.Namespace, build: Callable[..., SimulationConfig],
         for option in options:
             require_needs(args, option)
         return build(plant=_run_plant(args, plant, command),
-                     **_nested(given_fields(args, CONFIG_OPTIONS)))
+                     controller=_run_controller(args),
+                     **_nested(SimulationConfig, given_fields(args, CONFIG_OPTIONS)))
 
 
 def path_reference(args: argparse.Namespace) -> PlanarPath:
@@ -401,13 +470,23 @@ def _run_plant(args: argparse.Namespace, plant: PlantSpec, command: str) -> Plan
     return replace(spec, **changes) if changes else spec
 
 
+def _run_controller(args: argparse.Namespace) -> ControllerSpec:
+    """The spec ``--controller`` picks (the finite-time law by default) with its
+    options; an option of another controller is an error naming the one it applies to."""
+    spec = CONTROLLER.value(args) if CONTROLLER.given(args) else FiniteTimeBackstepping()
+    changes = spec_fields(args, CONTROLLER_OPTIONS, _CONTROLLER_SPECS, CONTROLLER.flag,
+                          type(spec), spec.name)
+    return replace(spec, **_nested(spec, changes)) if changes else spec
+
+
 def _has_field(instance, name: str) -> bool:
     return name in {f.name for f in fields(instance)}
 
 
-def _nested(changes: Mapping[str, object]) -> dict:
-    """SimulationConfig fields from ``changes``, whose dotted keys set a field of a
-    config field's dataclass, which starts from its default."""
+def _nested(owner, changes: Mapping[str, object]) -> dict:
+    """Fields of ``owner`` (a dataclass or an instance of one) from ``changes``, whose
+    dotted keys set a field of one of its dataclass fields, which starts from its
+    default."""
     top, inner = {}, {}
     for path, value in changes.items():
         head, _, rest = path.partition(".")
@@ -416,12 +495,12 @@ def _nested(changes: Mapping[str, object]) -> dict:
         else:
             top[head] = value
     for head, values in inner.items():
-        top[head] = replace(_field_default(SimulationConfig, head), **values)
+        top[head] = replace(_field_default(owner, head), **values)
     return top
 
 
-def _field_default(cls: type, name: str):
-    field = next(f for f in fields(cls) if f.name == name)
+def _field_default(owner, name: str):
+    field = next(f for f in fields(owner) if f.name == name)
     return field.default if field.default_factory is MISSING else field.default_factory()
 
 

@@ -8,7 +8,8 @@ dataclasses are frozen, validate themselves in ``__post_init__`` and hold tuples
 This module therefore derives from each config dataclass a mutable *schema twin* of the
 same name (tuples become lists or, for matrices, numpy arrays; an abstract field type
 such as ``Trajectory`` becomes the union of its concrete dataclasses, chosen in YAML by
-a tag such as ``!CircleReference``), loads into the twins and builds the frozen configs
+a tag such as ``!CircleReference``; the controller's are the registry's,
+``controller: !Pid {...}``), loads into the twins and builds the frozen configs
 from them, so every check of the configs runs on every file.
 
 A file names its run with ``case``. If that is one of the paper's cases
@@ -42,8 +43,9 @@ from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load
 
 from fwmr_drake.app.files import write_text_atomic
 from fwmr_drake.core.cases import CASES, at_rest_z2, case_config
-from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.trajectories import WaypointReference
+from fwmr_drake.drake.controllers import CONTROLLERS
 
 SCENARIO_FILE = "scenario.yaml"
 _PRIMITIVES = (bool, int, float, str)
@@ -86,7 +88,11 @@ def _field_hints(cls: type) -> dict:
 
 
 def _variants(cls: type) -> list[type]:
-    """``cls`` and its subclasses that are concrete dataclasses, in definition order."""
+    """``cls`` and its subclasses that are concrete dataclasses, in definition order; for
+    the controller, the registry's named controllers (a user's own function or system is
+    code, which a file cannot hold)."""
+    if cls is ControllerSpec:
+        return list(CONTROLLERS.values())
     found, pending = [], [cls]
     while pending:
         candidate = pending.pop(0)

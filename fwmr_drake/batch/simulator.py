@@ -18,12 +18,15 @@ functions as the Drake systems: :func:`fwmr_drake.core.control_law.control` (the
 Drake's RK3 is Kutta's third-order scheme (:func:`fwmr_drake.core.integration.rk3_step`); its
 embedded error estimate plays no part in fixed steps. The law's discretization and
 half-step prediction are the controller's (:class:`FiniteTimeController`), with the
-hold latched at the initial state as the diagram latches it. ``tests/test_batch.py``
+hold latched at the initial state as the diagram latches it. The batch has the
+finite-time law only (:class:`~fwmr_drake.core.config.FiniteTimeBackstepping`); every
+other controller runs in the Drake diagram. Each sample's evaluation of the law is timed
+(the batch's time over its size) into the Results' ``compute_times``. ``tests/test_batch.py``
 checks the batch against the Drake diagram.
 
 A batch shares everything that the code paths take as scalars (reference, duration,
-period, alpha, motor mode, robot and controller model, the disturbance observer and the
-velocity noise, the law's discretization and prediction); its members may differ in the
+period, alpha, motor mode, robot and controller model, the controller spec (the law's
+discretization, prediction and disturbance observer) and the velocity noise); its members may differ in the
 gains K_eta and K_z, the initial errors and the wheel-torque disturbance. The observer
 (:class:`DisturbanceFilter`) and the noise (:func:`fwmr_drake.core.measurement.run_velocity_noise`)
 enter at each sample as in the Drake diagram.
@@ -40,8 +43,8 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
-from fwmr_drake.core.config import (DEFAULT_PERIOD, PlanarPlant, SimulationConfig,
-                                    plant_substeps)
+from fwmr_drake.core.config import (DEFAULT_PERIOD, FiniteTimeBackstepping, PlanarPlant,
+                                    SimulationConfig, plant_substeps)
 from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.divergence import CHECK_INTERVAL, divergence_error, divergence_limit
 from fwmr_drake.core.integration import rk3_step
@@ -75,9 +78,8 @@ class _StackedGains(NamedTuple):
 def batch_key(config: SimulationConfig) -> tuple:
     """What the members of one batch must share (see the module docstring)."""
     return (config.trajectory, config.duration, config.period, config.gains.alpha,
-            config.motor, config.plant, config.robot, config.model_robot, config.observer,
-            config.observer_options, config.velocity_noise, config.noise_seed,
-            config.law_discretization, config.prediction)
+            config.motor, config.plant, config.robot, config.model_robot, config.controller,
+            config.velocity_noise, config.noise_seed)
 
 
 def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
@@ -97,6 +99,10 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if not isinstance(first.plant, PlanarPlant):
         raise ValueError(f"the batch simulator integrates the planar plant only, "
                          f"got plant {first.plant.name!r}")
+    if not isinstance(first.controller, FiniteTimeBackstepping):
+        raise ValueError(f"the batch simulator has the finite-time law only, got "
+                         f"controller {first.controller.name!r}; simulate_many runs it in "
+                         "the Drake diagram")
     if any(batch_key(config) != batch_key(first) for config in configs):
         raise ValueError("a batch must share reference, duration, period, alpha, motor, "
                          "plant, robot models, discretization and prediction; use "
@@ -112,8 +118,8 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
     if single:  # one run: unbatched (6,) vectors take the functions' fast scalar path
         disturbance, x = disturbance[0], x[0]
     trajectory = first.trajectory
-    discretization = first.law_discretization
-    predicting = first.prediction == "half-step"
+    discretization = first.error_discretization
+    predicting = first.controller.prediction == "half-step"
 
     def law(t, state, d_hat=None):
         return control(state[..., :3], state[..., 3:], *trajectory.evaluate(t), gains,
@@ -142,11 +148,12 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
         period = step * steps_per_sample
     samples = int(np.floor(first.duration / period + 1e-9))
 
-    observer = (DisturbanceFilter(model, first.period, first.observer_options)
+    observer = (DisturbanceFilter(model, first.period, first.controller.observer_options)
                 if first.has_observer else None)
     noise = run_velocity_noise(first) if first.velocity_noise > 0.0 else None
     d_hat = np.zeros_like(x[..., 3:]) if observer is not None else None
-    times, states, laws, commands, torques, measurements, estimates = ([] for _ in range(7))
+    times, states, laws, commands, torques, measurements, estimates, compute_times = (
+        [] for _ in range(8))
     held = nu_held = None   # the command (tau_bar, wheel torque) held since t_(k-1)
     if predicting:   # the hold latches the law at the initial state, as the diagram's
         latched = predicted_law(0.0, x, np.zeros_like(x[..., :4]))
@@ -164,8 +171,10 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
                 if held is not None:
                     d_hat = observer.update(d_hat, nu_held, measured[..., 3:], held[0])
                 estimates.append(d_hat)
+            law_start = time.perf_counter()
             sampled = (predicted_law(t_k, measured, held[1]) if predicting
                        else law(t_k, measured, d_hat))
+            compute_times.append((time.perf_counter() - law_start) / len(configs))
             command = (sampled.tau_bar, sampled.wheel_torque)
             times.append(t_k)
             states.append(x)
@@ -210,7 +219,8 @@ def simulate_batch(configs: Sequence[SimulationConfig]) -> list[Result]:
                    eta_d=eta_d, e=errors["e"][i], z2=errors["z2"][i], tau_bar=tau_bar[i],
                    wheel_torque_command=wheel_torque_command[i],
                    wheel_torque=applied_torque[i], wall_time=wall_time,
-                   extra={name: values[i] for name, values in extra.items()})
+                   extra={name: values[i] for name, values in extra.items()},
+                   compute_times=np.array(compute_times))
             for i, config in enumerate(configs)]
 
 

@@ -1,5 +1,6 @@
 """What one closed-loop run is, as data (pure Python, no Drake): the plant specs, the
-hump of Case 3, the shared defaults, and :class:`SimulationConfig`.
+hump of Case 3, the controller spec base and the paper's law's spec, the shared
+defaults, and :class:`SimulationConfig`.
 
 A plant is a spec: a frozen dataclass of its own options. :data:`PLANTS` names the
 specs the command line offers. Each spec's Drake half, the function that adds it to a
@@ -11,12 +12,13 @@ specs the command line offers. Each spec's Drake half, the function that adds it
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field, replace
+from dataclasses import asdict, dataclass, field, replace
+from typing import ClassVar
 
 import numpy as np
 
-from fwmr_drake.core.control_law import (DISCRETIZATIONS, PREDICTIONS, ControlGains,
-                                         Discretization)
+from fwmr_drake.core.control_law import (DISCRETIZATIONS, EXPLICIT, PREDICTIONS,
+                                         ControlGains, Discretization)
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.observer import OBSERVERS, ObserverOptions
 from fwmr_drake.core.trajectories import Trajectory
@@ -247,6 +249,135 @@ def plant_spec(name: str) -> PlantSpec:
     return PLANTS[name]
 
 
+# --------------------------------------------------------------------------- controllers
+
+
+@dataclass(frozen=True)
+class ControllerSpec:
+    """The base of the controller specs: a frozen dataclass of the controller's options.
+
+    A spec is data, as a plant spec is: it names itself (:attr:`name`, the label in
+    ``metrics.json``, the reports and ``--controller``) and checks the options that
+    depend on the rest of the run (:meth:`check`). Its Drake half, a
+    ``make(spec, config) -> LeafSystem`` with the controller ports (``state``,
+    ``eta_d``, ``eta_d_dot``, ``eta_d_ddot`` in, ``wheel_torque_command`` out), sits
+    beside its system in :mod:`fwmr_drake.drake.controllers`, whose registry maps each
+    spec type onto it.
+
+    Every controller is measured in the same error coordinates, those of the run's
+    :attr:`SimulationConfig.gains`: e = eta - eta_d and z2 = nu - Psi with
+    Psi = Q (eta_d' - K_eta sig(e)) (:meth:`error_discretization` says how sig is
+    evaluated), so that two controllers on one run start from the same state and have
+    their z2 metrics and bound T in the same coordinates.
+    """
+
+    name: ClassVar[str] = "controller"
+    #: whether the numpy batch simulator (:mod:`fwmr_drake.batch.simulator`) has this law
+    has_batch_form: ClassVar[bool] = False
+
+    def check(self, config: "SimulationConfig") -> None:
+        """Raise ValueError if the controller cannot run ``config``."""
+
+    def error_discretization(self, period: float) -> Discretization:
+        """How the error coordinates evaluate K_eta sig(e) in Psi: explicitly."""
+        return EXPLICIT
+
+    @property
+    def has_observer(self) -> bool:
+        """Whether the disturbance observer closes the loop with the law."""
+        return False
+
+    def reference_lead(self, period: float) -> float:
+        """How far ahead of the time the controller reads the reference [s]."""
+        return 0.0
+
+    def metrics_fields(self, period: float) -> dict:
+        """The controller's options as ``metrics.json`` keys (its fields by default)."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class FiniteTimeBackstepping(ControllerSpec):
+    """The paper's finite-time backstepping law
+    (:class:`fwmr_drake.drake.controllers.finite_time.FiniteTimeController`), the default.
+
+    Its gains alpha, K_eta and K_z are the run's :attr:`SimulationConfig.gains`: the
+    gains that define the error coordinates (z2 = nu - Psi), the initial state and the
+    time bound T are the law's own, as in the paper.
+
+    Attributes:
+        discretization: how the sampled law evaluates K sig: ``explicit`` (the paper's
+            law, the default) or ``implicit`` (its resolvent form); implicit needs
+            period > 0.
+        implicit_step: the implicit step lambda [s], > 0; ``None`` is two periods.
+            Implicit only.
+        prediction: ``none``, or ``half-step``: evaluate the law at the state and
+            reference half a period ahead
+            (:func:`fwmr_drake.core.control_law.predicted_control`); needs period > 0.
+        observer: ``"none"`` (the paper's law) or ``"dob"``, the speed-gated disturbance
+            observer (:mod:`fwmr_drake.core.observer`), whose estimate the law
+            subtracts; it needs a sampled controller (period > 0).
+        observer_options: the observer's T_f, s_c and d_max.
+    """
+
+    name: ClassVar[str] = "finite-time"
+    has_batch_form: ClassVar[bool] = True
+
+    discretization: str = "explicit"
+    implicit_step: float | None = None
+    prediction: str = "none"
+    observer: str = "none"
+    observer_options: ObserverOptions = ObserverOptions()
+
+    def __post_init__(self) -> None:
+        require_choice("discretization", self.discretization, DISCRETIZATIONS)
+        require_choice("prediction", self.prediction, PREDICTIONS)
+        require_choice("observer", self.observer, OBSERVERS)
+        require_instance("observer_options", self.observer_options, ObserverOptions)
+        if self.implicit_step is not None:
+            set_checked(self, require_positive, "implicit_step")
+        if self.has_observer and self.prediction != "none":
+            raise ValueError(f"prediction {self.prediction!r} does not combine with observer "
+                             f"{self.observer!r}: the prediction integrates the model, which "
+                             "does not hold the observer's estimate")
+
+    def check(self, config: "SimulationConfig") -> None:
+        period = config.period
+        if self.has_observer:
+            if not period > 0.0:
+                raise ValueError("observer 'dob' needs a sampled controller (period > 0), "
+                                 "got period 0")
+            self.observer_options.filter_time(period)
+        sampled_only = [f"discretization {self.discretization!r}"] * (
+            self.discretization != "explicit") + [f"prediction {self.prediction!r}"] * (
+            self.prediction != "none")
+        if sampled_only and not period > 0.0:
+            raise ValueError(f"{' and '.join(sampled_only)} "
+                             f"need{'s' * (len(sampled_only) == 1)} a sampled controller "
+                             "(period > 0); continuous control evaluates the paper's law")
+        # raises ValueError for an implicit_step given with the explicit law
+        self.error_discretization(period)
+
+    @property
+    def has_observer(self) -> bool:
+        return self.observer != "none"
+
+    def reference_lead(self, period: float) -> float:
+        """Half a period with the half-step prediction (whose system then reads the
+        held command on its ``held_command`` input), else 0."""
+        return period / 2 if self.prediction == "half-step" and period > 0.0 else 0.0
+
+    def error_discretization(self, period: float) -> Discretization:
+        """The :class:`Discretization` of the law, its implicit step resolved: the error
+        coordinates are the law's own."""
+        return Discretization.for_period(self.discretization, period, self.implicit_step)
+
+    def metrics_fields(self, period: float) -> dict:
+        return {"discretization": self.discretization,
+                "implicit_step": self.error_discretization(period).step,
+                "prediction": self.prediction, "observer": self.observer}
+
+
 # --------------------------------------------------------------------------- a run
 
 
@@ -262,7 +393,9 @@ class SimulationConfig:
         initial_error: e(0) = eta(0) - eta_d(0).
         initial_z2: z2(0) = nu(0) - Psi(0).
         duration: simulated time [s], > 0.
-        gains: alpha, K_eta and K_z.
+        gains: alpha, K_eta and K_z: the error coordinates z2 = nu - Psi of every
+            controller (and so the initial state and the bound T), and the gains of
+            the finite-time law.
         period: the controller's sampling period [s]; 0 for continuous control.
         motor: the DC-motor stage mode, ``ideal`` or ``limited``.
         plant: the plant spec that closes the loop (:class:`PlanarPlant`,
@@ -271,22 +404,13 @@ class SimulationConfig:
         controller_robot: the controller's model of the robot; ``None`` means the
             plant's (a matched model).
         disturbance_torque: a constant wheel-torque disturbance tau_d [N m] (4).
-        observer: ``"none"`` (the paper's law) or ``"dob"``, the speed-gated disturbance
-            observer (:mod:`fwmr_drake.core.observer`), whose estimate the law subtracts; it
-            needs a sampled controller (period > 0).
-        observer_options: the observer's T_f, s_c and d_max.
         velocity_noise: the standard deviation of the noise on the measured body
             velocity nu [m/s, m/s, rad/s], >= 0; one draw per controller sample
             (:mod:`fwmr_drake.core.measurement`). The pose is measured exactly.
         noise_seed: the seed of that noise, an integer >= 0.
-        discretization: how the sampled law evaluates K sig: ``explicit`` (the paper's
-            law, the default) or ``implicit`` (its resolvent form); implicit
-            needs period > 0.
-        implicit_step: the implicit step lambda [s], > 0; ``None`` is two periods.
-            Implicit only.
-        prediction: ``none``, or ``half-step``: evaluate the law at the state and
-            reference half a period ahead (:func:`fwmr_drake.core.control_law.predicted_control`);
-            needs period > 0.
+        controller: the controller spec (:class:`FiniteTimeBackstepping`, the paper's
+            law, by default; the baselines of :mod:`fwmr_drake.drake.controllers`, or a
+            user's own), with its options.
     """
 
     case: str
@@ -301,13 +425,9 @@ class SimulationConfig:
     robot: RobotParameters = field(default_factory=RobotParameters)
     controller_robot: RobotParameters | None = None
     disturbance_torque: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 0.0)
-    observer: str = "none"
-    observer_options: ObserverOptions = ObserverOptions()
     velocity_noise: float = 0.0
     noise_seed: int = 0
-    discretization: str = "explicit"
-    implicit_step: float | None = None
-    prediction: str = "none"
+    controller: ControllerSpec = FiniteTimeBackstepping()
 
     def __post_init__(self) -> None:
         for name, kind in (("case", str), ("motor", str), ("trajectory", Trajectory),
@@ -340,13 +460,6 @@ class SimulationConfig:
         if self.motor not in MOTOR_MODES:
             raise ValueError(f"motor must be one of {', '.join(MOTOR_MODES)}, "
                              f"got {self.motor!r}")
-        require_choice("observer", self.observer, OBSERVERS)
-        require_instance("observer_options", self.observer_options, ObserverOptions)
-        if self.has_observer:
-            if not self.period > 0.0:
-                raise ValueError("observer 'dob' needs a sampled controller (period > 0), "
-                                 "got period 0")
-            self.observer_options.filter_time(self.period)
         set_checked(self, require_non_negative, "velocity_noise")
         if self.velocity_noise > 0.0 and not self.period > 0.0:
             raise ValueError("velocity_noise needs a sampled controller (period > 0), "
@@ -355,34 +468,22 @@ class SimulationConfig:
                 or not isinstance(self.noise_seed, (int, np.integer)) or self.noise_seed < 0):
             raise ValueError(f"noise_seed must be an integer >= 0, got {self.noise_seed!r}")
         object.__setattr__(self, "noise_seed", int(self.noise_seed))
-        require_choice("discretization", self.discretization, DISCRETIZATIONS)
-        require_choice("prediction", self.prediction, PREDICTIONS)
-        if self.implicit_step is not None:
-            set_checked(self, require_positive, "implicit_step")
-        sampled_only = [f"discretization {self.discretization!r}"] * (
-            self.discretization != "explicit") + [f"prediction {self.prediction!r}"] * (
-            self.prediction != "none")
-        if sampled_only and not self.period > 0.0:
-            raise ValueError(f"{' and '.join(sampled_only)} "
-                             f"need{'s' * (len(sampled_only) == 1)} a sampled controller "
-                             "(period > 0); continuous control evaluates the paper's law")
-        # raises ValueError for an implicit_step given with the explicit law
-        Discretization.for_period(self.discretization, self.period, self.implicit_step)
-        if self.has_observer and self.prediction != "none":
-            raise ValueError(f"prediction {self.prediction!r} does not combine with observer "
-                             f"{self.observer!r}: the prediction integrates the model, which "
-                             "does not hold the observer's estimate")
+        if not isinstance(self.controller, ControllerSpec):
+            raise ValueError(f"controller must be a controller spec (a ControllerSpec: "
+                             f"FiniteTimeBackstepping, a baseline, FunctionController or "
+                             f"SystemController), got {self.controller!r}")
+        self.controller.check(self)
 
     @property
     def has_observer(self) -> bool:
         """Whether the disturbance observer closes the loop with the law."""
-        return self.observer != "none"
+        return self.controller.has_observer
 
     @property
-    def law_discretization(self) -> Discretization:
-        """The :class:`Discretization` of the law, its implicit step resolved."""
-        return Discretization.for_period(self.discretization, self.period,
-                                         self.implicit_step)
+    def error_discretization(self) -> Discretization:
+        """How Psi of the error coordinates evaluates K_eta sig(e): the finite-time
+        law's own discretization, explicit for every other controller."""
+        return self.controller.error_discretization(self.period)
 
     @property
     def model_robot(self) -> RobotParameters:

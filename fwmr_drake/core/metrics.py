@@ -142,6 +142,29 @@ def tracking_metrics(t, e, z2, tau_bar, wheel_torque, gains: ControlGains,
     )
 
 
+@dataclass(frozen=True)
+class ComputeTime:
+    """What the controller's law costs per evaluation, a timing as the wall time is
+    (so it stays out of :class:`TrackingMetrics`, which a run reproduces exactly).
+
+    Attributes:
+        compute_per_step_median: the median wall time of one evaluation [s], ``None``
+            for a run with no timed evaluation.
+        compute_per_step_p99: its 99th percentile [s], or ``None``.
+    """
+
+    compute_per_step_median: float | None
+    compute_per_step_p99: float | None
+
+    @classmethod
+    def of(cls, compute_times) -> "ComputeTime":
+        """The median and 99th percentile of the evaluations' wall times [s]."""
+        times = np.asarray(compute_times, dtype=float)
+        if times.size == 0:
+            return cls(None, None)
+        return cls(float(np.median(times)), float(np.percentile(times, 99)))
+
+
 def wheel_slip_speed(slip_velocity) -> np.ndarray:
     """Each wheel's sliding speed [m/s], shape (..., 4), from its slip velocity along the
     contact roller's free direction and across it, (free_1..free_4, across_1..across_4)

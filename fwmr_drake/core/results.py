@@ -15,8 +15,8 @@ from fwmr_drake.core.bounds import lyapunov
 from fwmr_drake.core.config import SimulationConfig
 from fwmr_drake.core.control_law import tracking_errors
 from fwmr_drake.core.hump_metrics import Case3Analysis, HumpMetrics, analyse_hump_run
-from fwmr_drake.core.metrics import (SlipMetrics, TrackingMetrics, slip_metrics,
-                                     tracking_metrics)
+from fwmr_drake.core.metrics import (ComputeTime, SlipMetrics, TrackingMetrics,
+                                     slip_metrics, tracking_metrics)
 
 
 def initial_state(config: SimulationConfig) -> tuple[np.ndarray, np.ndarray]:
@@ -41,7 +41,9 @@ class Result:
     (:attr:`fwmr_drake.drake.systems.plant.PlantPorts.extra_outputs`), ``d_hat`` (the
     observer's estimate) and ``measured_state`` (with velocity noise). ``slip``
     summarizes ``extra["slip_velocity"]`` (the multibody robot's wheel slip), or is
-    ``None`` for a plant without one.
+    ``None`` for a plant without one. ``compute_times`` holds the wall time [s] of each
+    evaluation of the controller's law (in the batch, of each batched evaluation over
+    the batch's size), and ``compute`` their median and 99th percentile.
     """
 
     config: SimulationConfig
@@ -56,13 +58,16 @@ class Result:
     wheel_torque: np.ndarray
     wall_time: float
     extra: dict = field(default_factory=dict)
+    compute_times: np.ndarray = field(default_factory=lambda: np.zeros(0))
     metrics: TrackingMetrics = field(init=False)
     slip: SlipMetrics | None = field(init=False)
+    compute: ComputeTime = field(init=False)
 
     def __post_init__(self) -> None:
         self.metrics = tracking_metrics(self.t, self.e, self.z2, self.tau_bar,
                                         self.wheel_torque, self.config.gains,
                                         v0=self.paper_v0)
+        self.compute = ComputeTime.of(self.compute_times)
         slip = self.extra.get("slip_velocity")
         self.slip = None if slip is None else slip_metrics(self.t, slip)
 
@@ -83,7 +88,8 @@ class Result:
         """Everything but the config (and the metrics, which follow from the rest) as
         plain data: numpy arrays, a float and a dict of arrays."""
         return {"t": self.t, **{name: getattr(self, name) for name in self.SERIES},
-                "wall_time": self.wall_time, "extra": dict(self.extra)}
+                "wall_time": self.wall_time, "extra": dict(self.extra),
+                "compute_times": self.compute_times}
 
     @classmethod
     def from_data(cls, config: SimulationConfig, data: dict) -> "Result":
@@ -94,9 +100,9 @@ class Result:
             ValueError: naming the first entry that does not fit.
         """
         if not isinstance(data, dict) or set(data) != {"t", *cls.SERIES, "wall_time",
-                                                       "extra"}:
+                                                       "extra", "compute_times"}:
             raise ValueError(f"a Result has the keys t, {', '.join(cls.SERIES)}, "
-                             f"wall_time and extra, got {sorted(data)!r}")
+                             f"wall_time, extra and compute_times, got {sorted(data)!r}")
         t = data["t"]
         if not (isinstance(t, np.ndarray) and t.dtype == float and t.ndim == 1
                 and np.all(np.isfinite(t))):
@@ -111,8 +117,12 @@ class Result:
         wall_time = data["wall_time"]
         if not isinstance(wall_time, float) or not wall_time > 0.0:
             raise ValueError(f"wall_time must be a float > 0, got {wall_time!r}")
+        compute_times = data["compute_times"]
+        if not (isinstance(compute_times, np.ndarray) and compute_times.ndim == 1
+                and np.all(compute_times >= 0.0)):
+            raise ValueError("compute_times must be an array of shape (n,) of times >= 0")
         return cls(config=config, t=t, **{name: data[name] for name in cls.SERIES},
-                   wall_time=wall_time, extra=extra)
+                   wall_time=wall_time, extra=extra, compute_times=compute_times)
 
     @property
     def real_time_factor(self) -> float:
@@ -144,7 +154,7 @@ class ObserverEstimate:
     @classmethod
     def of(cls, result: Result) -> "ObserverEstimate":
         config = result.config
-        options, d_hat = config.observer_options, result.extra["d_hat"]
+        options, d_hat = config.controller.observer_options, result.extra["d_hat"]
         return cls(observer_time=options.filter_time(config.period),
                    observer_gate=options.gate_speed, observer_limit=list(options.limit),
                    peak_abs_d_hat=np.max(np.abs(d_hat), axis=0).tolist(),
@@ -163,6 +173,7 @@ class RunRecord:
     hump: HumpMetrics | None
     wall_time: float
     observer: ObserverEstimate | None = None
+    compute: ComputeTime = ComputeTime(None, None)
 
     @classmethod
     def of(cls, result: Result, hump_analysis: Case3Analysis | None = None) -> "RunRecord":
@@ -173,7 +184,7 @@ class RunRecord:
             hump = (hump_analysis or analyse_hump_run(result)).metrics
         observer = ObserverEstimate.of(result) if result.config.has_observer else None
         return cls(result.config, result.metrics, result.slip, hump, result.wall_time,
-                   observer)
+                   observer, result.compute)
 
     @property
     def real_time_factor(self) -> float:
@@ -189,9 +200,8 @@ class RunRecord:
             "k_eta": [list(row) for row in config.gains.k_eta],
             "k_z": [list(row) for row in config.gains.k_z],
             "period": config.period,
-            "discretization": config.discretization,
-            "implicit_step": config.law_discretization.step,
-            "prediction": config.prediction,
+            "controller": config.controller.name,
+            **config.controller.metrics_fields(config.period),
             "motor": config.motor,
             "plant": config.plant.name,
             "duration": config.duration,
@@ -199,12 +209,12 @@ class RunRecord:
             "initial_z2": list(config.initial_z2),
             "velocity_noise": config.velocity_noise,
             "noise_seed": config.noise_seed,
-            "observer": config.observer,
             **(asdict(self.observer) if self.observer is not None else {}),
             **asdict(self.metrics),
             **(asdict(self.slip) if self.slip is not None else {}),
             "wall_time": self.wall_time,
             "real_time_factor": self.real_time_factor,
+            **asdict(self.compute),
         }
         if hasattr(config.plant, "contact_approximation"):   # the multibody plant
             record["contact_approximation"] = config.plant.contact_approximation

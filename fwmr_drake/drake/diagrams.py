@@ -3,12 +3,17 @@ diagram, simulates it, and returns a :class:`~fwmr_drake.core.results.Result`.
 
 Closed loop::
 
-    ReferenceSource --(eta_d, eta_d', eta_d'')--> FiniteTimeController
-        --command--> Demultiplexer --wheel torques--> ZeroOrderHold --> DcMotorStage
-        --wheel_torque--> plant
-    plant --state--> FiniteTimeController,  plant --wheel_speed--> DcMotorStage
+    ReferenceSource --(eta_d, eta_d', eta_d'')--> controller
+        --wheel_torque_command--> ZeroOrderHold --> DcMotorStage --wheel_torque--> plant
+    plant --state--> controller,  plant --wheel_speed--> DcMotorStage
 
-With the disturbance observer (``config.observer == "dob"``)::
+The controller is the system of the config's controller spec
+(:func:`fwmr_drake.drake.controllers.make_controller`): the finite-time law
+(:class:`~fwmr_drake.drake.controllers.finite_time.FiniteTimeController`) by default, a
+baseline, or a user's own, any LeafSystem with the ports of
+:mod:`fwmr_drake.drake.controllers.base`.
+
+With the disturbance observer (the finite-time law's ``observer="dob"``)::
 
     ZeroOrderHold --> MatrixGain B --held tau_bar--> DisturbanceObserver --d_hat-->
         FiniteTimeController,   plant --state--> DisturbanceObserver
@@ -24,11 +29,14 @@ The controller is a feedthrough law; for a period > 0 this module puts Drake's
 plant is built from the config's plant spec by :data:`PLANT_ADDERS`; every plant offers
 the ports of :class:`fwmr_drake.drake.systems.plant.MecanumPlant` (:class:`PlantPorts`).
 
-The controller's ``command`` port gives tau_bar and the wheel torques together, and the
-``Demultiplexer`` passes the torques on. Loggers sample, every period, the plant's
-state, that command (at t_k, the one the hold takes then), the motors' torque and the
-observer's estimate: the :class:`Result` holds what the loop computed, and only its
-errors e and z2 are evaluated afterwards, at the logged (true) states.
+Loggers sample, every period, the plant's state, the controller's command (at t_k, the
+one the hold takes then), the commanded tau_bar, the motors' torque and the observer's
+estimate: the :class:`Result` holds what the loop computed, and only its errors e and z2
+are evaluated afterwards, at the logged (true) states. The logged tau_bar is B times the
+command for every controller (``MatrixGain`` of the model's torque map B = M_q^-1 J+^T,
+the paper's tau_bar = J M^-1 tau), which for the finite-time law's tau = J^T M_q tau_bar
+gives its tau_bar back to rounding. The Result's ``compute_times`` are the controller's
+timed evaluations of its law (:class:`~fwmr_drake.drake.controllers.base.ControllerSystem`).
 """
 
 from __future__ import annotations
@@ -40,9 +48,9 @@ from typing import Callable
 import numpy as np
 from pydrake.systems.analysis import ApplySimulatorConfig, Simulator, SimulatorConfig
 from pydrake.systems.framework import Diagram, DiagramBuilder, EventStatus
-from pydrake.systems.primitives import (Adder, ConstantVectorSource, Demultiplexer,
-                                        LogVectorOutput, MatrixGain, TrajectorySource,
-                                        ZeroOrderHold)
+from pydrake.systems.framework import LeafSystem
+from pydrake.systems.primitives import (Adder, ConstantVectorSource, LogVectorOutput,
+                                        MatrixGain, TrajectorySource, ZeroOrderHold)
 from pydrake.trajectories import PiecewisePolynomial
 
 from fwmr_drake.core.config import (DEFAULT_PERIOD, GazeboPlant, MultibodyRobotPlant,
@@ -56,7 +64,8 @@ from fwmr_drake.core.results import Result, initial_state
 from fwmr_drake.core.validation import NonFiniteSignal
 from fwmr_drake.drake.multibody.plant import add_multibody_plant
 from fwmr_drake.drake.multibody.roller_reset import advance_with_resets
-from fwmr_drake.drake.systems.controller import FiniteTimeController
+from fwmr_drake.drake.controllers import make_controller
+from fwmr_drake.drake.controllers.base import COMMAND_PORT, REFERENCE_PORTS
 from fwmr_drake.drake.systems.gazebo import add_gazebo_plant
 from fwmr_drake.drake.systems.motor import DcMotorStage
 from fwmr_drake.drake.systems.observer import DisturbanceObserver
@@ -101,7 +110,7 @@ class ClosedLoop:
 
     diagram: Diagram
     plant: PlantPorts
-    controller: FiniteTimeController
+    controller: LeafSystem
     hold: ZeroOrderHold | None
     loggers: dict
     config: SimulationConfig
@@ -135,30 +144,28 @@ def build_closed_loop(
                          f"got {config.plant!r}")
     builder = builder or DiagramBuilder()
     plant = PLANT_ADDERS[type(config.plant)](builder, config)
-    predicting = config.prediction == "half-step"
     reference = builder.AddNamedSystem("reference", ReferenceSource(
-        config.trajectory, lead=config.period / 2 if predicting else 0.0))
-    controller = builder.AddNamedSystem("controller", FiniteTimeController(
-        config.gains, config.model_robot, config.law_discretization, config.prediction,
-        config.period))
+        config.trajectory, lead=config.controller.reference_lead(config.period)))
+    controller = builder.AddNamedSystem("controller", make_controller(config))
     motors = builder.AddNamedSystem("motors", DcMotorStage(config.motor))
 
-    for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
+    for name in REFERENCE_PORTS:
         builder.Connect(reference.GetOutputPort(name), controller.GetInputPort(name))
     measured = plant.state
     if config.velocity_noise > 0.0:
         measured = _add_velocity_noise(builder, config, plant.state)
     builder.Connect(measured, controller.GetInputPort("state"))
     # sent: the command as the controller sends it; command: as the motors receive it.
-    split = builder.AddNamedSystem("command_split", Demultiplexer([3, NUM_WHEELS]))
-    builder.Connect(controller.GetOutputPort("command"), split.get_input_port())
-    sent = command = split.get_output_port(1)
+    sent = command = controller.GetOutputPort(COMMAND_PORT)
+    tau_bar = builder.AddNamedSystem("tau_bar", MatrixGain(
+        MecanumDynamics(config.model_robot).torque_map))
+    builder.Connect(sent, tau_bar.get_input_port())
     hold = None
     if config.period > 0.0:
         hold = builder.AddNamedSystem("hold", ZeroOrderHold(config.period, NUM_WHEELS))
         builder.Connect(sent, hold.get_input_port())
         command = hold.get_output_port()
-        if predicting:
+        if controller.HasInputPort("held_command"):   # a controller that predicts
             builder.Connect(command, controller.GetInputPort("held_command"))
     observer = _add_observer(builder, config, measured, controller, hold) \
         if config.has_observer else None
@@ -173,7 +180,7 @@ def build_closed_loop(
     log_period = config.period or DEFAULT_PERIOD
     # The command logged at t_k is the one the hold takes then.
     loggers = {name: LogVectorOutput(port, builder, log_period) for name, port in (
-        ("state", plant.state), ("command", controller.GetOutputPort("command")),
+        ("state", plant.state), ("command", sent), ("tau_bar", tau_bar.get_output_port()),
         ("wheel_torque", motors.GetOutputPort("wheel_torque")))}
     extra_outputs = dict(plant.extra_outputs)
     if config.velocity_noise > 0.0:
@@ -204,7 +211,7 @@ def _add_velocity_noise(builder: DiagramBuilder, config: SimulationConfig, state
 
 
 def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
-                  controller: FiniteTimeController, hold: ZeroOrderHold
+                  controller: LeafSystem, hold: ZeroOrderHold
                   ) -> DisturbanceObserver:
     """The disturbance observer, fed by the measured state and the held tau_bar (B times
     the wheel torques held before the motors), and feeding its estimate back into the
@@ -212,7 +219,7 @@ def _add_observer(builder: DiagramBuilder, config: SimulationConfig, measured,
     held_tau_bar = builder.AddNamedSystem("held_tau_bar", MatrixGain(
         MecanumDynamics(config.model_robot).torque_map))
     observer = builder.AddNamedSystem("observer", DisturbanceObserver(
-        config.model_robot, config.period, config.observer_options))
+        config.model_robot, config.period, config.controller.observer_options))
     builder.Connect(hold.get_output_port(), held_tau_bar.get_input_port())
     builder.Connect(held_tau_bar.get_output_port(), observer.GetInputPort("tau_bar"))
     builder.Connect(measured, observer.GetInputPort("state"))
@@ -298,6 +305,9 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
         integrator.set_throw_on_minimum_step_size_violation(False)
     context = simulator.get_mutable_context()
     watch = _Watch(loop, progress, context.get_time())
+    compute_times = getattr(loop.controller, "compute_times", None)
+    if compute_times is not None:
+        compute_times.clear()
     simulator.set_monitor(watch)
     start = time.perf_counter()
     try:
@@ -342,10 +352,11 @@ def _result(loop: ClosedLoop, context, wall_time: float) -> Result:
     eta, nu = state.eta.T, state.nu.T
     eta_d, eta_d_dot, _ = config.trajectory.evaluate(t)
     e, z2, _ = tracking_errors(eta, nu, eta_d, eta_d_dot, config.gains,
-                               config.law_discretization)
+                               config.error_discretization)
     series = {name: log.data().T for name, log in logs.items()}
-    tau_bar, wheel_torque_command = np.split(series.pop("command"), [3], axis=1)
     return Result(config=config, t=t, eta=eta, nu=nu, eta_d=eta_d, e=e, z2=z2,
-                  tau_bar=tau_bar, wheel_torque_command=wheel_torque_command,
+                  tau_bar=series.pop("tau_bar"),
+                  wheel_torque_command=series.pop("command"),
                   wheel_torque=series.pop("wheel_torque"), wall_time=wall_time,
-                  extra=series)
+                  extra=series,
+                  compute_times=np.array(getattr(loop.controller, "compute_times", [])))

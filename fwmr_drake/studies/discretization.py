@@ -17,7 +17,7 @@ from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import (ASYMPTOTIC_ALPHA, CASES, FINITE_TIME_ALPHA,
                                    PAPER_RECOMMENDED_ALPHA, case_config)
-from fwmr_drake.core.config import DEFAULT_PERIOD, SimulationConfig
+from fwmr_drake.core.config import DEFAULT_PERIOD, FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import DISCRETIZATIONS, PREDICTIONS
 from fwmr_drake.core.validation import require_alpha, require_positive
 from fwmr_drake.studies.alpha import DEFAULT_ALPHAS
@@ -105,14 +105,16 @@ class DiscretizationStudy(Study):
                 for method in DISCRETIZATIONS}
 
     def _alpha_configs(self) -> list[SimulationConfig]:
-        return [case_config(case, alpha=alpha, discretization=method, prediction=prediction)
+        return [case_config(case, alpha=alpha, controller=FiniteTimeBackstepping(
+                    discretization=method, prediction=prediction))
                 for case in self.cases for method, prediction in LAW_VARIANTS
                 for alpha in self.alphas]
 
     def _period_configs(self) -> list[SimulationConfig]:
         return [case_config(case, alpha=self.period_alpha, period=period,
-                            duration=self.period_duration, discretization=method,
-                            prediction=prediction)
+                            duration=self.period_duration,
+                            controller=FiniteTimeBackstepping(discretization=method,
+                                                              prediction=prediction))
                 for case in self.cases for method, prediction in LAW_VARIANTS
                 for period in self.periods]
 
@@ -121,7 +123,8 @@ class DiscretizationStudy(Study):
         model = replace(robot, mass=robot.mass * self.mismatch_case1,
                         yaw_inertia=robot.yaw_inertia * self.mismatch_case1)
         return [case_config("case1", alpha=self.period_alpha, controller_robot=model,
-                            discretization=method) for method in DISCRETIZATIONS]
+                            controller=FiniteTimeBackstepping(discretization=method))
+                for method in DISCRETIZATIONS]
 
     def _parts(self) -> list[tuple[str, list[SimulationConfig]]]:
         parts = [("alpha", self._alpha_configs()), ("period", self._period_configs())]

@@ -14,7 +14,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import FINITE_TIME_ALPHA, case_config
-from fwmr_drake.core.config import DEFAULT_PERIOD, SimulationConfig
+from fwmr_drake.core.config import DEFAULT_PERIOD, FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import DISCRETIZATIONS, ControlGains
 from fwmr_drake.core.validation import (require_alpha, require_choice, require_non_negative,
                                         require_positive, require_whole)
@@ -49,7 +49,7 @@ class GainStudy(Study):
     def configs(self) -> list[SimulationConfig]:
         return [case_config(self.case, period=self.period, gains=ControlGains(
                     self.alpha, (l1, l1, 0.5 * l1), (l2, l2, 0.5 * l2)),
-                    discretization=self.discretization)
+                    controller=FiniteTimeBackstepping(discretization=self.discretization))
                 for l1 in self.lambdas_eta for l2 in self.lambdas_z]
 
     def assemble(self, summaries: list[RunSummary]) -> GainSurface:

@@ -16,7 +16,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import DEFAULT_PERIOD, SimulationConfig
+from fwmr_drake.core.config import DEFAULT_PERIOD, FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import DISCRETIZATIONS
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.core.observer import ObserverOptions
@@ -108,10 +108,11 @@ class ObserverNoiseStudy(Study):
         base = case_config(self.case, period=self.period)
         torque = MecanumDynamics(base.robot).wheel_torques(np.array(self.disturbance))
         return base.with_changes(
-            velocity_noise=sigma, noise_seed=self.seed, discretization=method,
+            velocity_noise=sigma, noise_seed=self.seed,
             disturbance_torque=tuple(torque) if disturbed else (0.0,) * 4,
-            observer="none" if time_constant is None else "dob",
-            observer_options=ObserverOptions(time_constant))
+            controller=FiniteTimeBackstepping(
+                discretization=method, observer="none" if time_constant is None else "dob",
+                observer_options=ObserverOptions(time_constant)))
 
     def configs(self) -> list[SimulationConfig]:
         return [config for sigma in self.noise_levels for method in self.discretizations

@@ -19,7 +19,7 @@ from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import CASES, FINITE_TIME_ALPHA, case_config
 from fwmr_drake.core.config import (DEFAULT_CONTACT_APPROXIMATION, DEFAULT_PERIOD,
-                                    SimulationConfig)
+                                    FiniteTimeBackstepping, SimulationConfig)
 from fwmr_drake.core.control_law import DISCRETIZATIONS
 from fwmr_drake.core.model import RobotParameters
 from fwmr_drake.core.observer import (DEFAULT_GATE_SPEED, DEFAULT_LIMIT,
@@ -176,15 +176,17 @@ class RealWheelStudy(WheelStudy):
 
     def configs(self) -> list[SimulationConfig]:
         return [case_config(case, alpha=self.alpha, duration=self.duration, plant=wheel,
-                            discretization=discretization, observer=observer)
+                            controller=FiniteTimeBackstepping(discretization=discretization,
+                                                              observer=observer))
                 for case in self.cases for wheel in self.wheels
                 for discretization, observer in self.laws]
 
     def sweep_configs(self) -> list[SimulationConfig]:
         """Case 1 on each explicit-roller wheel, implicit law and observer, each T_f."""
         return [case_config("case1", alpha=self.alpha, duration=self.duration, plant=wheel,
-                            discretization="implicit", observer="dob",
-                            observer_options=ObserverOptions(time_constant))
+                            controller=FiniteTimeBackstepping(
+                                discretization="implicit", observer="dob",
+                                observer_options=ObserverOptions(time_constant)))
                 for wheel in self.wheels[1:] for time_constant in self.time_constants]
 
     def runs(self) -> list[RollerRun]:

@@ -21,7 +21,7 @@ from matplotlib.patches import Rectangle
 
 from fwmr_drake.core.bounds import disturbance_bound
 from fwmr_drake.core.cases import ASYMPTOTIC_ALPHA, FINITE_TIME_ALPHA, case_config
-from fwmr_drake.core.config import DEFAULT_PERIOD, SimulationConfig
+from fwmr_drake.core.config import DEFAULT_PERIOD, FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import DISCRETIZATIONS, ControlGains
 from fwmr_drake.core.metrics import NEIGHBOURHOOD_SIZE
 from fwmr_drake.core.model import MecanumDynamics
@@ -96,8 +96,8 @@ class DisturbanceStudy(Study):
         to_wheels = MecanumDynamics(base.robot).wheel_torques
         return [case_config(self.case, alpha=alpha, period=self.period,
                             disturbance_torque=tuple(to_wheels(tau_bar_d)),
-                            discretization=self.discretization,
-                            observer=self.observer)
+                            controller=FiniteTimeBackstepping(
+                                discretization=self.discretization, observer=self.observer))
                 for alpha, row in zip(self.alphas, self.disturbances()) for tau_bar_d in row]
 
     def assemble(self, summaries: list[RunSummary]) -> DisturbanceRobustness:
@@ -172,7 +172,8 @@ class MismatchStudy(Study):
         return [case_config(self.case, alpha=alpha, period=self.period,
                             controller_robot=replace(robot, mass=robot.mass * fm,
                                                      yaw_inertia=robot.yaw_inertia * fi),
-                            discretization=self.discretization)
+                            controller=FiniteTimeBackstepping(
+                                discretization=self.discretization))
                 for alpha in self.alphas for fm in self.mass_factors
                 for fi in self.inertia_factors]
 

@@ -38,8 +38,9 @@ def simulate_many(configs: Sequence[SimulationConfig],
 
     Planar configurations that share :func:`~fwmr_drake.batch.simulator.batch_key` run
     together in :func:`~fwmr_drake.batch.simulator.simulate_batch`, or one by one there
-    if fewer than ``min_batch`` share it; other plants run in the Drake diagram
-    (:func:`fwmr_drake.drake.diagrams.simulate`).
+    if fewer than ``min_batch`` share it; other plants, and controllers without a batch
+    form (:attr:`~fwmr_drake.core.config.ControllerSpec.has_batch_form`), run in the
+    Drake diagram (:func:`fwmr_drake.drake.diagrams.simulate`).
     """
     configs = list(configs)
     groups: dict[tuple, list[int]] = {}
@@ -48,7 +49,8 @@ def simulate_many(configs: Sequence[SimulationConfig],
     results: list[Result | None] = [None] * len(configs)
     for indices in groups.values():
         members = [configs[i] for i in indices]
-        if not isinstance(members[0].plant, PlanarPlant):
+        if not (isinstance(members[0].plant, PlanarPlant)
+                and members[0].controller.has_batch_form):
             group_results = [simulate(config) for config in members]
         elif len(members) >= min_batch:
             group_results = simulate_batch(members)
@@ -75,6 +77,9 @@ class RunSummary:
         tail_std_d_hat: the standard deviation of each component of the observer's
             estimate d_hat over the tail (the estimate's noise), ``None`` for a run
             without the observer.
+        compute_per_step_median, compute_per_step_p99: the controller's compute time
+            per evaluation of its law [s] (:class:`~fwmr_drake.core.metrics.ComputeTime`),
+            a timing as ``wall_time`` is.
     """
 
     metrics: TrackingMetrics
@@ -87,6 +92,8 @@ class RunSummary:
     tail_rms_norm_e: float
     wall_time: float
     tail_std_d_hat: tuple | None = None
+    compute_per_step_median: float | None = None
+    compute_per_step_p99: float | None = None
 
     @classmethod
     def of(cls, result: Result) -> "RunSummary":
@@ -104,7 +111,8 @@ class RunSummary:
             tail_rms_norm_e=float(np.sqrt(np.mean(norm_e[tail] ** 2))),
             wall_time=result.wall_time,
             tail_std_d_hat=(tuple(np.std(result.extra["d_hat"][tail], axis=0).tolist())
-                            if "d_hat" in result.extra else None))
+                            if "d_hat" in result.extra else None),
+            **asdict(result.compute))
 
     def to_data(self) -> dict:
         """Plain data for the cache: the metrics' fields beside the others."""
@@ -126,7 +134,8 @@ class RunSummary:
 
 _SUMMARY_FIELDS = ("settling_eta_bands", "settling_z2_bands", "final_norm_e",
                    "final_norm_z2", "tail_max_norm_e", "tail_max_norm_z2",
-                   "tail_rms_norm_e", "wall_time", "tail_std_d_hat")
+                   "tail_rms_norm_e", "wall_time", "tail_std_d_hat",
+                   "compute_per_step_median", "compute_per_step_p99")
 
 
 @dataclass(frozen=True)

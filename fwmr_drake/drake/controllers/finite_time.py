@@ -1,22 +1,24 @@
-"""FiniteTimeController: the backstepping law as a feedthrough LeafSystem."""
+"""The paper's finite-time backstepping law as a controller: its system,
+:class:`FiniteTimeController`, and its registry entry. Its spec,
+:class:`~fwmr_drake.core.config.FiniteTimeBackstepping`, lives in the core, since it is
+every run's default."""
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
-from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
+from fwmr_drake.core.config import FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import (EXPLICIT, PREDICTIONS, ControlGains,
                                          Discretization, control, predicted_control)
 from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, RobotParameters
-from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_instance,
+from fwmr_drake.core.validation import (require_choice, require_instance,
                                         require_non_negative)
+from fwmr_drake.drake.controllers.base import ControllerSystem
+from fwmr_drake.drake.controllers.registry import register
 from fwmr_drake.drake.systems.plant import PlanarState
 
 
-class FiniteTimeController(LeafSystem):
+class FiniteTimeController(ControllerSystem):
     """The finite-time backstepping law of :func:`fwmr_drake.core.control_law.control`.
 
     .. pydrake_system::
@@ -30,13 +32,11 @@ class FiniteTimeController(LeafSystem):
         - d_hat (optional)
         - held_command (half-step prediction only)
         output_ports:
-        - tau_bar
         - wheel_torque_command
-        - command
 
     ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`
     ``(x, y, theta, u, v, omega)`` (as measured); the reference inputs are eta_d and its
-    first two derivatives (3 each). ``tau_bar`` is the commanded body acceleration, the
+    first two derivatives (3 each). The commanded body acceleration tau_bar is the
     paper's law (eqs. ``virtualc``, ``tdpsi``, ``actual controller``)
 
         e = eta - eta_d,   Psi = Q (eta_d' - K_eta sig(e)),   z2 = nu - Psi,
@@ -45,19 +45,18 @@ class FiniteTimeController(LeafSystem):
     with sig(x) = x ||x||^(alpha - 1) and f the model's drift, and
     ``wheel_torque_command`` is tau = J^T M_q tau_bar [N m] (4 wheels), the
     minimum-norm wheel torques with B tau = tau_bar (the paper's tau_bar = J M^-1 tau, B
-    the model's torque map). ``command`` is the two together, tau_bar then the wheel
-    torques (7): what the closed loop takes and logs, both in one Python call a sample.
-    When ``d_hat``, a disturbance estimate of the
+    the model's torque map, which gives the closed loop's logged tau_bar back). When
+    ``d_hat``, a disturbance estimate of the
     :class:`~fwmr_drake.drake.systems.observer.DisturbanceObserver`
     [m/s^2, m/s^2, rad/s^2], is connected, the law cancels it too:
     tau_bar = tau_bar_nominal - d_hat (the ``d_hat`` argument of
     :func:`~fwmr_drake.core.control_law.control`); unconnected, the law is the paper's.
 
-    The law is evaluated continuously: the outputs depend on every input and share one
-    cache entry. A sampled controller puts Drake's ``ZeroOrderHold`` after the wheel
-    torques, as :func:`fwmr_drake.drake.diagrams.build_closed_loop` does for a
-    period > 0. A non-finite command raises
-    :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
+    The law is evaluated continuously, a feedthrough of every input
+    (:class:`~fwmr_drake.drake.controllers.base.ControllerSystem`, which times it). A
+    sampled controller puts Drake's ``ZeroOrderHold`` after the wheel torques, as
+    :func:`fwmr_drake.drake.diagrams.build_closed_loop` does for a period > 0. A
+    non-finite command raises :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
 
     For a sampled controller (``period > 0``) the law can be discretized implicitly
     (``discretization``: the resolvent s_lambda replaces K sig in both layers) and
@@ -91,58 +90,33 @@ class FiniteTimeController(LeafSystem):
         sampled = self.period > 0.0
         self.discretization = discretization if sampled else EXPLICIT
         self.prediction = prediction if sampled else "none"
-        self.state_input = self.DeclareVectorInputPort("state", 6)
-        self.reference_inputs = [self.DeclareVectorInputPort(name, 3)
-                                 for name in ("eta_d", "eta_d_dot", "eta_d_ddot")]
         self.d_hat_input = self.DeclareVectorInputPort("d_hat", 3)
         self.held_command_input = (
             self.DeclareVectorInputPort("held_command", NUM_WHEELS)
             if self.prediction == "half-step" else None)
-        self._command = self.DeclareCacheEntry(
-            "command", ValueProducer(allocate=Value[object]().Clone,
-                                     calc=self._calc_command),
-            {self.all_input_ports_ticket()})
-        prerequisites = {self._command.ticket()}
-        self.DeclareVectorOutputPort("tau_bar", 3, self._calc_tau_bar,
-                                     prerequisites_of_calc=prerequisites)
-        self.DeclareVectorOutputPort("wheel_torque_command", NUM_WHEELS,
-                                     self._calc_wheel_torque_command,
-                                     prerequisites_of_calc=prerequisites)
-        self.DeclareVectorOutputPort("command", 3 + NUM_WHEELS, self._calc_both,
-                                     prerequisites_of_calc=prerequisites)
 
-    def _calc_command(self, context, value):
-        """The law at the inputs, as one vector (tau_bar, wheel torques)."""
-        state = self.state_input.Eval(context)
-        reference = [port.Eval(context) for port in self.reference_inputs]
+    def wheel_torques(self, context, state, *reference) -> np.ndarray:
+        """The law at the inputs: tau = J^T M_q tau_bar."""
         d_hat = (self.d_hat_input.Eval(context) if self.d_hat_input.HasValue(context)
                  else None)
         if self.held_command_input is None:
             measured = PlanarState(state)
-            law = control(measured.eta, measured.nu, *reference, self.gains, self.dynamics,
-                          self.discretization, d_hat)
-        elif d_hat is not None:
+            return control(measured.eta, measured.nu, *reference, self.gains,
+                           self.dynamics, self.discretization, d_hat).wheel_torque
+        if d_hat is not None:
             raise ValueError("FiniteTimeController: a connected d_hat does not combine "
                              "with prediction 'half-step' (the prediction integrates the "
                              "model, which does not hold the estimate)")
-        else:
-            law = predicted_control(state, self.held_command_input.Eval(context), reference,
-                                    self.gains, self.dynamics, self.discretization,
-                                    self.period / 2)
-        command = np.concatenate((law.tau_bar, law.wheel_torque))
-        # A sum of the values is finite exactly when they all are (barring overflow),
-        # and is much cheaper than numpy's test on so few.
-        if not math.isfinite(sum(command.tolist())):
-            raise NonFiniteSignal(
-                f"FiniteTimeController: non-finite command at t = {context.get_time()} "
-                f"from state {state.tolist()}")
-        value.set_value(command)
+        return predicted_control(state, self.held_command_input.Eval(context), reference,
+                                 self.gains, self.dynamics, self.discretization,
+                                 self.period / 2).wheel_torque
 
-    def _calc_tau_bar(self, context, output: BasicVector):
-        output.SetFromVector(self._command.Eval(context)[:3])
 
-    def _calc_wheel_torque_command(self, context, output: BasicVector):
-        output.SetFromVector(self._command.Eval(context)[3:])
+def make_finite_time(spec: FiniteTimeBackstepping,
+                     config: SimulationConfig) -> FiniteTimeController:
+    """The law with the run's gains and controller model, and the spec's options."""
+    return FiniteTimeController(config.gains, config.model_robot,
+                                config.error_discretization, spec.prediction, config.period)
 
-    def _calc_both(self, context, output: BasicVector):
-        output.SetFromVector(self._command.Eval(context))
+
+register(FiniteTimeBackstepping, make_finite_time)
