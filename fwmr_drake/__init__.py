@@ -45,6 +45,8 @@ _EXPORTS = {
     "simulate": "fwmr_drake.drake.diagrams",
     "ControllerSystem": "fwmr_drake.drake.controllers.base",
     "FiniteTimeController": "fwmr_drake.drake.controllers.finite_time",
+    "FunctionController": "fwmr_drake.drake.controllers.own",
+    "SystemController": "fwmr_drake.drake.controllers.own",
     "DcMotorStage": "fwmr_drake.drake.systems.motor",
     "MecanumPlant": "fwmr_drake.drake.systems.plant",
     "ReferenceSource": "fwmr_drake.drake.systems.reference",

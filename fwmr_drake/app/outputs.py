@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmr_drake.app.files import RunFolder, atomic_file, write_text_atomic
-from fwmr_drake.app.scenario import SCENARIO_FILE, write_scenario
+from fwmr_drake.app.scenario import SCENARIO_FILE, has_scenario, write_scenario
 from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.hump_metrics import analyse_hump_run
 from fwmr_drake.core.results import Result, RunRecord, over_a_hump
@@ -72,13 +72,15 @@ def save_figure(figure, path: Path, dpi: int = 110) -> None:
 
 
 def write_run(result: Result, directory: Path | RunFolder) -> RunRecord:
-    """Write the scenario.yaml that reproduces a run, its metrics.json, timeseries.csv
-    and PNG plots into ``directory`` (a :class:`~fwmr_drake.app.files.RunFolder`, or a path
-    to make one of) as one unit: all of them replace the earlier run's, or (on an
-    error) none; return its record."""
+    """Write the scenario.yaml that reproduces a run (unless its controller is a user's
+    own, which a file cannot hold: :func:`~fwmr_drake.app.scenario.has_scenario`), its
+    metrics.json, timeseries.csv and PNG plots into ``directory`` (a
+    :class:`~fwmr_drake.app.files.RunFolder`, or a path to make one of) as one unit: all
+    of them replace the earlier run's, or (on an error) none; return its record."""
     folder = directory if isinstance(directory, RunFolder) else RunFolder(directory)
     with folder:
-        write_scenario(result.config, folder.path(SCENARIO_FILE))
+        if has_scenario(result.config):
+            write_scenario(result.config, folder.path(SCENARIO_FILE))
         hump_analysis = analyse_hump_run(result) if over_a_hump(result.config) else None
         record = RunRecord.of(result, hump_analysis)
         write_json(record.metrics_json(), folder.path("metrics.json"))

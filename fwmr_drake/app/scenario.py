@@ -367,9 +367,23 @@ def _read_waypoint_file(document: dict, folder: Path) -> None:
                 theta=list(waypoints.theta), heading=waypoints.heading)
 
 
+def has_scenario(config: SimulationConfig) -> bool:
+    """Whether a scenario file can hold ``config``: its controller is one the registry
+    names (a user's function or system is code, which a file cannot hold)."""
+    return type(config.controller) in CONTROLLERS.values()
+
+
 def dump_scenario(config: SimulationConfig) -> str:
     """The scenario file of ``config``: every field spelled out, so that it reproduces
-    the run with no other file."""
+    the run with no other file.
+
+    Raises:
+        ValueError: for a run whose controller is a user's own (:func:`has_scenario`).
+    """
+    if not has_scenario(config):
+        raise ValueError(f"controller {config.controller.name!r} is code, which a "
+                         "scenario file cannot hold; it takes one of "
+                         f"{', '.join(CONTROLLERS)}")
     header = ("# A fwmr-drake scenario: python run.py run THIS_FILE reproduces the run.\n"
               "# Schema: fwmr_drake.core.config.SimulationConfig (see examples/ for comments).\n")
     # Drake's dump leaves a field that is None out; at the top level, where a paper

@@ -12,6 +12,8 @@ from typing import Callable
 from pydrake.systems.framework import LeafSystem
 
 from fwmr_drake.core.config import ControllerSpec, SimulationConfig
+from fwmr_drake.core.model import NUM_WHEELS
+from fwmr_drake.drake.controllers.base import COMMAND_PORT, REFERENCE_PORTS, STATE_SIZE
 
 #: make(spec, config) -> the controller's LeafSystem, by spec type.
 ControllerFactory = Callable[[ControllerSpec, SimulationConfig], LeafSystem]
@@ -35,13 +37,30 @@ def register(spec_type: type[ControllerSpec], make: ControllerFactory,
 
 
 def make_controller(config: SimulationConfig) -> LeafSystem:
-    """The controller system of ``config``'s controller spec."""
+    """The controller system of ``config``'s controller spec, its ports checked.
+
+    Raises:
+        ValueError: for a spec type without a factory, or a system without the
+            controller ports (:mod:`fwmr_drake.drake.controllers.base`) at their sizes.
+    """
     spec = config.controller
     if type(spec) not in CONTROLLER_FACTORIES:
         raise ValueError(f"controller must be a registered controller spec, one of "
                          f"{', '.join(t.__name__ for t in CONTROLLER_FACTORIES)}, "
                          f"got {spec!r}")
-    return CONTROLLER_FACTORIES[type(spec)](spec, config)
+    system = CONTROLLER_FACTORIES[type(spec)](spec, config)
+    ports = [(system.HasInputPort, system.GetInputPort, name, size)
+             for name, size in (("state", STATE_SIZE),
+                                *((name, 3) for name in REFERENCE_PORTS))]
+    ports.append((system.HasOutputPort, system.GetOutputPort, COMMAND_PORT, NUM_WHEELS))
+    for has, get, name, size in ports:
+        if not has(name) or get(name).size() != size:
+            raise ValueError(f"controller {spec.name!r}: its system "
+                             f"{type(system).__name__} needs a port {name!r} of size "
+                             f"{size} (the controller ports are state (6), eta_d, "
+                             f"eta_d_dot, eta_d_ddot (3 each) in and {COMMAND_PORT} (4) "
+                             "out)")
+    return system
 
 
 def controller_spec(name: str) -> ControllerSpec:
