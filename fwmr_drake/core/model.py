@@ -156,6 +156,17 @@ def rotation_rate_times(theta, omega, vector):
     return (YawMatrix.rotation(theta).rate(omega) @ Vector3.of(vector)).array()
 
 
+def inverse_dynamics(dynamics: "MecanumDynamics", theta: float, nu, eta_ddot) -> np.ndarray:
+    """The commanded body acceleration tau_bar that gives the pose the acceleration
+    ``eta_ddot`` on the model (computed torque): from nu = Q eta',
+    nu' = Q' eta' + Q eta'' = f(nu) + tau_bar, so
+
+        tau_bar = Q eta'' + Q' Q^T nu - f(nu)."""
+    nu = np.asarray(nu, dtype=float)
+    return (to_body(theta, eta_ddot) + rotation_rate_times(theta, nu[2], to_inertial(theta, nu))
+            - dynamics.drift(nu))
+
+
 def wheel_jacobian(params: RobotParameters) -> np.ndarray:
     """J (3 x 4), body velocity from wheel speeds: nu = J rho' (paper, as printed)."""
     k = 1.0 / params.lever_arm
