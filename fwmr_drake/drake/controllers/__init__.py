@@ -2,7 +2,7 @@
 (:mod:`.registry`) and one module per controller, each holding its spec, its system and
 its registry entry. Importing this package registers every built-in controller."""
 
-from fwmr_drake.drake.controllers import finite_time, own, pid  # noqa: F401  (register)
+from fwmr_drake.drake.controllers import finite_time, own, pid, tvlqr  # noqa: F401  (register)
 from fwmr_drake.drake.controllers.registry import (CONTROLLER_FACTORIES, CONTROLLERS,
                                                    controller_spec, make_controller,
                                                    register)
