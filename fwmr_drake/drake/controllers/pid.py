@@ -37,7 +37,7 @@ STALL_TORQUE = _MOTOR.supply_voltage / _MOTOR.armature_resistance * _MOTOR.wheel
 #: [rad/s] each axis' triple closed-loop pole -omega of the defaults: the grid value of
 #: :func:`fwmr_drake.studies.tuning.tune` (the ``tuning`` study) whose Case 1 settling
 #: time to 1e-3 is closest to the finite-time law's
-TUNED_POLE = 1.5
+TUNED_POLE = 4.0
 
 
 def pole_gains(omega: float) -> tuple[tuple, tuple, tuple]:
@@ -53,9 +53,10 @@ _KP, _KI, _KD = pole_gains(TUNED_POLE)
 class Pid(ControllerSpec):
     """PID with computed-torque feed-forward and clamping anti-windup (module docstring).
 
-    The defaults place every axis' three poles at -1.5 rad/s (:func:`pole_gains`), the
-    pole of a one-parameter grid whose Case 1 settling time to 1e-3 best matches the
-    finite-time law's (``python run.py study tuning`` reruns the procedure).
+    The defaults place every axis' three poles at -:data:`TUNED_POLE`
+    (:func:`pole_gains`), the pole of a one-parameter grid whose Case 1 settling time to
+    1e-3 best matches the finite-time law's (``python run.py study tuning`` reruns the
+    procedure, and its finding checks the default).
 
     Attributes:
         kp: diagonal of K_P [1/s^2], > 0.

@@ -48,9 +48,10 @@ class Tvlqr(ControllerSpec):
     """TVLQR along the reference (module docstring), with Q = diag(pose_weight,
     velocity_weight) (each 3), R = torque_weight I (4) and Q_f = Q.
 
-    The default pose weight is the value of a one-parameter grid whose Case 1 settling
-    time to 1e-3 best matches the finite-time law's (``python run.py study tuning``
-    reruns the procedure).
+    The default pose weight, :data:`TUNED_POSE_WEIGHT`, is the value of a one-parameter
+    grid whose Case 1 settling time to 1e-3 best matches the finite-time law's
+    (``python run.py study tuning`` reruns the procedure, and its finding checks the
+    default).
 
     Attributes:
         pose_weight: the weights of the pose error (x, y, theta), > 0.
