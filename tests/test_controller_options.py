@@ -51,11 +51,11 @@ def test_a_baseline_s_options_reach_metrics_json_and_its_scenario_loads_back(tmp
 
 
 @pytest.mark.parametrize("arguments, fragment", [
-    (["--pid-kp", "1", "1", "1"], "--pid-kp applies to --controller pid, not finite-time"),
+    (["--pid-kp", "1", "1", "1"], "--pid-kp needs --controller pid"),
     (["--controller", "pid", "--observer", "dob"],
      "--observer applies to --controller finite-time, not pid"),
     (["--controller", "tvlqr", "--pid-torque-limit", "1"],
-     "--pid-torque-limit applies to --controller pid, not tvlqr"),
+     "--pid-torque-limit needs --controller pid"),
     (["--controller", "lqg"], "invalid choice: 'lqg'"),
     (["--controller", "pid", "--pid-kp", "1", "0", "1"], "--pid-kp must be 3 gains > 0"),
 ])

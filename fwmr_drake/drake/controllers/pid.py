@@ -18,6 +18,7 @@ command is back inside the limit.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar
 
@@ -31,9 +32,10 @@ from fwmr_drake.drake.controllers.base import ControllerSystem
 from fwmr_drake.drake.controllers.registry import register
 
 _MOTOR = DcMotorParameters()
-#: [N m] the wheel torque of the limited motor stage at stall, V / R times its torque
-#: per amp: the most the drives give
-STALL_TORQUE = _MOTOR.supply_voltage / _MOTOR.armature_resistance * _MOTOR.wheel_torque_per_amp
+#: [N m] the wheel torque of the limited motor stage at stall (V / R times its torque
+#: per amp, the most the drives give), rounded down to 0.01 N m
+STALL_TORQUE = math.floor(100.0 * _MOTOR.supply_voltage / _MOTOR.armature_resistance
+                          * _MOTOR.wheel_torque_per_amp) / 100.0
 #: [rad/s] each axis' triple closed-loop pole -omega of the defaults: the grid value of
 #: :func:`fwmr_drake.studies.tuning.tune` (the ``tuning`` study) whose Case 1 settling
 #: time to 1e-3 is closest to the finite-time law's
@@ -63,7 +65,7 @@ class Pid(ControllerSpec):
         ki: diagonal of K_I [1/s^3], >= 0.
         kd: diagonal of K_D [1/s], > 0.
         torque_limit: the largest wheel torque the controller commands [N m], > 0; by
-            default the limited motors' stall torque.
+            default the limited motors' stall torque (:data:`STALL_TORQUE`).
     """
 
     name: ClassVar[str] = "pid"
