@@ -5,6 +5,7 @@ unknown controller, and a run folder of a baseline that loads back."""
 import json
 
 import pytest
+from test_cli_errors import _run
 
 from fwmr_drake.app.cli import main
 from fwmr_drake.app.run_options import CONTROLLER_OPTIONS
@@ -12,14 +13,6 @@ from fwmr_drake.app.scenario import SCENARIO_FILE, ScenarioError, parse_scenario
 from fwmr_drake.drake.controllers import CONTROLLERS
 from fwmr_drake.drake.controllers.pid import Pid
 from fwmr_drake.drake.controllers.tvlqr import Tvlqr
-
-
-def _run(capsys, *arguments):
-    try:
-        code = main(list(arguments))
-    except SystemExit as exit_:
-        code = exit_.code
-    return code, capsys.readouterr().err.strip().splitlines()
 
 
 def test_every_registered_controller_and_its_options_are_in_the_help(capsys):
