@@ -12,6 +12,7 @@ from fwmr_drake.app import report
 from fwmr_drake.app.cli import main
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.studies.alpha import AlphaStudy
+from fwmr_drake.studies.benchmark import BenchmarkStudy
 from fwmr_drake.studies.cases import CasesStudy
 from fwmr_drake.studies.discretization import DiscretizationStudy
 from fwmr_drake.studies.gains import GainStudy
@@ -20,6 +21,7 @@ from fwmr_drake.studies.real_wheels import RealWheelStudy
 from fwmr_drake.studies.robustness import RobustnessStudy
 from fwmr_drake.studies.rollers import RollerStudy
 from fwmr_drake.studies.sampling import SamplingStudy
+from fwmr_drake.studies.tuning import TuningStudy
 
 ROOT = Path(__file__).parent.parent
 LOCAL = Execution(workers=1, cache_dir=None, progress=False)
@@ -43,7 +45,10 @@ SHORT_STUDIES = {
                                   duration=3.0, tail_seconds=1.0,
                                   time_constants=(0.05, 0.2), spread_runs=1),
     "observer_noise": ObserverNoiseStudy(noise_levels=(1e-3,), time_constants=(0.05,),
-                                         discretizations=("implicit",))}
+                                         discretizations=("implicit",)),
+    "tuning": TuningStudy(duration=4.0),
+    "benchmark": BenchmarkStudy(controllers=("finite-time", "pid"), references=("point",),
+                                conditions=("nominal",), duration=3.0)}
 
 
 @pytest.fixture(scope="module")
