@@ -11,8 +11,8 @@ import argparse
 
 import numpy as np
 
-from fwmr_drake import FunctionController, MecanumDynamics, RobotParameters, case_config
-from fwmr_drake import simulate
+from fwmr_drake import (FunctionController, MecanumDynamics, RobotParameters, case_config,
+                        simulate)
 from fwmr_drake.app.outputs import write_run
 
 KP, KD = 4.0, 4.0                      # [1/s^2], [1/s]: critically damped, poles at -2
