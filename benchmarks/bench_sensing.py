@@ -15,6 +15,7 @@ import sys
 from dataclasses import replace
 
 from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import FiniteTimeBackstepping
 from fwmr_drake.core.sensors import SENSOR_PRESETS
 from fwmr_drake.drake.diagrams import simulate
 
@@ -28,7 +29,8 @@ def time_sensing(repeat: int) -> bool:
     """Print the best wall times; return whether the filter met its target for each law."""
     met = True
     for law in ("explicit", "implicit"):
-        configs = {name: case_config("case1", discretization=law).with_changes(sensors=spec)
+        configs = {name: case_config("case1", controller=FiniteTimeBackstepping(discretization=law)).with_changes(
+            sensors=spec)
                    for name, spec in SENSING.items()}
         best = {name: float("inf") for name in configs}
         for _ in range(repeat):

@@ -20,6 +20,18 @@ def test_readme_example_wires_the_blocks_and_tracks_the_s_curve(capsys):
     assert "final pose" in capsys.readouterr().out
 
 
+def test_readme_own_controller_runs_case2_through_the_harness():
+    match = re.search(r"<!-- own-controller-example -->\n```python\n(.*?)```",
+                      README.read_text(), re.S)
+    assert match, "the README lost its own-controller example"
+    namespace: dict = {}
+    exec(compile(match.group(1), str(README), "exec"), namespace)
+    result = namespace["result"]
+    assert result.config.controller.name == "function"
+    assert np.abs(result.e[-1]).max() < 1e-3          # the PD law tracks the S-curve
+    assert np.isfinite(result.tau_bar).all()
+
+
 def test_readme_opens_the_notebooks_with_an_extra_that_installs_jupyterlab():
     tomllib = pytest.importorskip("tomllib")
     command = re.search(r'pip install -e "\.\[(\w+)\]" && jupyter lab notebooks/',

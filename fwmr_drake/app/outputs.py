@@ -11,7 +11,7 @@ from pathlib import Path
 import numpy as np
 
 from fwmr_drake.app.files import RunFolder, atomic_file, write_text_atomic
-from fwmr_drake.app.scenario import SCENARIO_FILE, write_scenario
+from fwmr_drake.app.scenario import SCENARIO_FILE, has_scenario, write_scenario
 from fwmr_drake.core.cases import CASES
 from fwmr_drake.core.hump_metrics import analyse_hump_run
 from fwmr_drake.core.metrics import STEADY_TAIL_FRACTION
@@ -66,13 +66,15 @@ def save_figure(figure, path: Path, dpi: int = 110) -> None:
 
 
 def write_run(result: Result, directory: Path | RunFolder) -> RunRecord:
-    """Write the scenario.yaml that reproduces a run, its metrics.json, timeseries.csv
-    and PNG plots into ``directory`` (a :class:`~fwmr_drake.app.files.RunFolder`, or a path
-    to make one of) as one unit: all of them replace the earlier run's, or (on an
-    error) none; return its record."""
+    """Write the scenario.yaml that reproduces a run (unless its controller is a user's
+    own, which a file cannot hold: :func:`~fwmr_drake.app.scenario.has_scenario`), its
+    metrics.json, timeseries.csv and PNG plots into ``directory`` (a
+    :class:`~fwmr_drake.app.files.RunFolder`, or a path to make one of) as one unit: all
+    of them replace the earlier run's, or (on an error) none; return its record."""
     folder = directory if isinstance(directory, RunFolder) else RunFolder(directory)
     with folder:
-        write_scenario(result.config, folder.path(SCENARIO_FILE))
+        if has_scenario(result.config):
+            write_scenario(result.config, folder.path(SCENARIO_FILE))
         hump_analysis = analyse_hump_run(result) if over_a_hump(result.config) else None
         record = RunRecord.of(result, hump_analysis)
         write_json(record.metrics_json(), folder.path("metrics.json"))
@@ -155,7 +157,7 @@ def _paper_differences(finite: RunRecord, asymptotic: RunRecord | None, paper
 def law_kind(config) -> str:
     """Which of the main job's laws a run uses: ``"finite"`` (alpha < 1), ``"asymptotic"``
     or ``"implicit"`` (the finite-time law discretized implicitly)."""
-    if config.discretization == "implicit":
+    if config.error_discretization.method == "implicit":
         return "implicit"
     return "finite" if config.gains.alpha < 1.0 else "asymptotic"
 
@@ -196,7 +198,7 @@ def write_summary(records: list[RunRecord], path: Path) -> None:
                       f"plant {config.plant.name}, motors {config.motor}."
                       + (" The implicit column evaluates the same law in its implicit "
                          "(resolvent) discretization, lambda = "
-                         f"{implicit.config.law_discretization.step:g} s."
+                         f"{implicit.config.error_discretization.step:g} s."
                          if implicit is not None else ""), ""]
             lines += _paper_lines(finite, asymptotic, implicit,
                                   definition.paper if definition else None)

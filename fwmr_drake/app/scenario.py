@@ -8,7 +8,8 @@ dataclasses are frozen, validate themselves in ``__post_init__`` and hold tuples
 This module therefore derives from each config dataclass a mutable *schema twin* of the
 same name (tuples become lists or, for matrices, numpy arrays; an abstract field type
 such as ``Trajectory`` becomes the union of its concrete dataclasses, chosen in YAML by
-a tag such as ``!CircleReference``), loads into the twins and builds the frozen configs
+a tag such as ``!CircleReference``; the controller's are the registry's,
+``controller: !Pid {...}``), loads into the twins and builds the frozen configs
 from them, so every check of the configs runs on every file.
 
 A file names its run with ``case``. If that is one of the paper's cases
@@ -42,9 +43,10 @@ from pydrake.common.yaml import yaml_dump, yaml_dump_typed, yaml_load, yaml_load
 
 from fwmr_drake.app.files import write_text_atomic
 from fwmr_drake.core.cases import CASES, at_rest_z2, case_config
-from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.trajectories import WaypointReference
 from fwmr_drake.core.validation import message_line, quoted, read_input_file
+from fwmr_drake.drake.controllers import CONTROLLERS
 
 SCENARIO_FILE = "scenario.yaml"
 _PRIMITIVES = (bool, int, float, str)
@@ -94,7 +96,11 @@ def _field_hints(cls: type) -> dict:
 
 
 def _variants(cls: type) -> list[type]:
-    """``cls`` and its subclasses that are concrete dataclasses, in definition order."""
+    """``cls`` and its subclasses that are concrete dataclasses, in definition order; for
+    the controller, the registry's named controllers (a user's own function or system is
+    code, which a file cannot hold)."""
+    if cls is ControllerSpec:
+        return list(CONTROLLERS.values())
     found, pending = [], [cls]
     while pending:
         candidate = pending.pop(0)
@@ -411,9 +417,23 @@ def _read_waypoint_file(document: dict, folder: Path) -> None:
                 theta=list(waypoints.theta), heading=waypoints.heading)
 
 
+def has_scenario(config: SimulationConfig) -> bool:
+    """Whether a scenario file can hold ``config``: its controller is one the registry
+    names (a user's function or system is code, which a file cannot hold)."""
+    return type(config.controller) in CONTROLLERS.values()
+
+
 def dump_scenario(config: SimulationConfig) -> str:
     """The scenario file of ``config``: every field spelled out, so that it reproduces
-    the run with no other file."""
+    the run with no other file.
+
+    Raises:
+        ValueError: for a run whose controller is a user's own (:func:`has_scenario`).
+    """
+    if not has_scenario(config):
+        raise ValueError(f"controller {config.controller.name!r} is code, which a "
+                         "scenario file cannot hold; it takes one of "
+                         f"{', '.join(CONTROLLERS)}")
     header = ("# A fwmr-drake scenario: python run.py run THIS_FILE reproduces the run.\n"
               "# Schema: fwmr_drake.core.config.SimulationConfig (see examples/ for comments).\n")
     # Drake's dump leaves a field that is None out; at the top level, where a paper

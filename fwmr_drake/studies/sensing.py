@@ -11,7 +11,7 @@ from dataclasses import asdict, dataclass, replace
 import numpy as np
 
 from fwmr_drake.core.cases import CASES, case_config
-from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.config import FiniteTimeBackstepping, SimulationConfig
 from fwmr_drake.core.control_law import DISCRETIZATIONS
 from fwmr_drake.core.metrics import settling_time, steady_tail
 from fwmr_drake.core.sensors import SENSOR_PRESETS, OdometryDrift, SensorSpec
@@ -149,7 +149,8 @@ class SensingStudy(Study):
 
     def tasks(self) -> list[SensingRun]:
         return [SensingRun(case_config(self.case, duration=self.run_duration).with_changes(
-            discretization=law, sensors=LAYERS[row][0], noise_seed=seed))
+            controller=FiniteTimeBackstepping(discretization=law), sensors=LAYERS[row][0],
+            noise_seed=seed))
             for law, row, seed in self.cells()]
 
     def assemble(self, summaries: list[SensingSummary]) -> SensingTable:

@@ -311,8 +311,11 @@ def error_marks(result, signal: str, interval=None) -> TimeMarks:
 
 def run_name(config) -> str:
     """A run's name in a figure title: its case, alpha and any non-default law."""
-    return f"{config.case}, alpha = {config.gains.alpha:g}" + (
-        f", {config.discretization}" if config.discretization != "explicit" else "")
+    method = config.error_discretization.method
+    law = "" if method == "explicit" else f", {method}"
+    if config.controller.name != "finite-time":
+        law = f", {config.controller.name}"
+    return f"{config.case}, alpha = {config.gains.alpha:g}{law}"
 
 
 def result_figures(result, interval: tuple[float, float, str] | None = None
