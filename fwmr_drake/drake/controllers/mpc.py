@@ -1,0 +1,442 @@
+"""Linear time-varying model-predictive control (LTV-MPC) with wheel-torque and
+wheel-speed constraints, as a quadratic program solved by OSQP or Clarabel.
+
+The model is the planar robot x = (eta, nu), x' = F(x, tau) with eta' = Q^T nu and
+nu' = f(nu) + B tau (:class:`~fwmr_drake.core.model.MecanumDynamics`). The reference
+trajectory gives a reference state and input at every time::
+
+    x_r = (eta_d, Q(theta_d) eta_d'),   nu_r' = Q'(theta_d, theta_d') eta_d' + Q eta_d'',
+    u_r = J^T M_q (nu_r' - f(nu_r))     (the minimum-norm torques with B u_r = nu_r' - f)
+
+and the error dx = x - x_r (yaw wrapped), du = tau - u_r obeys, to first order,
+dx' = A_c(t) dx + B_c du with A_c = dF/dx and B_c = dF/dtau at the reference
+(:func:`linearize`). Over a horizon of N steps of dt (the prediction step, not the
+controller's period), the discrete model is its second-order Taylor step
+A_j = I + dt A_c + dt^2 A_c^2 / 2, B_j = (dt I + dt^2 A_c / 2) B_c at t_j = t + j dt.
+The QP::
+
+    min   sum_(j=1..N-1) dx_j^T W dx_j + dx_N^T P_N dx_N + sum_(j=0..N-1) du_j^T R du_j
+          + rho sum_(j=1..N) sigma_j
+    s.t.  dx_(j+1) = A_j dx_j + B_j du_j,   dx_0 measured,
+          |u_r,j + du_j| <= tau_max                      (each wheel, hard)
+          |J+ (nu_r,j + dnu_j)| <= rho_max + sigma_j,  sigma_j >= 0   (each wheel, soft)
+
+W = diag(q_p, q_p, q_theta, q_v, q_v, q_omega) and R = r I. The wheel-speed bound is
+soft with an exact (L1) penalty rho: when the hard-constrained problem is feasible and rho
+exceeds its multipliers the slack is zero and the solution is the hard one; a robot that
+starts faster than rho_max (the paper's cases do) still gets a plan that brakes within
+the torque bound. The terminal weight P_N is the infinite-horizon cost of the robot at
+rest (the discrete algebraic Riccati equation of the model linearized at nu = 0), turned
+to the reference's heading at the horizon's end: the position error enters it in the
+body frame, where the rest model does not depend on theta.
+
+The program is built once; each step updates the dynamics' coefficients, the bounds and
+the terminal cost, and warm-starts the solver from the previous solution. The first
+move u_r,0 + du_0 is the command. A step whose solve fails (no solution within the
+solver's limits) is recorded with its time in :attr:`MpcController.failed_steps`, and the
+controller goes on with the last command that was solved (zero torque before the first).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+import scipy.linalg
+import scipy.sparse
+from pydrake.common.value import Value
+from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
+
+from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.control_law import wrap_angle
+from fwmr_drake.core.model import (NUM_WHEELS, DcMotorParameters, MecanumDynamics,
+                                   RobotParameters, rotation, rotation_rate, to_body,
+                                   to_inertial)
+from fwmr_drake.core.trajectories import PointReference, Trajectory
+from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_positive,
+                                        require_whole)
+from fwmr_drake.drake.systems.plant import PlanarState
+
+SOLVERS = {"osqp": OsqpSolver, "clarabel": ClarabelSolver}
+STATE_SIZE = 6
+MAX_HORIZON = 200
+#: The solvers' tolerances: OSQP's absolute and relative residuals (with solution
+#: polishing), and its iteration cap.
+OSQP_OPTIONS = {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": 1, "max_iter": 4000,
+                "verbose": 0}
+
+
+@dataclass(frozen=True)
+class Mpc:
+    """The LTV-MPC's options (module docstring for the problem they define).
+
+    The weights' defaults come from ``benchmarks/tune_controllers.py``; the bounds
+    default to the motors' limits (:class:`~fwmr_drake.core.model.DcMotorParameters`):
+    the stall torque and the no-load speed at the wheel.
+
+    Attributes:
+        horizon: N, the number of prediction steps, an integer in [1, 200].
+        prediction_step: dt [s], > 0.
+        position_weight, heading_weight: q_p [1/m^2] and q_theta [1/rad^2].
+        velocity_weight, yaw_rate_weight: q_v [s^2/m^2] and q_omega [s^2/rad^2].
+        torque_weight: r [1/(N m)^2].
+        max_wheel_torque: tau_max [N m], > 0.
+        max_wheel_speed: rho_max [rad/s], > 0.
+        speed_penalty: rho, the exact penalty on the wheel-speed bound's violation
+            [1/(rad/s)], > 0.
+        solver: ``osqp`` (warm-started ADMM) or ``clarabel`` (interior point).
+    """
+
+    horizon: int = 20
+    prediction_step: float = 0.02
+    position_weight: float = 100.0
+    heading_weight: float = 100.0
+    velocity_weight: float = 1.0
+    yaw_rate_weight: float = 1.0
+    torque_weight: float = 1.0
+    max_wheel_torque: float = DcMotorParameters().stall_torque
+    max_wheel_speed: float = DcMotorParameters().no_load_speed
+    speed_penalty: float = 30.0
+    solver: str = "osqp"
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "horizon",
+                           require_whole("horizon", self.horizon, 1, MAX_HORIZON))
+        for name in ("prediction_step", "position_weight", "heading_weight",
+                     "velocity_weight", "yaw_rate_weight", "torque_weight",
+                     "max_wheel_torque", "max_wheel_speed", "speed_penalty"):
+            object.__setattr__(self, name, require_positive(name, getattr(self, name)))
+        require_choice("solver", self.solver, tuple(SOLVERS))
+
+    @property
+    def name(self) -> str:
+        return "mpc"
+
+    @property
+    def state_weight(self) -> np.ndarray:
+        """W (6 x 6)."""
+        return np.diag([self.position_weight] * 2 + [self.heading_weight]
+                       + [self.velocity_weight] * 2 + [self.yaw_rate_weight])
+
+    @property
+    def input_weight(self) -> np.ndarray:
+        """R (4 x 4)."""
+        return self.torque_weight * np.eye(NUM_WHEELS)
+
+
+class Linearization(NamedTuple):
+    """The reference and the discrete error model along the horizon.
+
+    Attributes:
+        state: x_r at t_0 .. t_N, shape (N + 1, 6).
+        torque: u_r at t_0 .. t_(N-1), shape (N, 4).
+        A: A_j, shape (N, 6, 6).
+        B: B_j, shape (N, 6, 4).
+    """
+
+    state: np.ndarray
+    torque: np.ndarray
+    A: np.ndarray
+    B: np.ndarray
+
+
+def reference_state(trajectory: Trajectory, dynamics: MecanumDynamics, times):
+    """``(x_r, u_r)`` at ``times`` (shape (n,)): shapes (n, 6) and (n, 4) (module
+    docstring)."""
+    eta_d, eta_d_dot, eta_d_ddot = trajectory.evaluate(np.asarray(times, dtype=float))
+    theta, omega = eta_d[:, 2], eta_d_dot[:, 2]
+    nu = to_body(theta, eta_d_dot)
+    nu_dot = (np.einsum("nij,nj->ni", rotation_rate(theta, omega), eta_d_dot)
+              + to_body(theta, eta_d_ddot))
+    return (np.hstack([eta_d, nu]),
+            dynamics.wheel_torques(nu_dot - dynamics.drift(nu)))
+
+
+def continuous_jacobians(state, dynamics: MecanumDynamics):
+    """``(A_c, B_c)``: dF/dx at the states ``state`` (shape (n, 6)), shape (n, 6, 6),
+    and dF/dtau (6 x 4)::
+
+        d(Q^T nu)/dtheta = (-sin u - cos v, cos u - sin v, 0),   d(Q^T nu)/dnu = Q^T,
+        df/dnu = -M_q^-1 J+^T D J+ + (m/m_eff) [[0, w, v], [-w, 0, -u], [0, 0, 0]]
+    """
+    theta, u, v, omega = state[:, 2], state[:, 3], state[:, 4], state[:, 5]
+    c, s = np.cos(theta), np.sin(theta)
+    gain_u, gain_v = dynamics.coriolis_gain
+    A = np.zeros((len(state), STATE_SIZE, STATE_SIZE))
+    A[:, 0, 2] = -s * u - c * v
+    A[:, 1, 2] = c * u - s * v
+    A[:, :3, 3:] = rotation(theta).transpose(0, 2, 1)
+    A[:, 3:, 3:] = np.array(dynamics.damping_map)
+    A[:, 3, 4] += gain_u * omega
+    A[:, 3, 5] += gain_u * v
+    A[:, 4, 3] -= gain_v * omega
+    A[:, 4, 5] -= gain_v * u
+    B = np.vstack([np.zeros((3, NUM_WHEELS)), dynamics.torque_map])
+    return A, B
+
+
+def linearize(trajectory: Trajectory, dynamics: MecanumDynamics, t: float,
+              horizon: int, step: float) -> Linearization:
+    """The reference x_r, u_r and the discrete error model A_j, B_j at t_j = t + j dt
+    (module docstring)."""
+    times = t + step * np.arange(horizon + 1)
+    state, torque = reference_state(trajectory, dynamics, times)
+    A_c, B_c = continuous_jacobians(state[:-1], dynamics)
+    identity = np.eye(STATE_SIZE)
+    half_step = identity + 0.5 * step * A_c
+    A = identity + step * A_c @ half_step
+    B = step * half_step @ B_c
+    return Linearization(state, torque[:-1], A, B)
+
+
+def body_frame_map(theta: float) -> np.ndarray:
+    """S(theta) = blockdiag(Q(theta), I3): the state error with its position in the body
+    frame (6 x 6)."""
+    S = np.eye(STATE_SIZE)
+    S[:3, :3] = rotation(theta)
+    return S
+
+
+def rest_terminal_weight(spec: Mpc, dynamics: MecanumDynamics) -> np.ndarray:
+    """P0, the infinite-horizon cost-to-go of the discrete error model at rest at
+    theta = 0 (the discrete algebraic Riccati equation); at heading theta it is
+    S(theta)^T P0 S(theta)."""
+    rest = linearize(PointReference(), dynamics, 0.0, 1, spec.prediction_step)
+    return scipy.linalg.solve_discrete_are(rest.A[0], rest.B[0], spec.state_weight,
+                                           spec.input_weight)
+
+
+def state_error(state, reference_state) -> np.ndarray:
+    """dx = x - x_r with the yaw error wrapped to (-pi, pi]."""
+    error = np.asarray(state, dtype=float) - reference_state
+    error[2] = wrap_angle(float(error[2]))
+    return error
+
+
+class MpcPlan(NamedTuple):
+    """One step's solution.
+
+    Attributes:
+        torque: the predicted wheel torques u_r,j + du_j, shape (N, 4).
+        state: the predicted states x_r,j + dx_j for j = 1..N, shape (N, 6).
+        speed_excess: sigma_j, the slack of the wheel-speed bound, shape (N,).
+        solved: whether the solver reported a solution.
+    """
+
+    torque: np.ndarray
+    state: np.ndarray
+    speed_excess: np.ndarray
+    solved: bool
+
+
+class LtvMpcProblem:
+    """The QP of the module docstring, built once as a Drake ``MathematicalProgram``
+    over the moves du_j, the predicted errors dx_(j+1) and the slacks sigma_(j+1);
+    :meth:`solve` updates the dynamics' coefficients, the bounds and the terminal cost
+    for one step and solves it, warm-started from the last solution.
+
+    Args:
+        spec: the MPC's options.
+        dynamics: the controller's model of the robot.
+        trajectory: the reference it previews.
+    """
+
+    def __init__(self, spec: Mpc, dynamics: MecanumDynamics, trajectory: Trajectory):
+        self.spec, self.dynamics, self.trajectory = spec, dynamics, trajectory
+        n = spec.horizon
+        prog = self.prog = MathematicalProgram()
+        self.du = prog.NewContinuousVariables(n, NUM_WHEELS, "du")
+        self.dx = prog.NewContinuousVariables(n, STATE_SIZE, "dx")
+        self.sigma = prog.NewContinuousVariables(n, "sigma")
+        du, dx = self.du.ravel(), self.dx.ravel()
+        W, R = spec.state_weight, spec.input_weight
+        for j in range(n):
+            prog.AddQuadraticCost(2.0 * R, np.zeros(NUM_WHEELS), self.du[j], is_convex=True)
+        for j in range(n - 1):
+            prog.AddQuadraticCost(2.0 * W, np.zeros(STATE_SIZE), self.dx[j], is_convex=True)
+        self.terminal_cost = prog.AddQuadraticCost(
+            2.0 * W, np.zeros(STATE_SIZE), self.dx[n - 1], is_convex=True).evaluator()
+        prog.AddLinearCost(spec.speed_penalty * np.ones(n), 0.0, self.sigma)
+        prog.AddBoundingBoxConstraint(0.0, np.inf, self.sigma)
+        # dx_(j+1) - A_j dx_j - B_j du_j = 0, one sparse block of rows over (du, dx) whose
+        # pattern is fixed: I, then each -B_j, then each -A_j (j >= 1).
+        self.dynamics_matrix, self._dynamics_order = _dynamics_pattern(n)
+        self.dynamics_constraint = prog.AddLinearEqualityConstraint(
+            self.dynamics_matrix, np.zeros(STATE_SIZE * n), np.concatenate([du, dx])
+        ).evaluator()
+        self._identity_entries = np.ones(STATE_SIZE * n)
+        self.torque_bounds = prog.AddBoundingBoxConstraint(
+            -np.inf, np.inf, du).evaluator()
+        # J+ dnu_j - sigma_j <= rho_max - J+ nu_r,j and J+ dnu_j + sigma_j >= -rho_max - ...
+        pinv = dynamics.wheel_speed_map
+        speed_rows = np.zeros((2 * NUM_WHEELS * n, STATE_SIZE * n + n))
+        for j in range(n):
+            for sign, block in ((-1.0, 0), (1.0, 1)):
+                rows = slice((2 * j + block) * NUM_WHEELS, (2 * j + block + 1) * NUM_WHEELS)
+                speed_rows[rows, STATE_SIZE * j + 3:STATE_SIZE * (j + 1)] = pinv
+                speed_rows[rows, STATE_SIZE * n + j] = sign
+        infinite = np.full(len(speed_rows), np.inf)
+        self.speed_constraint = prog.AddLinearConstraint(
+            scipy.sparse.csc_matrix(speed_rows), -infinite, infinite,
+            np.concatenate([dx, self.sigma])).evaluator()
+        self.rest_weight = rest_terminal_weight(spec, dynamics)
+        self.solver = SOLVERS[spec.solver]()
+        if not self.solver.available():
+            raise ValueError(f"solver {spec.solver!r} is not available in this Drake build")
+        self.options = SolverOptions()
+        if spec.solver == "osqp":
+            for name, value in OSQP_OPTIONS.items():
+                self.options.SetOption(self.solver.id(), name, value)
+        self.variables = prog.decision_variables()
+        self.guess = np.zeros(prog.num_vars())
+
+    def update(self, t: float, state) -> Linearization:
+        """Set the program for the measured ``state`` at time ``t``."""
+        spec, n = self.spec, self.spec.horizon
+        model = linearize(self.trajectory, self.dynamics, t, n, spec.prediction_step)
+        entries = np.concatenate([self._identity_entries, -model.B.ravel(),
+                                  -model.A[1:].ravel()])
+        self.dynamics_matrix.data = entries[self._dynamics_order]
+        rhs = np.zeros(STATE_SIZE * n)
+        rhs[:STATE_SIZE] = model.A[0] @ state_error(state, model.state[0])
+        self.dynamics_constraint.UpdateCoefficients(self.dynamics_matrix, rhs)
+        tau_max = spec.max_wheel_torque
+        reference_torque = model.torque.ravel()
+        self.torque_bounds.set_bounds(-tau_max - reference_torque, tau_max - reference_torque)
+        speed = model.state[1:, 3:] @ self.dynamics.wheel_speed_map.T   # (N, 4)
+        rho_max, infinite = spec.max_wheel_speed, np.full_like(speed, np.inf)
+        upper = np.stack([rho_max - speed, infinite], axis=1).ravel()
+        lower = np.stack([-infinite, -rho_max - speed], axis=1).ravel()
+        self.speed_constraint.set_bounds(lower, upper)
+        S = body_frame_map(model.state[-1, 2])
+        self.terminal_cost.UpdateCoefficients(2.0 * S.T @ self.rest_weight @ S,
+                                              np.zeros(STATE_SIZE), is_convex=True)
+        return model
+
+    def solve(self, t: float, state) -> MpcPlan:
+        """Update the program for ``state`` at ``t`` and solve it."""
+        model = self.update(t, state)
+        result = self.solver.Solve(self.prog, self.guess, self.options)
+        solved = result.is_success()
+        if solved:
+            self.guess = result.GetSolution(self.variables)
+        return MpcPlan(model.torque + result.GetSolution(self.du),
+                       model.state[1:] + result.GetSolution(self.dx),
+                       result.GetSolution(self.sigma), solved)
+
+
+def _dynamics_pattern(horizon: int):
+    """The sparse matrix of the dynamics' rows (entries to be set) and the order that
+    takes the entries of I, the -B_j and the -A_j (j >= 1), concatenated, to its data."""
+    n, nu, nx = horizon, NUM_WHEELS, STATE_SIZE
+    rows, cols = [np.arange(nx * n)], [nu * n + np.arange(nx * n)]
+    block_rows, input_cols = np.meshgrid(np.arange(nx), np.arange(nu), indexing="ij")
+    for j in range(n):
+        rows.append((nx * j + block_rows).ravel())
+        cols.append((nu * j + input_cols).ravel())
+    block_rows, state_cols = np.meshgrid(np.arange(nx), np.arange(nx), indexing="ij")
+    for j in range(1, n):
+        rows.append((nx * j + block_rows).ravel())
+        cols.append((nu * n + nx * (j - 1) + state_cols).ravel())
+    rows, cols = np.concatenate(rows), np.concatenate(cols)
+    labels = np.arange(1.0, len(rows) + 1.0)
+    matrix = scipy.sparse.csc_matrix((labels, (rows, cols)), shape=(nx * n, (nu + nx) * n))
+    order = matrix.data.astype(int) - 1
+    matrix.data = np.zeros(len(order))
+    return matrix, order
+
+
+class FailedStep(NamedTuple):
+    """A step whose QP the solver did not solve: its time [s] and its solve time [s]."""
+
+    time: float
+    solve_time: float
+
+
+class MpcController(LeafSystem):
+    """The LTV-MPC of the module docstring, evaluated at each sample of the loop's hold.
+
+    .. pydrake_system::
+
+        name: MpcController
+        input_ports:
+        - state
+        - eta_d
+        - eta_d_dot
+        - eta_d_ddot
+        output_ports:
+        - wheel_torque_command
+
+    ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`;
+    ``wheel_torque_command`` is the first move of the plan [N m]. The reference over the
+    horizon is the run's trajectory, previewed from the context time; the reference
+    inputs (eta_d and its derivatives at t) are part of the controller interface and
+    must agree with it (the closed loop connects the same trajectory to both).
+
+    The output is a feedthrough of the state and the time, cached: the loop's hold
+    evaluates it once a sample. The solver's warm start (the last solution), the last
+    solved command and the records below are kept on the system, not in the context:
+    they carry over from one evaluation to the next of a single run.
+
+    Attributes:
+        solve_times: the wall time [s] of each step's update and solve.
+        failed_steps: the :class:`FailedStep` of each step the solver did not solve; the
+            controller held the last solved command through it.
+        last_plan: the :class:`MpcPlan` of the last step.
+
+    Args:
+        spec: the MPC's options.
+        params: the controller's model of the robot.
+        trajectory: the reference the MPC previews.
+    """
+
+    def __init__(self, spec: Mpc, params: RobotParameters, trajectory: Trajectory):
+        super().__init__()
+        self.spec = spec
+        self.problem = LtvMpcProblem(spec, MecanumDynamics(params), trajectory)
+        self.state_input = self.DeclareVectorInputPort("state", STATE_SIZE)
+        for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
+            self.DeclareVectorInputPort(name, 3)
+        self._command = self.DeclareCacheEntry(
+            "command", ValueProducer(allocate=Value[object]().Clone,
+                                     calc=self._calc_command),
+            {self.state_input.ticket(), self.time_ticket()})
+        self.DeclareVectorOutputPort("wheel_torque_command", NUM_WHEELS,
+                                     self._calc_wheel_torque_command,
+                                     prerequisites_of_calc={self._command.ticket()})
+        self.solve_times: list[float] = []
+        self.failed_steps: list[FailedStep] = []
+        self.last_plan: MpcPlan | None = None
+        self._last_command = np.zeros(NUM_WHEELS)
+
+    def _calc_command(self, context, value):
+        state = self.state_input.Eval(context)
+        start = time.perf_counter()
+        plan = self.problem.solve(context.get_time(), state)
+        elapsed = time.perf_counter() - start
+        self.solve_times.append(elapsed)
+        self.last_plan = plan
+        if plan.solved and math.isfinite(sum(plan.torque[0].tolist())):
+            self._last_command = plan.torque[0].copy()
+        else:
+            self.failed_steps.append(FailedStep(context.get_time(), elapsed))
+        if not math.isfinite(sum(self._last_command.tolist())):
+            raise NonFiniteSignal(f"MpcController: non-finite command at "
+                                  f"t = {context.get_time()} from state {state.tolist()}")
+        value.set_value(self._last_command.copy())
+
+    def _calc_wheel_torque_command(self, context, output: BasicVector):
+        output.SetFromVector(self._command.Eval(context))
+
+
+def make(spec: Mpc, config: SimulationConfig) -> MpcController:
+    """The controller of ``spec`` for the run ``config``: its model robot and its
+    reference (a sampled loop: period > 0)."""
+    if not config.period > 0.0:
+        raise ValueError("controller 'mpc' needs a sampled controller (period > 0), "
+                         "got period 0")
+    return MpcController(spec, config.model_robot, config.trajectory)
