@@ -7,14 +7,14 @@ import math
 import numpy as np
 import pytest
 
-from controller_loop import run_loop
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.metrics import total_variation
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.core.trajectories import SCurveReference
+from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.drake.controllers.super_twisting import (
     SuperTwisting, equivalent_acceleration, explicit_step, implicit_step, levant_gains,
-    make, sliding_variable)
+    sliding_variable)
 
 BOUND = 2.0   # L, the bound on |Delta'| of the scalar tests
 K1, K2 = levant_gains(BOUND)
@@ -108,18 +108,16 @@ def test_the_spec_rejects_bad_options():
     with pytest.raises(ValueError, match="discretization"):
         SuperTwisting(discretization="midpoint")
     with pytest.raises(ValueError, match="period"):
-        make(SuperTwisting(), case_config("case2", period=0.0))
+        case_config("case2", period=0.0, controller=SuperTwisting())
 
 
 @pytest.mark.parametrize("case", ["case1", "case2"])
 def test_both_discretizations_track_and_the_implicit_one_does_not_chatter(case):
-    config = case_config(case, duration=12.0)
-    runs = {method: run_loop(config, make(SuperTwisting((2.0, 2.0, 2.0), (4.0, 4.0, 4.0),
-                                                        method), config))
-            for method in ("explicit", "implicit")}
+    runs = {method: simulate(case_config(case, duration=12.0, controller=SuperTwisting(
+        (2.0, 2.0, 2.0), (4.0, 4.0, 4.0), method))) for method in ("explicit", "implicit")}
     tail = slice(-200, None)
     for run in runs.values():
-        assert np.all(np.isfinite(run.state))
         assert np.abs(run.e[tail]).max() < 1e-4
-    tv = {method: total_variation(run.torque[tail]).sum() for method, run in runs.items()}
+    tv = {method: total_variation(run.wheel_torque_command[tail]).sum()
+          for method, run in runs.items()}
     assert tv["implicit"] < 0.2 * tv["explicit"]

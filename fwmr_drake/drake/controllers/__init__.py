@@ -3,6 +3,8 @@
 its registry entry. Importing this package registers every built-in controller."""
 
 from fwmr_drake.drake.controllers import finite_time  # noqa: F401  (registers)
+from fwmr_drake.drake.controllers import mpc  # noqa: F401  (registers)
+from fwmr_drake.drake.controllers import super_twisting  # noqa: F401  (registers)
 from fwmr_drake.drake.controllers.registry import (CONTROLLER_FACTORIES, CONTROLLERS,
                                                    controller_spec, make_controller,
                                                    register)

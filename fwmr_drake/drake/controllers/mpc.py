@@ -33,33 +33,30 @@ body frame, where the rest model does not depend on theta.
 The program is built once; each step updates the dynamics' coefficients, the bounds and
 the terminal cost, and warm-starts the solver from the previous solution. The first
 move u_r,0 + du_0 is the command. A step whose solve fails (no solution within the
-solver's limits) is recorded with its time in :attr:`MpcController.failed_steps`, and the
-controller goes on with the last command that was solved (zero torque before the first).
+solver's limits) is recorded with its time and the solver's result in
+:attr:`MpcController.failed_steps`, and the controller goes on with the last command that
+was solved (zero torque before the first): the run continues.
 """
 
 from __future__ import annotations
 
-import math
-import time
 from dataclasses import dataclass
-from typing import NamedTuple
+from typing import ClassVar, NamedTuple
 
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-from pydrake.common.value import Value
 from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
-from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.control_law import wrap_angle
 from fwmr_drake.core.model import (NUM_WHEELS, DcMotorParameters, MecanumDynamics,
                                    RobotParameters, rotation, rotation_rate, to_body,
                                    to_inertial)
 from fwmr_drake.core.trajectories import PointReference, Trajectory
-from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_positive,
-                                        require_whole)
-from fwmr_drake.drake.systems.plant import PlanarState
+from fwmr_drake.core.validation import require_choice, require_positive, require_whole
+from fwmr_drake.drake.controllers.base import ControllerSystem
+from fwmr_drake.drake.controllers.registry import register
 
 SOLVERS = {"osqp": OsqpSolver, "clarabel": ClarabelSolver}
 STATE_SIZE = 6
@@ -71,7 +68,7 @@ OSQP_OPTIONS = {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": 1, "max_iter": 40
 
 
 @dataclass(frozen=True)
-class Mpc:
+class Mpc(ControllerSpec):
     """The LTV-MPC's options (module docstring for the problem they define).
 
     The weights' defaults come from ``benchmarks/tune_controllers.py``; the bounds
@@ -81,15 +78,19 @@ class Mpc:
     Attributes:
         horizon: N, the number of prediction steps, an integer in [1, 200].
         prediction_step: dt [s], > 0.
-        position_weight, heading_weight: q_p [1/m^2] and q_theta [1/rad^2].
-        velocity_weight, yaw_rate_weight: q_v [s^2/m^2] and q_omega [s^2/rad^2].
-        torque_weight: r [1/(N m)^2].
+        position_weight: q_p, the weight of the position errors [1/m^2], > 0.
+        heading_weight: q_theta, the weight of the heading error [1/rad^2], > 0.
+        velocity_weight: q_v, the weight of the body velocity errors [s^2/m^2], > 0.
+        yaw_rate_weight: q_omega, the weight of the yaw-rate error [s^2/rad^2], > 0.
+        torque_weight: r, the weight of the torque moves [1/(N m)^2], > 0.
         max_wheel_torque: tau_max [N m], > 0.
         max_wheel_speed: rho_max [rad/s], > 0.
         speed_penalty: rho, the exact penalty on the wheel-speed bound's violation
             [1/(rad/s)], > 0.
         solver: ``osqp`` (warm-started ADMM) or ``clarabel`` (interior point).
     """
+
+    name: ClassVar[str] = "mpc"
 
     horizon: int = 20
     prediction_step: float = 0.02
@@ -112,9 +113,10 @@ class Mpc:
             object.__setattr__(self, name, require_positive(name, getattr(self, name)))
         require_choice("solver", self.solver, tuple(SOLVERS))
 
-    @property
-    def name(self) -> str:
-        return "mpc"
+    def check(self, config: SimulationConfig) -> None:
+        if not config.period > 0.0:
+            raise ValueError(f"controller {self.name!r} needs a sampled controller "
+                             "(period > 0), got period 0")
 
     @property
     def state_weight(self) -> np.ndarray:
@@ -225,12 +227,14 @@ class MpcPlan(NamedTuple):
         state: the predicted states x_r,j + dx_j for j = 1..N, shape (N, 6).
         speed_excess: sigma_j, the slack of the wheel-speed bound, shape (N,).
         solved: whether the solver reported a solution.
+        result: the solver's result code, by name.
     """
 
     torque: np.ndarray
     state: np.ndarray
     speed_excess: np.ndarray
     solved: bool
+    result: str
 
 
 class LtvMpcProblem:
@@ -326,7 +330,8 @@ class LtvMpcProblem:
             self.guess = result.GetSolution(self.variables)
         return MpcPlan(model.torque + result.GetSolution(self.du),
                        model.state[1:] + result.GetSolution(self.dx),
-                       result.GetSolution(self.sigma), solved)
+                       result.GetSolution(self.sigma), solved,
+                       result.get_solution_result().name)
 
 
 def _dynamics_pattern(horizon: int):
@@ -351,13 +356,13 @@ def _dynamics_pattern(horizon: int):
 
 
 class FailedStep(NamedTuple):
-    """A step whose QP the solver did not solve: its time [s] and its solve time [s]."""
+    """A step whose QP the solver did not solve: its time [s] and the solver's result."""
 
     time: float
-    solve_time: float
+    result: str
 
 
-class MpcController(LeafSystem):
+class MpcController(ControllerSystem):
     """The LTV-MPC of the module docstring, evaluated at each sample of the loop's hold.
 
     .. pydrake_system::
@@ -374,18 +379,18 @@ class MpcController(LeafSystem):
     ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`;
     ``wheel_torque_command`` is the first move of the plan [N m]. The reference over the
     horizon is the run's trajectory, previewed from the context time; the reference
-    inputs (eta_d and its derivatives at t) are part of the controller interface and
-    must agree with it (the closed loop connects the same trajectory to both).
+    inputs (eta_d and its derivatives at t) are those of the controller interface, and
+    the closed loop feeds them from the same trajectory.
 
-    The output is a feedthrough of the state and the time, cached: the loop's hold
-    evaluates it once a sample. The solver's warm start (the last solution), the last
-    solved command and the records below are kept on the system, not in the context:
-    they carry over from one evaluation to the next of a single run.
+    The command is a feedthrough of the state and the time, which the loop's hold
+    samples once a period (:class:`~fwmr_drake.drake.controllers.base.ControllerSystem`
+    times each evaluation: the update and the solve). The solver's warm start (the last
+    solution), the last solved command and the records below live on the system, not
+    in the context: they carry over from one sample to the next of a single run.
 
     Attributes:
-        solve_times: the wall time [s] of each step's update and solve.
         failed_steps: the :class:`FailedStep` of each step the solver did not solve; the
-            controller held the last solved command through it.
+            controller held the last solved command through it (zero before the first).
         last_plan: the :class:`MpcPlan` of the last step.
 
     Args:
@@ -398,45 +403,24 @@ class MpcController(LeafSystem):
         super().__init__()
         self.spec = spec
         self.problem = LtvMpcProblem(spec, MecanumDynamics(params), trajectory)
-        self.state_input = self.DeclareVectorInputPort("state", STATE_SIZE)
-        for name in ("eta_d", "eta_d_dot", "eta_d_ddot"):
-            self.DeclareVectorInputPort(name, 3)
-        self._command = self.DeclareCacheEntry(
-            "command", ValueProducer(allocate=Value[object]().Clone,
-                                     calc=self._calc_command),
-            {self.state_input.ticket(), self.time_ticket()})
-        self.DeclareVectorOutputPort("wheel_torque_command", NUM_WHEELS,
-                                     self._calc_wheel_torque_command,
-                                     prerequisites_of_calc={self._command.ticket()})
-        self.solve_times: list[float] = []
         self.failed_steps: list[FailedStep] = []
         self.last_plan: MpcPlan | None = None
         self._last_command = np.zeros(NUM_WHEELS)
 
-    def _calc_command(self, context, value):
-        state = self.state_input.Eval(context)
-        start = time.perf_counter()
-        plan = self.problem.solve(context.get_time(), state)
-        elapsed = time.perf_counter() - start
-        self.solve_times.append(elapsed)
-        self.last_plan = plan
-        if plan.solved and math.isfinite(sum(plan.torque[0].tolist())):
+    def wheel_torques(self, context, state, *reference) -> np.ndarray:
+        """The first move of the plan solved at the state and the context time."""
+        plan = self.last_plan = self.problem.solve(context.get_time(), state)
+        if plan.solved and np.all(np.isfinite(plan.torque[0])):
             self._last_command = plan.torque[0].copy()
         else:
-            self.failed_steps.append(FailedStep(context.get_time(), elapsed))
-        if not math.isfinite(sum(self._last_command.tolist())):
-            raise NonFiniteSignal(f"MpcController: non-finite command at "
-                                  f"t = {context.get_time()} from state {state.tolist()}")
-        value.set_value(self._last_command.copy())
-
-    def _calc_wheel_torque_command(self, context, output: BasicVector):
-        output.SetFromVector(self._command.Eval(context))
+            self.failed_steps.append(FailedStep(context.get_time(), plan.result))
+        return self._last_command.copy()
 
 
 def make(spec: Mpc, config: SimulationConfig) -> MpcController:
     """The controller of ``spec`` for the run ``config``: its model robot and its
-    reference (a sampled loop: period > 0)."""
-    if not config.period > 0.0:
-        raise ValueError("controller 'mpc' needs a sampled controller (period > 0), "
-                         "got period 0")
+    reference."""
     return MpcController(spec, config.model_robot, config.trajectory)
+
+
+register(Mpc, make)

@@ -46,19 +46,18 @@ Sampled at period h, the algorithm is discretized in one of two ways
 
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
-from pydrake.common.value import Value
-from pydrake.systems.framework import BasicVector, LeafSystem, ValueProducer
 
 from fwmr_drake.core.components import Vector3
-from fwmr_drake.core.config import SimulationConfig
+from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.control_law import wrap_angle
-from fwmr_drake.core.model import NUM_WHEELS, MecanumDynamics, RobotParameters, YawMatrix
-from fwmr_drake.core.validation import (NonFiniteSignal, require_choice, require_positive,
-                                        require_vector)
+from fwmr_drake.core.model import MecanumDynamics, RobotParameters, YawMatrix
+from fwmr_drake.core.validation import require_choice, require_positive, require_vector
+from fwmr_drake.drake.controllers.base import ControllerSystem
+from fwmr_drake.drake.controllers.registry import register
 from fwmr_drake.drake.systems.plant import PlanarState
 
 DISCRETIZATIONS = ("explicit", "implicit")
@@ -107,7 +106,7 @@ STEPS = {"explicit": explicit_step, "implicit": lambda *args: implicit_step(*arg
 
 
 @dataclass(frozen=True)
-class SuperTwisting:
+class SuperTwisting(ControllerSpec):
     """The super-twisting sliding-mode controller's options.
 
     The defaults come from :func:`fwmr_drake.studies.tuning.tune_super_twisting`.
@@ -121,6 +120,8 @@ class SuperTwisting:
             Polyakov and Efimov).
     """
 
+    name: ClassVar[str] = "super-twisting"
+
     sliding_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
     lipschitz_bound: tuple[float, float, float] = (1.0, 1.0, 1.0)
     discretization: str = "implicit"
@@ -133,9 +134,10 @@ class SuperTwisting:
             object.__setattr__(self, name, value)
         require_choice("discretization", self.discretization, DISCRETIZATIONS)
 
-    @property
-    def name(self) -> str:
-        return "super-twisting"
+    def check(self, config: SimulationConfig) -> None:
+        if not config.period > 0.0:
+            raise ValueError(f"controller {self.name!r} needs a sampled controller "
+                             "(period > 0), got period 0")
 
     @property
     def gains(self) -> tuple[np.ndarray, np.ndarray]:
@@ -164,7 +166,7 @@ def equivalent_acceleration(eta, nu, eta_d_ddot, e_dot, v, sliding_gain,
     return (Q @ (inertial - transposed_rate @ nu) - dynamics.drift(nu)).array()
 
 
-class SuperTwistingController(LeafSystem):
+class SuperTwistingController(ControllerSystem):
     """The super-twisting tracking law (module docstring), sampled at ``period``.
 
     .. pydrake_system::
@@ -180,11 +182,10 @@ class SuperTwistingController(LeafSystem):
 
     ``state`` is the plant's :class:`~fwmr_drake.drake.systems.plant.PlanarState`, the
     reference inputs eta_d and its two derivatives (3 each); ``wheel_torque_command``
-    is tau = J^T M_q tau_bar [N m]. The output is a feedthrough of the inputs and of
+    is tau = J^T M_q tau_bar [N m]. The command is a feedthrough of the inputs and of
     the discrete state w (the STA's integral term, 3), which a periodic update at the
     sampling instants t_k = k h advances to w_(k+1) by the chosen discretization; the
-    loop holds the output over each period. A non-finite command raises
-    :class:`~fwmr_drake.core.validation.NonFiniteSignal`.
+    loop holds the command over each period.
 
     Args:
         spec: the controller's options.
@@ -200,44 +201,32 @@ class SuperTwistingController(LeafSystem):
         self.k1, self.k2 = spec.gains
         self.sliding_gain = np.array(spec.sliding_gain)
         self.step = STEPS[spec.discretization]
-        self.state_input = self.DeclareVectorInputPort("state", 6)
-        self.reference_inputs = [self.DeclareVectorInputPort(name, 3)
-                                 for name in ("eta_d", "eta_d_dot", "eta_d_ddot")]
         self.integral_state = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_integral)
-        self._law = self.DeclareCacheEntry(
-            "law", ValueProducer(allocate=Value[object]().Clone, calc=self._calc_law),
-            {self.all_input_ports_ticket(), self.xd_ticket()})
-        self.DeclareVectorOutputPort("wheel_torque_command", NUM_WHEELS,
-                                     self._calc_wheel_torque_command,
-                                     prerequisites_of_calc={self._law.ticket()})
 
-    def _calc_law(self, context, value):
-        """``(wheel torques, w_(k+1))`` at the inputs and w_k."""
-        measured = PlanarState(self.state_input.Eval(context))
-        eta_d, eta_d_dot, eta_d_ddot = (port.Eval(context) for port in self.reference_inputs)
+    def law(self, context, state, eta_d, eta_d_dot, eta_d_ddot):
+        """``(wheel torques, w_(k+1))`` at the inputs and the integral state w_k."""
+        measured = PlanarState(state)
         w = context.get_discrete_state(self.integral_state).get_value()
         _, e_dot, s = sliding_variable(measured.eta, measured.nu, eta_d, eta_d_dot,
                                        self.sliding_gain)
         v, w_next = self.step(s, w, self.k1, self.k2, self.period)
         tau_bar = equivalent_acceleration(measured.eta, measured.nu, eta_d_ddot, e_dot, v,
                                           self.sliding_gain, self.dynamics)
-        torque = self.dynamics.wheel_torques(tau_bar)
-        if not math.isfinite(sum(torque.tolist()) + sum(w_next.tolist())):
-            raise NonFiniteSignal(f"SuperTwistingController: non-finite command at "
-                                  f"t = {context.get_time()}")
-        value.set_value((torque, w_next))
+        return self.dynamics.wheel_torques(tau_bar), w_next
+
+    def wheel_torques(self, context, state, *reference):
+        return self.law(context, state, *reference)[0]
 
     def _update_integral(self, context, discrete_state):
-        discrete_state.set_value(self.integral_state, self._law.Eval(context)[1])
-
-    def _calc_wheel_torque_command(self, context, output: BasicVector):
-        output.SetFromVector(self._law.Eval(context)[0])
+        reference = [port.Eval(context) for port in self.reference_inputs]
+        w_next = self.law(context, self.state_input.Eval(context), *reference)[1]
+        discrete_state.set_value(self.integral_state, w_next)
 
 
 def make(spec: SuperTwisting, config: SimulationConfig) -> SuperTwistingController:
     """The controller of ``spec`` for the run ``config`` (its model robot and period)."""
-    if not config.period > 0.0:
-        raise ValueError("controller 'super-twisting' needs a sampled controller "
-                         "(period > 0), got period 0")
     return SuperTwistingController(spec, config.model_robot, config.period)
+
+
+register(SuperTwisting, make)
