@@ -408,10 +408,12 @@ class MpcController(ControllerSystem):
         self._last_command = np.zeros(NUM_WHEELS)
 
     def wheel_torques(self, context, state, *reference) -> np.ndarray:
-        """The first move of the plan solved at the state and the context time."""
+        """The first move of the plan solved at the state and the context time, clipped
+        to the torque bound (which an ADMM solution meets to its tolerance only)."""
         plan = self.last_plan = self.problem.solve(context.get_time(), state)
         if plan.solved and np.all(np.isfinite(plan.torque[0])):
-            self._last_command = plan.torque[0].copy()
+            bound = self.spec.max_wheel_torque
+            self._last_command = np.clip(plan.torque[0], -bound, bound)
         else:
             self.failed_steps.append(FailedStep(context.get_time(), plan.result))
         return self._last_command.copy()
