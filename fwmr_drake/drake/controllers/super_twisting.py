@@ -109,7 +109,10 @@ STEPS = {"explicit": explicit_step, "implicit": lambda *args: implicit_step(*arg
 class SuperTwisting(ControllerSpec):
     """The super-twisting sliding-mode controller's options.
 
-    The defaults come from :func:`fwmr_drake.studies.tuning.tune_super_twisting`.
+    The defaults of ``sliding_gain`` and ``lipschitz_bound`` are the winners of the grid
+    of ``benchmarks/tune_controllers.py``: the shortest settling time of Case 1's pose
+    error to 1e-3 among the grid's points whose wheel-torque total variation is at most
+    the finite-time law's, with the implicit discretization.
 
     Attributes:
         sliding_gain: Lambda, the surface's diagonal (x, y, theta) [1/s], each > 0.
@@ -122,8 +125,8 @@ class SuperTwisting(ControllerSpec):
 
     name: ClassVar[str] = "super-twisting"
 
-    sliding_gain: tuple[float, float, float] = (1.0, 1.0, 1.0)
-    lipschitz_bound: tuple[float, float, float] = (1.0, 1.0, 1.0)
+    sliding_gain: tuple[float, float, float] = (2.0, 2.0, 2.0)
+    lipschitz_bound: tuple[float, float, float] = (4.0, 4.0, 4.0)
     discretization: str = "implicit"
 
     def __post_init__(self) -> None:
