@@ -2,9 +2,8 @@
 (:mod:`.registry`) and one module per controller, each holding its spec, its system and
 its registry entry. Importing this package registers every built-in controller."""
 
-from fwmr_drake.drake.controllers import finite_time  # noqa: F401  (registers)
-from fwmr_drake.drake.controllers import mpc  # noqa: F401  (registers)
-from fwmr_drake.drake.controllers import super_twisting  # noqa: F401  (registers)
+from fwmr_drake.drake.controllers import (  # noqa: F401  (register)
+    finite_time, mpc, own, pid, super_twisting, tvlqr)
 from fwmr_drake.drake.controllers.registry import (CONTROLLER_FACTORIES, CONTROLLERS,
                                                    controller_spec, make_controller,
                                                    register)
