@@ -51,8 +51,7 @@ from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, Sol
 from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.control_law import wrap_angle
 from fwmr_drake.core.model import (NUM_WHEELS, DcMotorParameters, MecanumDynamics,
-                                   RobotParameters, rotation, rotation_rate, to_body,
-                                   to_inertial)
+                                   RobotParameters, rotation)
 from fwmr_drake.core.trajectories import PointReference, Trajectory
 from fwmr_drake.core.validation import require_choice, require_positive, require_whole
 from fwmr_drake.drake.controllers.base import ControllerSystem
@@ -148,12 +147,16 @@ class Linearization(NamedTuple):
 
 def reference_state(trajectory: Trajectory, dynamics: MecanumDynamics, times):
     """``(x_r, u_r)`` at ``times`` (shape (n,)): shapes (n, 6) and (n, 4) (module
-    docstring)."""
+    docstring), with Q' = theta_d' dQ/dtheta written out::
+
+        nu_r  = Q eta_d',   nu_r' = Q' eta_d' + Q eta_d''
+    """
     eta_d, eta_d_dot, eta_d_ddot = trajectory.evaluate(np.asarray(times, dtype=float))
-    theta, omega = eta_d[:, 2], eta_d_dot[:, 2]
-    nu = to_body(theta, eta_d_dot)
-    nu_dot = (np.einsum("nij,nj->ni", rotation_rate(theta, omega), eta_d_dot)
-              + to_body(theta, eta_d_ddot))
+    c, s = np.cos(eta_d[:, 2]), np.sin(eta_d[:, 2])
+    (x_dot, y_dot, omega), (x_ddot, y_ddot, omega_dot) = eta_d_dot.T, eta_d_ddot.T
+    nu = np.column_stack([c * x_dot + s * y_dot, c * y_dot - s * x_dot, omega])
+    nu_dot = np.column_stack([omega * nu[:, 1] + c * x_ddot + s * y_ddot,
+                              -omega * nu[:, 0] + c * y_ddot - s * x_ddot, omega_dot])
     return (np.hstack([eta_d, nu]),
             dynamics.wheel_torques(nu_dot - dynamics.drift(nu)))
 
@@ -171,7 +174,7 @@ def continuous_jacobians(state, dynamics: MecanumDynamics):
     A = np.zeros((len(state), STATE_SIZE, STATE_SIZE))
     A[:, 0, 2] = -s * u - c * v
     A[:, 1, 2] = c * u - s * v
-    A[:, :3, 3:] = rotation(theta).transpose(0, 2, 1)
+    A[:, 0, 3], A[:, 0, 4], A[:, 1, 3], A[:, 1, 4], A[:, 2, 5] = c, -s, s, c, 1.0   # Q^T
     A[:, 3:, 3:] = np.array(dynamics.damping_map)
     A[:, 3, 4] += gain_u * omega
     A[:, 3, 5] += gain_u * v
@@ -295,7 +298,9 @@ class LtvMpcProblem:
         if spec.solver == "osqp":
             for name, value in OSQP_OPTIONS.items():
                 self.options.SetOption(self.solver.id(), name, value)
-        self.variables = prog.decision_variables()
+        self._indices = {name: np.array(prog.FindDecisionVariableIndices(
+            variables.ravel())).reshape(variables.shape)
+            for name, variables in (("du", self.du), ("dx", self.dx), ("sigma", self.sigma))}
         self.guess = np.zeros(prog.num_vars())
 
     def update(self, t: float, state) -> Linearization:
@@ -326,11 +331,12 @@ class LtvMpcProblem:
         model = self.update(t, state)
         result = self.solver.Solve(self.prog, self.guess, self.options)
         solved = result.is_success()
+        solution = result.get_x_val()
         if solved:
-            self.guess = result.GetSolution(self.variables)
-        return MpcPlan(model.torque + result.GetSolution(self.du),
-                       model.state[1:] + result.GetSolution(self.dx),
-                       result.GetSolution(self.sigma), solved,
+            self.guess = solution
+        return MpcPlan(model.torque + solution[self._indices["du"]],
+                       model.state[1:] + solution[self._indices["dx"]],
+                       solution[self._indices["sigma"]], solved,
                        result.get_solution_result().name)
 
 
