@@ -11,14 +11,16 @@ from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.core.trajectories import SCurveReference
 from fwmr_drake.drake.controllers.mpc import (SOLVERS, LtvMpcProblem, Mpc,
-                                              body_frame_map, continuous_jacobians, make,
-                                              reference_state, state_error)
+                                              NonlinearMpcProblem, body_frame_map,
+                                              continuous_jacobians, make, reference_state,
+                                              state_error)
 from fwmr_drake.drake.diagrams import simulate
 
 DYNAMICS = MecanumDynamics()
 REFERENCE = SCurveReference(speed=0.3, amplitude=1.0, period=20.0)
 UNBOUNDED = {"max_wheel_torque": 1e6, "max_wheel_speed": 1e6}
-AVAILABLE_SOLVERS = [name for name, solver in SOLVERS.items() if solver().available()]
+AVAILABLE = [name for name, solver in SOLVERS.items() if solver().available()]
+AVAILABLE_SOLVERS = [name for name in AVAILABLE if name != "ipopt"]   # the QP's
 
 
 def test_the_jacobians_are_those_of_the_model():
@@ -96,6 +98,22 @@ def test_with_active_constraints_the_plan_keeps_every_bound(solver):
     # both bounds bind somewhere along the plan
     assert np.abs(plan.torque).max() > spec.max_wheel_torque * (1 - tolerance)
     assert np.abs(speeds).max() > spec.max_wheel_speed * (1 - 10 * tolerance)
+
+
+@pytest.mark.skipif("ipopt" not in AVAILABLE or not AVAILABLE_SOLVERS,
+                    reason="IPOPT or a QP solver is not available")
+def test_near_the_reference_the_nmpc_moves_as_the_ltv_mpc():
+    """The NMPC and the QP are the same problem to first order in the error: their first
+    moves differ by the second-order discretizations' difference only."""
+    t = 3.7
+    reference, reference_torque = reference_state(REFERENCE, DYNAMICS, np.array([t]))
+    state = reference[0] + 1e-2 * np.array([1.0, -0.5, 0.7, 0.3, 0.2, -0.4])
+    ltv = LtvMpcProblem(Mpc(solver=AVAILABLE_SOLVERS[0], **UNBOUNDED), DYNAMICS, REFERENCE)
+    nonlinear = NonlinearMpcProblem(Mpc(solver="ipopt", **UNBOUNDED), DYNAMICS, REFERENCE)
+    expected, plan = ltv.solve(t, state), nonlinear.solve(t, state)
+    assert plan.solved
+    move = expected.torque[0] - reference_torque[0]
+    assert np.linalg.norm(plan.torque[0] - expected.torque[0]) < 0.02 * np.linalg.norm(move)
 
 
 @pytest.mark.skipif("osqp" not in AVAILABLE_SOLVERS, reason="OSQP is not available")

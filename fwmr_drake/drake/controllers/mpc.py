@@ -31,7 +31,9 @@ to the reference's heading at the horizon's end: the position error enters it in
 body frame, where the rest model does not depend on theta.
 
 The program is built once; each step updates the dynamics' coefficients, the bounds and
-the terminal cost, and warm-starts the solver from the previous solution. The first
+the terminal cost, and warm-starts the solver from the previous solution. With the
+solver ``ipopt`` the controller is the nonlinear MPC instead: the same costs and bounds
+on the robot's own model (:class:`NonlinearMpcProblem`). The first
 move u_r,0 + du_0 is the command. A step whose solve fails (no solution within the
 solver's limits) is recorded with its time and the solver's result in
 :attr:`MpcController.failed_steps`, and the controller goes on with the last command that
@@ -46,7 +48,8 @@ from typing import ClassVar, NamedTuple
 import numpy as np
 import scipy.linalg
 import scipy.sparse
-from pydrake.solvers import ClarabelSolver, MathematicalProgram, OsqpSolver, SolverOptions
+from pydrake.solvers import (ClarabelSolver, IpoptSolver, MathematicalProgram, OsqpSolver,
+                             SolverOptions)
 
 from fwmr_drake.core.config import ControllerSpec, SimulationConfig
 from fwmr_drake.core.control_law import wrap_angle
@@ -57,13 +60,17 @@ from fwmr_drake.core.validation import require_choice, require_positive, require
 from fwmr_drake.drake.controllers.base import ControllerSystem
 from fwmr_drake.drake.controllers.registry import register
 
-SOLVERS = {"osqp": OsqpSolver, "clarabel": ClarabelSolver}
+#: The QP's solvers, and IPOPT for the NMPC (:class:`NonlinearMpcProblem`).
+SOLVERS = {"osqp": OsqpSolver, "clarabel": ClarabelSolver, "ipopt": IpoptSolver}
 STATE_SIZE = 6
 MAX_HORIZON = 200
-#: The solvers' tolerances: OSQP's absolute and relative residuals (with solution
-#: polishing), and its iteration cap.
-OSQP_OPTIONS = {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": 1, "max_iter": 4000,
-                "verbose": 0}
+#: The solvers' options: OSQP's absolute and relative residuals (with solution
+#: polishing) and its iteration cap; IPOPT's tolerance, iteration cap and silence.
+SOLVER_OPTIONS = {
+    "osqp": {"eps_abs": 1e-4, "eps_rel": 1e-4, "polishing": 1, "max_iter": 4000,
+             "verbose": 0},
+    "ipopt": {"tol": 1e-6, "max_iter": 200, "print_level": 0},
+}
 
 
 @dataclass(frozen=True)
@@ -86,7 +93,8 @@ class Mpc(ControllerSpec):
         max_wheel_speed: rho_max [rad/s], > 0.
         speed_penalty: rho, the exact penalty on the wheel-speed bound's violation
             [1/(rad/s)], > 0.
-        solver: ``osqp`` (warm-started ADMM) or ``clarabel`` (interior point).
+        solver: ``osqp`` (the QP by warm-started ADMM), ``clarabel`` (the QP by an
+            interior-point method) or ``ipopt`` (the NMPC, :class:`NonlinearMpcProblem`).
     """
 
     name: ClassVar[str] = "mpc"
@@ -100,7 +108,7 @@ class Mpc(ControllerSpec):
     torque_weight: float = 1.0
     max_wheel_torque: float = DcMotorParameters().stall_torque
     max_wheel_speed: float = DcMotorParameters().no_load_speed
-    speed_penalty: float = 30.0
+    speed_penalty: float = 1000.0
     solver: str = "osqp"
 
     def __post_init__(self) -> None:
@@ -240,11 +248,14 @@ class MpcPlan(NamedTuple):
     result: str
 
 
-class LtvMpcProblem:
-    """The QP of the module docstring, built once as a Drake ``MathematicalProgram``
-    over the moves du_j, the predicted errors dx_(j+1) and the slacks sigma_(j+1);
-    :meth:`solve` updates the dynamics' coefficients, the bounds and the terminal cost
-    for one step and solves it, warm-started from the last solution.
+class _MpcProgram:
+    """What the QP and the NMPC share, built once as a Drake ``MathematicalProgram``: the
+    moves (N x 4), the predicted states of steps 1..N (N x 6, errors or absolute states
+    as the formulation has them) and the speed slacks sigma (N) as variables, the
+    penalty rho sum sigma, sigma >= 0, a box on the moves, the wheel-speed rows
+    (J+ nu_j - sigma_j, J+ nu_j + sigma_j) of each predicted state, and the solver.
+    :meth:`solve` sets the program for one step (:meth:`update`, the formulation's) and
+    solves it, warm-started from the last solution.
 
     Args:
         spec: the MPC's options.
@@ -256,29 +267,13 @@ class LtvMpcProblem:
         self.spec, self.dynamics, self.trajectory = spec, dynamics, trajectory
         n = spec.horizon
         prog = self.prog = MathematicalProgram()
-        self.du = prog.NewContinuousVariables(n, NUM_WHEELS, "du")
-        self.dx = prog.NewContinuousVariables(n, STATE_SIZE, "dx")
+        self.moves = prog.NewContinuousVariables(n, NUM_WHEELS, "u")
+        self.states = prog.NewContinuousVariables(n, STATE_SIZE, "x")
         self.sigma = prog.NewContinuousVariables(n, "sigma")
-        du, dx = self.du.ravel(), self.dx.ravel()
-        W, R = spec.state_weight, spec.input_weight
-        for j in range(n):
-            prog.AddQuadraticCost(2.0 * R, np.zeros(NUM_WHEELS), self.du[j], is_convex=True)
-        for j in range(n - 1):
-            prog.AddQuadraticCost(2.0 * W, np.zeros(STATE_SIZE), self.dx[j], is_convex=True)
-        self.terminal_cost = prog.AddQuadraticCost(
-            2.0 * W, np.zeros(STATE_SIZE), self.dx[n - 1], is_convex=True).evaluator()
         prog.AddLinearCost(spec.speed_penalty * np.ones(n), 0.0, self.sigma)
         prog.AddBoundingBoxConstraint(0.0, np.inf, self.sigma)
-        # dx_(j+1) - A_j dx_j - B_j du_j = 0, one sparse block of rows over (du, dx) whose
-        # pattern is fixed: I, then each -B_j, then each -A_j (j >= 1).
-        self.dynamics_matrix, self._dynamics_order = _dynamics_pattern(n)
-        self.dynamics_constraint = prog.AddLinearEqualityConstraint(
-            self.dynamics_matrix, np.zeros(STATE_SIZE * n), np.concatenate([du, dx])
-        ).evaluator()
-        self._identity_entries = np.ones(STATE_SIZE * n)
         self.torque_bounds = prog.AddBoundingBoxConstraint(
-            -np.inf, np.inf, du).evaluator()
-        # J+ dnu_j - sigma_j <= rho_max - J+ nu_r,j and J+ dnu_j + sigma_j >= -rho_max - ...
+            -np.inf, np.inf, self.moves.ravel()).evaluator()
         pinv = dynamics.wheel_speed_map
         speed_rows = np.zeros((2 * NUM_WHEELS * n, STATE_SIZE * n + n))
         for j in range(n):
@@ -289,22 +284,84 @@ class LtvMpcProblem:
         infinite = np.full(len(speed_rows), np.inf)
         self.speed_constraint = prog.AddLinearConstraint(
             scipy.sparse.csc_matrix(speed_rows), -infinite, infinite,
-            np.concatenate([dx, self.sigma])).evaluator()
+            np.concatenate([self.states.ravel(), self.sigma])).evaluator()
         self.rest_weight = rest_terminal_weight(spec, dynamics)
         self.solver = SOLVERS[spec.solver]()
         if not self.solver.available():
             raise ValueError(f"solver {spec.solver!r} is not available in this Drake build")
         self.options = SolverOptions()
-        if spec.solver == "osqp":
-            for name, value in OSQP_OPTIONS.items():
-                self.options.SetOption(self.solver.id(), name, value)
-        self._indices = {name: np.array(prog.FindDecisionVariableIndices(
+        for name, value in SOLVER_OPTIONS.get(spec.solver, {}).items():
+            self.options.SetOption(self.solver.id(), name, value)
+        self.guess = None
+
+    def variable_indices(self, variables) -> np.ndarray:
+        """The positions of ``variables`` in the solution vector, in their shape."""
+        return np.array(self.prog.FindDecisionVariableIndices(
             variables.ravel())).reshape(variables.shape)
-            for name, variables in (("du", self.du), ("dx", self.dx), ("sigma", self.sigma))}
-        self.guess = np.zeros(prog.num_vars())
+
+    def set_speed_bounds(self, reference_speed) -> None:
+        """The wheel-speed rows' bounds for predicted speeds J+ nu_j that add
+        ``reference_speed`` (N x 4) to the rows' own."""
+        rho_max = self.spec.max_wheel_speed
+        infinite = np.full_like(reference_speed, np.inf)
+        self.speed_constraint.set_bounds(
+            np.stack([-infinite, -rho_max - reference_speed], axis=1).ravel(),
+            np.stack([rho_max - reference_speed, infinite], axis=1).ravel())
+
+    def terminal_weight(self, theta: float) -> np.ndarray:
+        """P_N = S(theta)^T P0 S(theta) at the reference's heading at the horizon's end."""
+        S = body_frame_map(theta)
+        return S.T @ self.rest_weight @ S
 
     def update(self, t: float, state) -> Linearization:
-        """Set the program for the measured ``state`` at time ``t``."""
+        """Set the program for the measured ``state`` at time ``t``; return the reference
+        and model along the horizon."""
+        raise NotImplementedError
+
+    def plan(self, solution, model: Linearization) -> tuple[np.ndarray, np.ndarray]:
+        """``(torques, states)`` of the plan in ``solution``, absolute."""
+        raise NotImplementedError
+
+    def solve(self, t: float, state) -> MpcPlan:
+        """Update the program for ``state`` at ``t`` and solve it."""
+        model = self.update(t, state)
+        result = self.solver.Solve(self.prog, self.guess, self.options)
+        solved = result.is_success()
+        solution = result.get_x_val()
+        if solved:
+            self.guess = solution
+        torque, states = self.plan(solution, model)
+        return MpcPlan(torque, states, solution[self._sigma_index], solved,
+                       result.get_solution_result().name)
+
+
+class LtvMpcProblem(_MpcProgram):
+    """The QP of the module docstring over the moves du_j, the predicted errors dx_j and
+    the slacks; :meth:`update` sets the dynamics' coefficients, the bounds and the
+    terminal cost for one step."""
+
+    def __init__(self, spec: Mpc, dynamics: MecanumDynamics, trajectory: Trajectory):
+        super().__init__(spec, dynamics, trajectory)
+        prog, n = self.prog, spec.horizon
+        self.du, self.dx = self.moves, self.states
+        W, R = spec.state_weight, spec.input_weight
+        for j in range(n):
+            prog.AddQuadraticCost(2.0 * R, np.zeros(NUM_WHEELS), self.du[j], is_convex=True)
+        for j in range(n - 1):
+            prog.AddQuadraticCost(2.0 * W, np.zeros(STATE_SIZE), self.dx[j], is_convex=True)
+        self.terminal_cost = prog.AddQuadraticCost(
+            2.0 * W, np.zeros(STATE_SIZE), self.dx[n - 1], is_convex=True).evaluator()
+        # dx_(j+1) - A_j dx_j - B_j du_j = 0, one sparse block of rows over (du, dx) whose
+        # pattern is fixed: I, then each -B_j, then each -A_j (j >= 1).
+        self.dynamics_matrix, self._dynamics_order = _dynamics_pattern(n)
+        self.dynamics_constraint = prog.AddLinearEqualityConstraint(
+            self.dynamics_matrix, np.zeros(STATE_SIZE * n),
+            np.concatenate([self.du.ravel(), self.dx.ravel()])).evaluator()
+        self._identity_entries = np.ones(STATE_SIZE * n)
+        self._du_index, self._dx_index = map(self.variable_indices, (self.du, self.dx))
+        self._sigma_index = self.variable_indices(self.sigma)
+
+    def update(self, t: float, state) -> Linearization:
         spec, n = self.spec, self.spec.horizon
         model = linearize(self.trajectory, self.dynamics, t, n, spec.prediction_step)
         entries = np.concatenate([self._identity_entries, -model.B.ravel(),
@@ -316,28 +373,83 @@ class LtvMpcProblem:
         tau_max = spec.max_wheel_torque
         reference_torque = model.torque.ravel()
         self.torque_bounds.set_bounds(-tau_max - reference_torque, tau_max - reference_torque)
-        speed = model.state[1:, 3:] @ self.dynamics.wheel_speed_map.T   # (N, 4)
-        rho_max, infinite = spec.max_wheel_speed, np.full_like(speed, np.inf)
-        upper = np.stack([rho_max - speed, infinite], axis=1).ravel()
-        lower = np.stack([-infinite, -rho_max - speed], axis=1).ravel()
-        self.speed_constraint.set_bounds(lower, upper)
-        S = body_frame_map(model.state[-1, 2])
-        self.terminal_cost.UpdateCoefficients(2.0 * S.T @ self.rest_weight @ S,
+        self.set_speed_bounds(model.state[1:, 3:] @ self.dynamics.wheel_speed_map.T)
+        self.terminal_cost.UpdateCoefficients(2.0 * self.terminal_weight(model.state[-1, 2]),
                                               np.zeros(STATE_SIZE), is_convex=True)
         return model
 
-    def solve(self, t: float, state) -> MpcPlan:
-        """Update the program for ``state`` at ``t`` and solve it."""
-        model = self.update(t, state)
-        result = self.solver.Solve(self.prog, self.guess, self.options)
-        solved = result.is_success()
-        solution = result.get_x_val()
-        if solved:
-            self.guess = solution
-        return MpcPlan(model.torque + solution[self._indices["du"]],
-                       model.state[1:] + solution[self._indices["dx"]],
-                       solution[self._indices["sigma"]], solved,
-                       result.get_solution_result().name)
+    def plan(self, solution, model: Linearization):
+        return (model.torque + solution[self._du_index],
+                model.state[1:] + solution[self._dx_index])
+
+
+class NonlinearMpcProblem(_MpcProgram):
+    """The NMPC: the same costs and bounds on the robot's own model, a nonlinear program
+    for IPOPT over the absolute states x_j and torques u_j.
+
+    The dynamics are the explicit midpoint step of x' = F(x, u) (second order, as the
+    QP's Taylor step), x_(j+1) = x_j + dt F(x_j + (dt/2) F(x_j, u_j), u_j), written as
+    symbolic constraints once; x_0 is a variable that a box fixes at the measured state.
+    The costs (x_j - x_r,j)^T W (x_j - x_r,j) and (u_j - u_r,j)^T R (u_j - u_r,j) are
+    updated each step, with the reference's yaw unwound to lie within pi of the
+    measured one; the torque and speed bounds are constant.
+    """
+
+    def __init__(self, spec: Mpc, dynamics: MecanumDynamics, trajectory: Trajectory):
+        super().__init__(spec, dynamics, trajectory)
+        prog, n, dt = self.prog, spec.horizon, spec.prediction_step
+        self.initial = prog.NewContinuousVariables(STATE_SIZE, "x0")
+        self.initial_bounds = prog.AddBoundingBoxConstraint(
+            np.zeros(STATE_SIZE), np.zeros(STATE_SIZE), self.initial).evaluator()
+        previous = self.initial
+        # numpy's loops over symbolic (object) arrays leave stale floating-point flags
+        with np.errstate(invalid="ignore"):
+            for j in range(n):
+                move = self.moves[j]
+                midpoint = previous + 0.5 * dt * dynamics.state_rate(previous, move)
+                residual = self.states[j] - previous - dt * dynamics.state_rate(midpoint, move)
+                for component in residual:
+                    prog.AddConstraint(component, 0.0, 0.0)
+                previous = self.states[j]
+        self.move_costs = [prog.AddQuadraticCost(
+            2.0 * spec.input_weight, np.zeros(NUM_WHEELS), self.moves[j],
+            is_convex=True).evaluator() for j in range(n)]
+        self.state_costs = [prog.AddQuadraticCost(
+            2.0 * spec.state_weight, np.zeros(STATE_SIZE), self.states[j],
+            is_convex=True).evaluator() for j in range(n)]
+        tau_max = spec.max_wheel_torque
+        self.torque_bounds.set_bounds(np.full(NUM_WHEELS * n, -tau_max),
+                                      np.full(NUM_WHEELS * n, tau_max))
+        self.set_speed_bounds(np.zeros((n, NUM_WHEELS)))
+        self._move_index, self._state_index = map(self.variable_indices,
+                                                   (self.moves, self.states))
+        self._initial_index = self.variable_indices(self.initial)
+        self._sigma_index = self.variable_indices(self.sigma)
+
+    def update(self, t: float, state) -> Linearization:
+        spec, n = self.spec, self.spec.horizon
+        model = linearize(self.trajectory, self.dynamics, t, n, spec.prediction_step)
+        state = np.asarray(state, dtype=float)
+        reference = model.state.copy()
+        reference[:, 2] = state[2] - wrap_angle(state[2] - reference[:, 2])
+        self.initial_bounds.set_bounds(state, state)
+        for j in range(n):
+            weight = (spec.state_weight if j < n - 1
+                      else self.terminal_weight(reference[-1, 2]))
+            self.state_costs[j].UpdateCoefficients(2.0 * weight, -2.0 * weight @ reference[j + 1],
+                                                   is_convex=True)
+            self.move_costs[j].UpdateCoefficients(
+                2.0 * spec.input_weight, -2.0 * spec.input_weight @ model.torque[j],
+                is_convex=True)
+        if self.guess is None:   # start from the reference
+            self.guess = np.zeros(self.prog.num_vars())
+            self.guess[self._move_index] = model.torque
+            self.guess[self._state_index] = reference[1:]
+        self.guess[self._initial_index] = state
+        return model
+
+    def plan(self, solution, model: Linearization):
+        return solution[self._move_index], solution[self._state_index]
 
 
 def _dynamics_pattern(horizon: int):
@@ -408,7 +520,8 @@ class MpcController(ControllerSystem):
     def __init__(self, spec: Mpc, params: RobotParameters, trajectory: Trajectory):
         super().__init__()
         self.spec = spec
-        self.problem = LtvMpcProblem(spec, MecanumDynamics(params), trajectory)
+        problem = NonlinearMpcProblem if spec.solver == "ipopt" else LtvMpcProblem
+        self.problem = problem(spec, MecanumDynamics(params), trajectory)
         self.failed_steps: list[FailedStep] = []
         self.last_plan: MpcPlan | None = None
         self._last_command = np.zeros(NUM_WHEELS)
