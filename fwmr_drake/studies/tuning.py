@@ -17,6 +17,7 @@ from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import ControllerSpec, FiniteTimeBackstepping
+from fwmr_drake.drake.controllers import mpc, super_twisting
 from fwmr_drake.drake.controllers.pid import TUNED_POLE, Pid, pole_gains
 from fwmr_drake.drake.controllers.tvlqr import TUNED_POSE_WEIGHT, Tvlqr
 from fwmr_drake.studies.base import Finding, Study, StudyResult, register
@@ -49,6 +50,14 @@ TUNING_GRIDS: dict[str, TuningGrid] = {
                       TUNED_POLE),
     "tvlqr": TuningGrid("pose weight", (1.0, 3.0, 10.0, 30.0, 100.0, 300.0, 1000.0),
                         lambda weight: Tvlqr(pose_weight=(weight,) * 3), TUNED_POSE_WEIGHT),
+    "super-twisting": TuningGrid(
+        "sliding gain [1/s]", (0.5, 1.0, 2.0, 4.0, 8.0, 16.0),
+        lambda gain: super_twisting.SuperTwisting(sliding_gain=(gain,) * 3),
+        super_twisting.TUNED_SLIDING_GAIN),
+    "mpc": TuningGrid(
+        "pose weight", (1.0, 10.0, 100.0, 1000.0, 10000.0),
+        lambda weight: mpc.Mpc(position_weight=weight, heading_weight=weight),
+        mpc.TUNED_POSE_WEIGHT),
 }
 
 

@@ -73,13 +73,24 @@ SOLVER_OPTIONS = {
 }
 
 
+#: the pose weight of the defaults [1/m^2, 1/rad^2]: the grid value of the ``tuning``
+#: study (:mod:`fwmr_drake.studies.tuning`) whose Case 1 settling time to 1e-3 is closest
+#: to the finite-time law's
+TUNED_POSE_WEIGHT = 10000.0
+
+
 @dataclass(frozen=True)
 class Mpc(ControllerSpec):
     """The LTV-MPC's options (module docstring for the problem they define).
 
-    The weights' defaults come from ``benchmarks/tune_controllers.py``; the bounds
-    default to the motors' limits (:class:`~fwmr_drake.core.model.DcMotorParameters`):
-    the stall torque and the no-load speed at the wheel.
+    The default pose weight (q_p = q_theta), :data:`TUNED_POSE_WEIGHT`, is the value of a
+    one-parameter grid whose Case 1 settling time to 1e-3 best matches the finite-time
+    law's (``python run.py study tuning`` reruns the procedure, and its finding checks
+    the default); the velocity and torque weights are 1, so the pose weight sets the
+    ratios that matter. The bounds default to the motors' limits
+    (:class:`~fwmr_drake.core.model.DcMotorParameters`): the stall torque and the
+    no-load speed at the wheel. The speed penalty is large enough that the plans keep
+    the speed bound whenever they can (the tests check it with active bounds).
 
     Attributes:
         horizon: N, the number of prediction steps, an integer in [1, 200].
@@ -101,8 +112,8 @@ class Mpc(ControllerSpec):
 
     horizon: int = 20
     prediction_step: float = 0.02
-    position_weight: float = 100.0
-    heading_weight: float = 100.0
+    position_weight: float = TUNED_POSE_WEIGHT
+    heading_weight: float = TUNED_POSE_WEIGHT
     velocity_weight: float = 1.0
     yaw_rate_weight: float = 1.0
     torque_weight: float = 1.0

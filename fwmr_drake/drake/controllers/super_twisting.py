@@ -102,6 +102,11 @@ def implicit_step(s, w, k1, k2, h):
     return (s_next - s) / h, w - h * k2 * xi, s_next
 
 
+#: the sliding gain of the defaults [1/s]: the grid value of the ``tuning`` study
+#: (:mod:`fwmr_drake.studies.tuning`) whose Case 1 settling time to 1e-3 is closest to the
+#: finite-time law's
+TUNED_SLIDING_GAIN = 4.0
+
 STEPS = {"explicit": explicit_step, "implicit": lambda *args: implicit_step(*args)[:2]}
 
 
@@ -109,10 +114,11 @@ STEPS = {"explicit": explicit_step, "implicit": lambda *args: implicit_step(*arg
 class SuperTwisting(ControllerSpec):
     """The super-twisting sliding-mode controller's options.
 
-    The defaults of ``sliding_gain`` and ``lipschitz_bound`` are the winners of the grid
-    of ``benchmarks/tune_controllers.py``: the shortest settling time of Case 1's pose
-    error to 1e-3 among the grid's points whose wheel-torque total variation is at most
-    the finite-time law's, with the implicit discretization.
+    The default sliding gain, :data:`TUNED_SLIDING_GAIN` in each component, is the value
+    of a one-parameter grid whose Case 1 settling time to 1e-3 best matches the
+    finite-time law's (``python run.py study tuning`` reruns the procedure, and its
+    finding checks the default). The disturbance-rate bound is not tuned: it is a
+    robustness assumption, not a performance knob.
 
     Attributes:
         sliding_gain: Lambda, the surface's diagonal (x, y, theta) [1/s], each > 0.
@@ -125,7 +131,7 @@ class SuperTwisting(ControllerSpec):
 
     name: ClassVar[str] = "super-twisting"
 
-    sliding_gain: tuple[float, float, float] = (2.0, 2.0, 2.0)
+    sliding_gain: tuple[float, float, float] = (TUNED_SLIDING_GAIN,) * 3
     lipschitz_bound: tuple[float, float, float] = (4.0, 4.0, 4.0)
     discretization: str = "implicit"
 
