@@ -105,8 +105,8 @@ def test_the_spec_rejects_bad_options():
         SuperTwisting(sliding_gain=(1.0, 0.0, 1.0))
     with pytest.raises(ValueError, match="lipschitz_bound"):
         SuperTwisting(lipschitz_bound=(1.0, 1.0))
-    with pytest.raises(ValueError, match="discretization"):
-        SuperTwisting(discretization="midpoint")
+    with pytest.raises(ValueError, match="discretization_scheme"):
+        SuperTwisting(discretization_scheme="midpoint")
     with pytest.raises(ValueError, match="period"):
         case_config("case2", period=0.0, controller=SuperTwisting())
 

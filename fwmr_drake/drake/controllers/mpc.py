@@ -42,6 +42,7 @@ was solved (zero torque before the first): the run continues.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import ClassVar, NamedTuple
 
@@ -73,6 +74,11 @@ SOLVER_OPTIONS = {
 }
 
 
+_MOTOR = DcMotorParameters()
+#: [N m] and [rad/s]: the motors' stall torque and no-load speed at the wheel, rounded
+#: down to 0.01 (so that the help shows the defaults exactly)
+STALL_TORQUE = math.floor(100.0 * _MOTOR.stall_torque) / 100.0
+NO_LOAD_SPEED = math.floor(100.0 * _MOTOR.no_load_speed) / 100.0
 #: the pose weight of the defaults [1/m^2, 1/rad^2]: the grid value of the ``tuning``
 #: study (:mod:`fwmr_drake.studies.tuning`) whose Case 1 settling time to 1e-3 is closest
 #: to the finite-time law's
@@ -97,9 +103,9 @@ class Mpc(ControllerSpec):
         prediction_step: dt [s], > 0.
         position_weight: q_p, the weight of the position errors [1/m^2], > 0.
         heading_weight: q_theta, the weight of the heading error [1/rad^2], > 0.
-        velocity_weight: q_v, the weight of the body velocity errors [s^2/m^2], > 0.
+        body_velocity_weight: q_v, the weight of the body velocity errors [s^2/m^2], > 0.
         yaw_rate_weight: q_omega, the weight of the yaw-rate error [s^2/rad^2], > 0.
-        torque_weight: r, the weight of the torque moves [1/(N m)^2], > 0.
+        move_weight: r, the weight of the torque moves du [1/(N m)^2], > 0.
         max_wheel_torque: tau_max [N m], > 0.
         max_wheel_speed: rho_max [rad/s], > 0.
         speed_penalty: rho, the exact penalty on the wheel-speed bound's violation
@@ -114,11 +120,11 @@ class Mpc(ControllerSpec):
     prediction_step: float = 0.02
     position_weight: float = TUNED_POSE_WEIGHT
     heading_weight: float = TUNED_POSE_WEIGHT
-    velocity_weight: float = 1.0
+    body_velocity_weight: float = 1.0
     yaw_rate_weight: float = 1.0
-    torque_weight: float = 1.0
-    max_wheel_torque: float = DcMotorParameters().stall_torque
-    max_wheel_speed: float = DcMotorParameters().no_load_speed
+    move_weight: float = 1.0
+    max_wheel_torque: float = STALL_TORQUE
+    max_wheel_speed: float = NO_LOAD_SPEED
     speed_penalty: float = 1000.0
     solver: str = "osqp"
 
@@ -126,7 +132,7 @@ class Mpc(ControllerSpec):
         object.__setattr__(self, "horizon",
                            require_whole("horizon", self.horizon, 1, MAX_HORIZON))
         for name in ("prediction_step", "position_weight", "heading_weight",
-                     "velocity_weight", "yaw_rate_weight", "torque_weight",
+                     "body_velocity_weight", "yaw_rate_weight", "move_weight",
                      "max_wheel_torque", "max_wheel_speed", "speed_penalty"):
             object.__setattr__(self, name, require_positive(name, getattr(self, name)))
         require_choice("solver", self.solver, tuple(SOLVERS))
@@ -140,12 +146,12 @@ class Mpc(ControllerSpec):
     def state_weight(self) -> np.ndarray:
         """W (6 x 6)."""
         return np.diag([self.position_weight] * 2 + [self.heading_weight]
-                       + [self.velocity_weight] * 2 + [self.yaw_rate_weight])
+                       + [self.body_velocity_weight] * 2 + [self.yaw_rate_weight])
 
     @property
     def input_weight(self) -> np.ndarray:
         """R (4 x 4)."""
-        return self.torque_weight * np.eye(NUM_WHEELS)
+        return self.move_weight * np.eye(NUM_WHEELS)
 
 
 class Linearization(NamedTuple):

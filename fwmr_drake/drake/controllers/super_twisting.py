@@ -125,15 +125,15 @@ class SuperTwisting(ControllerSpec):
         lipschitz_bound: L, the bound on the rate of the disturbance of s' in each
             component [m/s^3, m/s^3, rad/s^3], each > 0; the gains are Levant's
             (:func:`levant_gains`).
-        discretization: ``explicit`` (forward Euler) or ``implicit`` (Brogliato,
-            Polyakov and Efimov).
+        discretization_scheme: ``explicit`` (forward Euler) or ``implicit``
+            (Brogliato, Polyakov and Efimov).
     """
 
     name: ClassVar[str] = "super-twisting"
 
     sliding_gain: tuple[float, float, float] = (TUNED_SLIDING_GAIN,) * 3
     lipschitz_bound: tuple[float, float, float] = (4.0, 4.0, 4.0)
-    discretization: str = "implicit"
+    discretization_scheme: str = "implicit"
 
     def __post_init__(self) -> None:
         for name in ("sliding_gain", "lipschitz_bound"):
@@ -141,7 +141,7 @@ class SuperTwisting(ControllerSpec):
             for component in value:
                 require_positive(name, component)
             object.__setattr__(self, name, value)
-        require_choice("discretization", self.discretization, DISCRETIZATIONS)
+        require_choice("discretization_scheme", self.discretization_scheme, DISCRETIZATIONS)
 
     def check(self, config: SimulationConfig) -> None:
         if not config.period > 0.0:
@@ -209,7 +209,7 @@ class SuperTwistingController(ControllerSystem):
         self.dynamics = MecanumDynamics(params)
         self.k1, self.k2 = spec.gains
         self.sliding_gain = np.array(spec.sliding_gain)
-        self.step = STEPS[spec.discretization]
+        self.step = STEPS[spec.discretization_scheme]
         self.integral_state = self.DeclareDiscreteState(3)
         self.DeclarePeriodicDiscreteUpdateEvent(self.period, 0.0, self._update_integral)
 
