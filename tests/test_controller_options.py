@@ -29,15 +29,15 @@ def test_every_registered_controller_and_its_options_are_in_the_help(capsys):
 def test_a_baseline_s_options_reach_metrics_json_and_its_scenario_loads_back(tmp_path):
     first, second = tmp_path / "first", tmp_path / "second"
     assert main(["case2", "--controller", "pid", "--pid-kp", "2", "3", "1",
-                 "--pid-torque-limit", "0.8", "--duration", "1", "--no-animation",
+                 "--pid-saturation-torque", "0.8", "--duration", "1", "--no-animation",
                  "--out", str(first)]) == 0
     record = json.loads((first / "metrics.json").read_text())
-    assert (record["controller"], record["kp"], record["torque_limit"]) == (
+    assert (record["controller"], record["kp"], record["saturation_torque"]) == (
         "pid", [2.0, 3.0, 1.0], 0.8)
     assert record["compute_per_step_median"] > 0.0
     text = (first / SCENARIO_FILE).read_text()
     assert "controller: !Pid" in text
-    assert parse_scenario(text).controller == Pid(kp=(2.0, 3.0, 1.0), torque_limit=0.8)
+    assert parse_scenario(text).controller == Pid(kp=(2.0, 3.0, 1.0), saturation_torque=0.8)
     assert main(["run", str(first / SCENARIO_FILE), "--no-animation",
                  "--out", str(second)]) == 0
     assert (first / "timeseries.csv").read_bytes() == (second / "timeseries.csv").read_bytes()
@@ -47,8 +47,8 @@ def test_a_baseline_s_options_reach_metrics_json_and_its_scenario_loads_back(tmp
     (["--pid-kp", "1", "1", "1"], "--pid-kp needs --controller pid"),
     (["--controller", "pid", "--observer", "dob"],
      "--observer applies to --controller finite-time, not pid"),
-    (["--controller", "tvlqr", "--pid-torque-limit", "1"],
-     "--pid-torque-limit needs --controller pid"),
+    (["--controller", "tvlqr", "--pid-saturation-torque", "1"],
+     "--pid-saturation-torque needs --controller pid"),
     (["--controller", "lqg"], "invalid choice: 'lqg'"),
     (["--controller", "pid", "--pid-kp", "1", "0", "1"], "--pid-kp must be 3 gains > 0"),
 ])

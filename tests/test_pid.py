@@ -32,21 +32,21 @@ def _integral_after(spec, error, periods):
 
 
 def test_the_integrator_stops_growing_while_the_command_saturates():
-    spec = Pid(torque_limit=0.2)
+    spec = Pid(saturation_torque=0.2)
     far = np.array([2.0, -1.0, 0.5])            # K_P e asks far more than 0.2 N m
     xi, torque = _integral_after(spec, far, 20)
     np.testing.assert_array_equal(xi, np.zeros(3))
-    assert np.max(np.abs(torque)) == pytest.approx(spec.torque_limit, rel=1e-12)
+    assert np.max(np.abs(torque)) == pytest.approx(spec.saturation_torque, rel=1e-12)
     near = np.array([1e-3, -2e-3, 1e-3])        # inside the limit: xi = k h e
     xi, torque = _integral_after(spec, near, 20)
     np.testing.assert_allclose(xi, 20 * PERIOD * near, rtol=1e-12)
-    assert np.max(np.abs(torque)) < spec.torque_limit
+    assert np.max(np.abs(torque)) < spec.saturation_torque
 
 
 def test_on_a_matched_model_each_axis_follows_its_placed_poles():
     """K_I = 0, K_P = 4, K_D = 4, continuous control: e'' + 4 e' + 4 e = 0, so
     e(t) = (e0 + (e0' + 2 e0) t) exp(-2 t) along every axis."""
-    spec = Pid(kp=(4.0,) * 3, ki=(0.0,) * 3, kd=(4.0,) * 3, torque_limit=1e3)
+    spec = Pid(kp=(4.0,) * 3, ki=(0.0,) * 3, kd=(4.0,) * 3, saturation_torque=1e3)
     config = case_config("case1", period=0.0, duration=4.0, initial_error=(0.3, -0.2, 0.4),
                          initial_z2=(0.0, 0.0, 0.0), controller=spec)
     result = simulate(config)
@@ -72,7 +72,7 @@ def test_the_pole_gains_place_a_triple_pole():
 @pytest.mark.parametrize("options, message", [
     ({"kp": (1.0, 0.0, 1.0)}, "kp must be 3 gains > 0"),
     ({"ki": (-1.0, 0.0, 0.0)}, "ki must be 3 gains >= 0"),
-    ({"torque_limit": 0.0}, "torque_limit must be finite and > 0"),
+    ({"saturation_torque": 0.0}, "saturation_torque must be finite and > 0"),
 ])
 def test_bad_pid_options_are_refused_naming_them(options, message):
     with pytest.raises(ValueError, match=message):

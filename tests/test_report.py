@@ -127,9 +127,9 @@ def test_every_section_and_headline_finding_comes_from_a_result(written):
 @pytest.mark.slow
 def test_paper_without_rollers_leaves_the_long_studies_out(tmp_path):
     studies = {name: study for name, study in report.report_studies().items()}
-    assert "rollers" not in studies and "real_wheels" not in studies
-    assert set(report.report_studies(rollers=True)) == set(studies) | {"rollers",
-                                                                         "real_wheels"}
+    long_running = {"rollers", "real_wheels", "sensing"}
+    assert not long_running & set(studies)
+    assert set(report.report_studies(rollers=True)) == set(studies) | long_running
     path = report.write_report(tmp_path, LOCAL, studies={
         "cases": CasesStudy(cases=("case1",), plants=("planar",), duration=2.0,
                             spread_runs=0),

@@ -10,6 +10,7 @@ from fwmr_drake.app.cli import main
 from fwmr_drake.app.scenario import dump_scenario, parse_scenario
 from fwmr_drake.batch.simulator import simulate_batch
 from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.config import FiniteTimeBackstepping
 from fwmr_drake.core.model import MecanumDynamics, wheel_jacobian
 from fwmr_drake.core.sensors import (SENSOR_PRESETS, SensorSpec, WheelFilter,
                                      cell_innovation, encoder_counts, gyro_errors)
@@ -160,7 +161,8 @@ def test_a_scenario_with_sensors_loads_back():
     (lambda: case_config("case1").with_changes(sensors=NEXUS, velocity_noise=1e-3),
      "velocity_noise applies to ideal sensors only"),
     (lambda: case_config("case1").with_changes(
-        sensors=replace(NEXUS, estimator="kalman-disturbance"), observer="dob"),
+        sensors=replace(NEXUS, estimator="kalman-disturbance"),
+        controller=FiniteTimeBackstepping(observer="dob")),
      "replaces observer 'dob'"),
 ])
 def test_bad_sensing_is_a_value_error(make, message):

@@ -280,8 +280,9 @@ CONTROLLER = RunOption("--controller", "controller", "the controller, one of "
 def spec_options(spec_type: type) -> tuple[RunOption, ...]:
     """The options of a spec type derived from its fields: ``--<name>-<field>`` for each
     field of a plain type (float, int, str, or a tuple of floats of the default's
-    length), with the field's entry in the class docstring's ``Attributes`` as help;
-    each needs ``--controller <name>``."""
+    length), with the field's entry in the class docstring's ``Attributes`` as help
+    and the words of :attr:`~fwmr_drake.core.config.ControllerSpec.field_choices` as its
+    choices; each needs ``--controller <name>``."""
     hints, helps = typing.get_type_hints(spec_type), _attribute_help(spec_type)
     options = []
     for item in fields(spec_type):
@@ -294,6 +295,7 @@ def spec_options(spec_type: type) -> tuple[RunOption, ...]:
         flag = f"--{spec_type.name}-{item.name.replace('_', '-')}"
         options.append(RunOption(flag, item.name, helps.get(item.name, item.name),
                                  type=kind, nargs=nargs, default=default,
+                                 choices=spec_type.field_choices.get(item.name),
                                  metavar=nargs and tuple("ABCDEFGH"[:nargs]),
                                  needs=(CONTROLLER.flag, spec_type.name)))
     return tuple(options)

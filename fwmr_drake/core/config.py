@@ -285,6 +285,8 @@ class ControllerSpec:
     name: ClassVar[str] = "controller"
     #: whether the numpy batch simulator (:mod:`fwmr_drake.batch.simulator`) has this law
     has_batch_form: ClassVar[bool] = False
+    #: the words each text field accepts, when they are a fixed set (its CLI choices)
+    field_choices: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def check(self, config: "SimulationConfig") -> None:
         """Raise ValueError if the controller cannot run ``config``."""

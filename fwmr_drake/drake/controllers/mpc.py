@@ -128,6 +128,8 @@ class Mpc(ControllerSpec):
     speed_penalty: float = 1000.0
     solver: str = "osqp"
 
+    field_choices: ClassVar[dict[str, tuple[str, ...]]] = {"solver": tuple(SOLVERS)}
+
     def __post_init__(self) -> None:
         object.__setattr__(self, "horizon",
                            require_whole("horizon", self.horizon, 1, MAX_HORIZON))

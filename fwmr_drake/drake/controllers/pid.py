@@ -64,7 +64,7 @@ class Pid(ControllerSpec):
         kp: diagonal of K_P [1/s^2], > 0.
         ki: diagonal of K_I [1/s^3], >= 0.
         kd: diagonal of K_D [1/s], > 0.
-        torque_limit: the largest wheel torque the controller commands [N m], > 0; by
+        saturation_torque: the largest wheel torque the controller commands [N m], > 0; by
             default the limited motors' stall torque (:data:`STALL_TORQUE`).
     """
 
@@ -73,7 +73,7 @@ class Pid(ControllerSpec):
     kp: tuple[float, float, float] = _KP
     ki: tuple[float, float, float] = _KI
     kd: tuple[float, float, float] = _KD
-    torque_limit: float = STALL_TORQUE
+    saturation_torque: float = STALL_TORQUE
 
     def __post_init__(self) -> None:
         for name in ("kp", "ki", "kd"):
@@ -82,8 +82,8 @@ class Pid(ControllerSpec):
                 raise ValueError(f"{name} must be 3 gains {'>= 0' if name == 'ki' else '> 0'}"
                                  f", got {getattr(self, name)!r}")
             object.__setattr__(self, name, value)
-        object.__setattr__(self, "torque_limit",
-                           require_positive("torque_limit", self.torque_limit))
+        object.__setattr__(self, "saturation_torque",
+                           require_positive("saturation_torque", self.saturation_torque))
 
 
 class PidController(ControllerSystem):
@@ -132,7 +132,7 @@ class PidController(ControllerSystem):
         torque = self.dynamics.wheel_torques(
             inverse_dynamics(self.dynamics, state[2], state[3:], acceleration))
         peak = float(np.max(np.abs(torque)))
-        return torque, min(1.0, self.spec.torque_limit / peak) if peak > 0.0 else 1.0
+        return torque, min(1.0, self.spec.saturation_torque / peak) if peak > 0.0 else 1.0
 
     def wheel_torques(self, context, state, eta_d, eta_d_dot, eta_d_ddot) -> np.ndarray:
         torque, scale = self.command(context, state, eta_d, eta_d_dot, eta_d_ddot)

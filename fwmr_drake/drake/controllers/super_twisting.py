@@ -135,6 +135,9 @@ class SuperTwisting(ControllerSpec):
     lipschitz_bound: tuple[float, float, float] = (4.0, 4.0, 4.0)
     discretization_scheme: str = "implicit"
 
+    field_choices: ClassVar[dict[str, tuple[str, ...]]] = {
+        "discretization_scheme": DISCRETIZATIONS}
+
     def __post_init__(self) -> None:
         for name in ("sliding_gain", "lipschitz_bound"):
             value = require_vector(name, getattr(self, name), 3)
