@@ -246,6 +246,7 @@ def test_a_failed_cache_write_warns_and_leaves_no_temporary_file(tmp_path, monke
     assert [p for p in (tmp_path / "cache").rglob("*") if p.is_file()] == []
 
 
+@pytest.mark.slow
 def test_the_cli_keeps_no_cache_in_a_shared_output_folder(tmp_path: Path):
     """The issue's command: a study with ``--out`` in a shared folder reads and writes
     no cache there, but in the user's own; a shared ``--cache`` exits 2."""

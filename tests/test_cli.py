@@ -63,6 +63,7 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
     assert record["initial_error"] == [0.1, 0.2, 0.3]
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case, plant", [("case1", "planar"), ("case2", "gazebo"),
                                          ("case3", "multibody")])
 def test_the_law_options_reach_the_run_and_metrics_json(case, plant, tmp_path):
@@ -160,6 +161,7 @@ def test_bad_input_is_one_line_and_exit_code_2(args, fragment, tmp_path, capsys)
     assert len(lines) == 1 and fragment in lines[0], lines
 
 
+@pytest.mark.slow
 def test_help_documents_every_option():
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), "case1", "--help"],
                                capture_output=True, text=True, timeout=120)
@@ -322,6 +324,7 @@ def test_the_main_job_writes_every_run_and_a_summary_whose_tables_parse(tmp_path
     assert tables[0][2][1:3] == ["6.40 s", "6.4031 s"]
 
 
+@pytest.mark.slow
 def test_the_main_job_refuses_a_bad_duration_in_one_line():
     completed = subprocess.run([sys.executable, "run.py", "--duration", "-1"], cwd=ROOT,
                                capture_output=True, text=True, timeout=60)

@@ -114,6 +114,7 @@ def test_study_and_paper_check_out_before_any_work(command, tmp_path, capsys, no
     _one_line(code, lines, 2, "--out")
 
 
+@pytest.mark.slow
 def test_a_run_folder_holds_one_run(tmp_path, capsys):
     """Files from an earlier run of another shape are removed; files that no run wrote
     are kept."""

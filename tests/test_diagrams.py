@@ -217,6 +217,7 @@ def _fine_step_run(config, step):
     return loop.loggers["state"].FindLog(simulator.get_context()).data().T
 
 
+@pytest.mark.slow
 def test_a_long_period_integrates_the_plant_in_substeps_of_at_most_10_ms():
     """At the longest period, 0.5 s, the plant takes 50 steps of 10 ms per period; its
     path stays within 5 cm of one integrated at 0.25 ms (one 0.5 s step lost 0.7 m)."""

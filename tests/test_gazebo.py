@@ -97,6 +97,7 @@ def test_controller_sees_odometry_at_25_hz():
     assert set(PLANTS) >= {"gazebo", "gazebo-clipped", "gazebo-rebased"}
 
 
+@pytest.mark.slow
 def test_gazebo_pipeline_tracks_but_the_lag_stops_finite_time_settling():
     asymptotic = simulate(case_config("case1", alpha=1.0, plant=GazeboPlant()))
     assert asymptotic.metrics.settling_time_eta is not None

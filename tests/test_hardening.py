@@ -77,6 +77,7 @@ def _configs_of(command: str, option: RunOption):
     return []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("command", CASES)
 def test_every_run_option_survives_the_scenario_file_it_writes(command, capsys):
     """A run folder's scenario.yaml rebuilds the run whatever option made it: every
@@ -156,6 +157,7 @@ ALIAS_BOMB = ('a: &a ["x","x","x","x","x","x","x","x","x"]\n'
     ("case: [" + "123456789, " * 5000 + "]\n", "case: expected a string, got [123456789"),
 ], ids=["alias-bomb", "empty", "comment-only", "401-digits", "deep", "duplicate-key",
         "nodes", "long-value"])
+@pytest.mark.slow
 def test_a_hostile_scenario_is_one_line_with_exit_code_2(text, fragment, tmp_path, capsys):
     assert fragment in _refused(["run", _scenario(tmp_path, text)], capsys)
 

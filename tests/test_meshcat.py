@@ -138,6 +138,7 @@ def test_exported_html_shows_the_robot_in_chromium(meshcat, robot_view, tmp_path
     assert _pixels_of_hue(hidden, rgb) < 0.02 * robot_pixels
 
 
+@pytest.mark.slow
 def test_cli_writes_the_animation_by_default_where_asked_or_not_at_all(tmp_path, capsys):
     run = ["case1", "--duration", "1"]
     assert main([*run, "--out", str(tmp_path / "default")]) == 0

@@ -291,6 +291,7 @@ def test_rotating_frame_term_is_confirmed_by_the_multibody_plant():
     assert _rms(limit - with_term) < 0.02 * _rms(limit - without_term)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("case, alpha, duration", [("case1", 0.75, None),
                                                   ("case2", 0.75, None), ("case2", 1.0, 12.0)])
 def test_closed_loop_cases_track_on_the_multibody_plant_as_on_the_planar_one(case, alpha,

@@ -68,6 +68,7 @@ def test_case3_crosses_the_hump_and_recovers(finite_time_run):
     assert np.max(size[flat]) < 0.01
 
 
+@pytest.mark.slow
 def test_case3_finite_time_holds_the_path_better_than_asymptotic(finite_time_run):
     asymptotic = simulate(case_config("case3", alpha=1.0))
     finite = analyse_hump_run(finite_time_run).metrics

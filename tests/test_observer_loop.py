@@ -90,6 +90,7 @@ def test_with_velocity_noise_the_estimate_carries_noise_of_about_std_over_t_f():
     np.testing.assert_allclose(measured, expected, rtol=0.15)
 
 
+@pytest.mark.slow
 def test_on_12_explicit_rollers_the_observer_shrinks_case_1s_band_over_100_times():
     """The roller detent stalls the plain law in a band; the implicit law with the
     observer cancels the detent's force. Case 1, alpha = 0.75, 8 s on the explicit-roller

@@ -204,6 +204,7 @@ def test_bad_study_input_exits_2_with_one_line(arguments, message, tmp_path, cap
     assert not (tmp_path / "studies").exists()   # nothing written for bad input
 
 
+@pytest.mark.slow
 def test_the_study_commands_document_their_options_without_tracker_numbers():
     for name, options in (("real-wheels", ("--rollers", "--duration", "--contact",
                                            "--spread-runs")),

@@ -205,6 +205,7 @@ def test_a_bad_file_is_one_line_naming_file_key_and_problem_with_exit_code_2(
     assert not (tmp_path / "out").exists()
 
 
+@pytest.mark.slow
 def test_run_py_reports_a_bad_file_in_one_line_without_a_traceback(tmp_path):
     (tmp_path / "bad.yaml").write_text("case: case1\ngains: {alpha: 0.2}\n")
     completed = subprocess.run([sys.executable, str(ROOT / "run.py"), "run", "bad.yaml"],

@@ -92,6 +92,7 @@ def test_a_bad_peer_is_one_value_error_within_the_timeout(behaviour, message):
     assert address in str(error.value) and "--scheduler" in str(error.value)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("behaviour", ["dead", "silent", "garbage",
                                        pytest.param("junk", marks=pytest.mark.slow)])
 def test_the_cli_exits_2_with_one_line(behaviour, tmp_path):
@@ -132,6 +133,7 @@ class _Slow:
         return self.seconds
 
 
+@pytest.mark.slow
 def test_every_gather_has_a_timeout():
     distributed = pytest.importorskip("distributed")
     with distributed.LocalCluster(n_workers=1, threads_per_worker=1, processes=False,

@@ -21,6 +21,7 @@ def comparison():
     return run_study(study, LOCAL)
 
 
+@pytest.mark.slow
 def test_discretization_study_compares_the_laws_and_renders_its_findings(comparison):
     """On a small grid: implicit settles Case 1 within T where explicit cycles, the
     period sweep's explicit band grows with h, and the report section's findings and

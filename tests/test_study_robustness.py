@@ -44,6 +44,7 @@ def test_corollary_fails_for_finite_time_along_the_weakest_axis():
     assert asymptotic.final_norm_z2 == pytest.approx(0.1, abs=1e-4)
 
 
+@pytest.mark.slow
 def test_the_observer_brings_the_disturbances_of_the_corollary_inside_n():
     plain, observed = (run_study(DisturbanceStudy(samples=6, observer=observer), LOCAL)
                        for observer in ("none", "dob"))
