@@ -1,4 +1,4 @@
-"""The README's hand-wired example runs and tracks the reference."""
+"""The README's and docs/usage.md's examples run and track the reference."""
 
 import re
 from pathlib import Path
@@ -7,14 +7,15 @@ import numpy as np
 import pytest
 
 README = Path(__file__).resolve().parents[1] / "README.md"
+USAGE = README.parent / "docs" / "usage.md"
 
 
-def test_readme_example_wires_the_blocks_and_tracks_the_s_curve(capsys):
-    text = README.read_text()
-    match = re.search(r"<!-- readme-example -->\n```python\n(.*?)```", text, re.S)
-    assert match, "the README lost its example"
+def test_the_wiring_example_wires_the_blocks_and_tracks_the_s_curve(capsys):
+    text = USAGE.read_text()
+    match = re.search(r"<!-- wiring-example -->\n```python\n(.*?)```", text, re.S)
+    assert match, "docs/usage.md lost its example"
     namespace: dict = {}
-    exec(compile(match.group(1), str(README), "exec"), namespace)
+    exec(compile(match.group(1), str(USAGE), "exec"), namespace)
     reference = namespace["SCurveReference"]().evaluate(15.0)[0]
     assert np.abs(namespace["final_pose"] - reference).max() < 1e-3
     assert "final pose" in capsys.readouterr().out
