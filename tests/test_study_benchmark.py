@@ -53,6 +53,8 @@ def test_the_cells_apply_their_conditions_and_seeds():
     assert heavy.model_robot.mass == pytest.approx(1.2 * heavy.robot.mass)
     assert heavy.model_robot.yaw_inertia == pytest.approx(1.2 * heavy.robot.yaw_inertia)
     assert any(study.config("pid", "s-curve", "planar", "disturbance", 0).disturbance_torque)
+    sensed = study.config("pid", "s-curve", "planar", "nexus", 0)
+    assert sensed.sensors.encoder_cpr == 768 and sensed.sensors.delay_samples == 1
     base = case_config("case2").initial_error
     assert study.config("pid", "s-curve", "planar", "nominal", 0).initial_error == base
     seeded = seeded_error(base, 3)

@@ -6,10 +6,13 @@ A cell is a controller on a reference (the paper's point of Case 1 and S-curve o
 
 * conditions (:data:`CONDITIONS`): ``nominal``; ``mass+20%`` and ``mass-20%``, the
   controller's model of the mass and the yaw inertia off by that factor
-  (``controller_robot``); ``disturbance``, a constant wheel-torque disturbance. A sensing
+  (``controller_robot``); ``disturbance``, a constant wheel-torque disturbance;
+  ``nexus``, the Nexus 4WD's sensors (:data:`fwmr_drake.core.sensors.SENSOR_PRESETS`:
+  768-count encoders, a gyro, a one-sample delay) in place of the exact state. Another
   condition is one more entry of :data:`CONDITIONS` (a function of the config).
 * seed 0 starts from the reference's own initial error; seed k > 0 scales each of its
-  components by a factor drawn from [0.5, 1.5] with a random sign.
+  components by a factor drawn from [0.5, 1.5] with a random sign. The seed is also
+  the run's noise seed (the gyro's, under ``nexus``).
 
 Each run is measured on its pose error e (:class:`BenchmarkMetrics`); the leaderboard
 gives each controller's median of each column over its cells, and the findings say
@@ -31,6 +34,7 @@ from fwmr_drake.core.config import PLANTS, SimulationConfig, plant_spec
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.metrics import settling_time, steady_band, total_variation
 from fwmr_drake.core.model import MecanumDynamics
+from fwmr_drake.core.sensors import SENSOR_PRESETS
 from fwmr_drake.core.trajectories import CircleReference, FigureEightReference
 from fwmr_drake.core.validation import require_choice, require_plain_numbers, require_positive
 from fwmr_drake.drake.controllers import CONTROLLERS, controller_spec
@@ -76,12 +80,17 @@ def _disturbed(config: SimulationConfig) -> SimulationConfig:
     return config.with_changes(disturbance_torque=tuple(torque.tolist()))
 
 
-#: The conditions: name -> how it changes a run. (A sensing preset is one more entry.)
+def _sensed(config: SimulationConfig) -> SimulationConfig:
+    return config.with_changes(sensors=SENSOR_PRESETS["nexus"])
+
+
+#: The conditions: name -> how it changes a run.
 CONDITIONS: dict[str, Callable[[SimulationConfig], SimulationConfig]] = {
     "nominal": lambda config: config,
     "mass+20%": _mismatched(1.2),
     "mass-20%": _mismatched(0.8),
     "disturbance": _disturbed,
+    "nexus": _sensed,
 }
 
 
@@ -236,7 +245,7 @@ class BenchmarkStudy(Study):
         config = base.with_changes(
             case=reference, initial_error=error, plant=plant_spec(plant),
             initial_z2=at_rest_z2(base.trajectory, error, base.gains) if seed else
-            base.initial_z2, controller=controller_spec(controller))
+            base.initial_z2, controller=controller_spec(controller), noise_seed=seed)
         return CONDITIONS[condition](config)
 
     def tasks(self) -> list[BenchmarkRun]:
