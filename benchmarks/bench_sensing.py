@@ -29,8 +29,8 @@ def time_sensing(repeat: int) -> bool:
     """Print the best wall times; return whether the filter met its target for each law."""
     met = True
     for law in ("explicit", "implicit"):
-        configs = {name: case_config("case1", controller=FiniteTimeBackstepping(discretization=law)).with_changes(
-            sensors=spec)
+        controller = FiniteTimeBackstepping(discretization=law)
+        configs = {name: case_config("case1", controller=controller, sensors=spec)
                    for name, spec in SENSING.items()}
         best = {name: float("inf") for name in configs}
         for _ in range(repeat):

@@ -21,12 +21,12 @@ The velocity the controller reads comes from the encoders by ``estimator``:
   omega;
 * ``kalman``: a steady-state Kalman filter per wheel on (angle, speed), driven by the
   wheels' motion that the controller's model, nu' = f(nu) + B tau, predicts for the
-  command tau it sent (:class:`WheelFilter`, :func:`model_wheel_motion`); the measurement is the count's cell
-  [c q, (c + 1) q), whose innovation is the distance of the predicted angle to that cell
-  (zero inside it), so a filter whose model predicts the wheel exactly stays on the
-  model's prediction instead of following the quantisation. Its omega is the encoders'
-  (J of the filtered wheel speeds): a gyro's bias would offset the loop by itself; a
-  gyro then serves odometry's heading only;
+  command tau it sent (:class:`WheelFilter`, :func:`model_wheel_motion`); the
+  measurement is the count's cell [c q, (c + 1) q), whose innovation is the distance
+  of the predicted angle to that cell (zero inside it), so a filter whose model
+  predicts the wheel exactly stays on the model's prediction instead of following the
+  quantisation. Its omega is the encoders' (J of the filtered wheel speeds): a gyro's
+  bias would offset the loop by itself; a gyro then serves odometry's heading only;
 * ``kalman-disturbance``: the same with a constant wheel acceleration per wheel as a
   third state, whose body image J b_hat is the disturbance estimate the law cancels
   (the ``d_hat`` of the disturbance observer). It replaces the disturbance observer

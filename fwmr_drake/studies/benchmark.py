@@ -349,8 +349,8 @@ class Benchmark(StudyResult):
                  f"{', '.join(study.controllers)} on references "
                  f"{', '.join(study.references)}, plants {', '.join(study.plants)}, "
                  f"conditions {', '.join(study.conditions)}, seeds "
-                 f"{', '.join(map(str, study.seeds))}. Each entry is the controller's median over its "
-                 "cells (e is the pose error; a settling that never happened is left out "
+                 f"{', '.join(map(str, study.seeds))}. Each entry is the controller's "
+                 "median over its cells (e is the pose error; a settling that never happened is left out "
                  "of the median and counted in the settled column). Lower is better in "
                  "every column.", ""]
         lines += markdown_table(header, rows)
