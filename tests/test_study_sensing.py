@@ -36,6 +36,12 @@ def test_the_study_runs_every_layer_and_seeds_only_the_noisy_ones(table):
     assert tv["768 counts, 1x, kalman"] < 1.5 * tv["exact state"]
     assert np.isnan(table.values("implicit", "nexus", "drift")).all()
     assert (table.values("implicit", "nexus, odometry", "drift") > 0).all()
+    changes = {row: table.values("implicit", row, "count_changes") for row in PLANAR_ROWS}
+    assert np.isnan(changes["exact state"]).all() and np.isnan(
+        changes["gyro 0.05 deg/s rms + 0.2 deg/s bias"]).all()
+    # Count differences keep the wheels toggling between counts; the filter holds them.
+    assert 0 < changes["768 counts, 4x"][0] <= 1
+    assert changes["768 counts, 4x, kalman"][0] < changes["768 counts, 4x"][0]
 
 
 def test_the_section_tabulates_every_row_and_its_findings(table):
@@ -103,7 +109,7 @@ def test_the_roller_finding_follows_the_band_and_names_the_layers_beyond_it(
 
 
 def test_a_summary_survives_the_cache_codec():
-    summary = SensingSummary(1e-7, (1.0, None, 3.0), 20.0, 0.5, None, None, 0.1)
+    summary = SensingSummary(1e-7, (1.0, None, 3.0), 20.0, 0.5, None, None, 0.25, 0.1)
     task = SensingRun(SensingStudy(seeds=1).tasks()[0].config)
     assert task.decode_result(task.encode_result(summary)) == summary
     with pytest.raises(ValueError, match="wrong keys"):

@@ -105,7 +105,10 @@ class SensingSummary:
     """What the study keeps of a run: the tail band max |e_i| over the last 10% of it,
     e's settling into each of :data:`SETTLING_BANDS` [s] (``None``: never), the TV of
     tau_bar summed over its components, the peak wheel torque [N m], the odometry's
-    largest position drift [m] (``None`` with the pose exact) and the wall time [s]."""
+    largest position drift [m] and final heading drift [rad] (``None`` with the pose
+    exact), the fraction of the tail's logged samples at which a wheel's count changed
+    (``None`` without encoders: what count differences make the command chatter with)
+    and the wall time [s]."""
 
     band: float
     settling: tuple
@@ -113,19 +116,25 @@ class SensingSummary:
     peak_torque: float
     drift: float | None
     heading_drift: float | None
+    count_changes: float | None
     wall_time: float
 
     @classmethod
     def of(cls, result) -> "SensingSummary":
+        sensors = result.config.sensors
+        tail = steady_tail(len(result.t))
         drift = (OdometryDrift.of(result.eta, result.extra["measurement"][:, :3])
-                 if result.config.sensors.pose == "odometry" else None)
-        return cls(band=float(np.abs(result.e[steady_tail(len(result.t))]).max()),
+                 if sensors.pose == "odometry" else None)
+        counts = result.extra["measurement"][tail, 6:] if sensors.has_encoders else None
+        return cls(band=float(np.abs(result.e[tail]).max()),
                    settling=tuple(settling_time(result.t, result.e, band)
                                   for band in SETTLING_BANDS),
                    tv=float(sum(result.metrics.tv_tau_bar)),
                    peak_torque=float(result.metrics.max_abs_wheel_torque),
                    drift=None if drift is None else drift.max_position,
                    heading_drift=None if drift is None else drift.final_heading,
+                   count_changes=None if counts is None else float(
+                       np.any(np.diff(counts, axis=0) != 0.0, axis=1).mean()),
                    wall_time=result.wall_time)
 
 
@@ -354,8 +363,12 @@ def nexus_needs_an_estimator(table: SensingTable) -> Finding:
         ratio = table.values(law, "nexus", "tv") / table.values(law, "exact state", "tv")
         holds &= bool(np.all((band >= NEXUS_BAND[0]) & (band <= NEXUS_BAND[1]))
                       and np.all(ratio > NEXUS_TV_FACTOR))
+        changes = table.values(law, "nexus", "count_changes")
+        counts_alone = table.values(law, "768 counts, 1x", "count_changes")[0]
         parts.append(f"{law}: band {band.min():.1e} to {band.max():.1e}, TV "
-                     f"{ratio.min():.1f} to {ratio.max():.1f} times the exact state's")
+                     f"{ratio.min():.1f} to {ratio.max():.1f} times the exact state's; a "
+                     f"count changed at {changes.min():.0%} to {changes.max():.0%} of the "
+                     f"tail's samples, against {counts_alone:.0%} with the counts alone")
     return Finding(f"With the nexus sensors and count differences, every run ends in a band "
                    f"in [{NEXUS_BAND[0]:g}, {NEXUS_BAND[1]:g}] with a TV more than "
                    f"{NEXUS_TV_FACTOR:g} times the exact state's, for each law", holds,
