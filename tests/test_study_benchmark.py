@@ -55,6 +55,9 @@ def test_the_cells_apply_their_conditions_and_seeds():
     assert any(study.config("pid", "s-curve", "planar", "disturbance", 0).disturbance_torque)
     sensed = study.config("pid", "s-curve", "planar", "nexus", 0)
     assert sensed.sensors.encoder_cpr == 768 and sensed.sensors.delay_samples == 1
+    rollers = study.config("pid", "s-curve", "multibody-rollers12", "nominal", 0).plant
+    assert (rollers.wheels, rollers.rollers) == ("rollers", 12)
+    assert study.config("pid", "s-curve", "multibody", "nominal", 0).plant.wheels == "carrier"
     base = case_config("case2").initial_error
     assert study.config("pid", "s-curve", "planar", "nominal", 0).initial_error == base
     seeded = seeded_error(base, 3)
@@ -74,6 +77,7 @@ def test_a_failed_cell_is_kept_and_counted():
 @pytest.mark.parametrize("options, message", [
     ({"controllers": ("lqg",)}, "controller must be one of"),
     ({"conditions": ("windy",)}, "condition must be one of"),
+    ({"plants": ("moon",)}, "plant must be one of"),
     ({"seeds": (-1,)}, "seeds must be integers >= 0"),
     ({"duration": 0.0}, "duration must be finite and > 0"),
 ])

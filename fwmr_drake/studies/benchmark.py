@@ -4,6 +4,9 @@ same references, plants, conditions and seeds, measured alike, and a leaderboard
 A cell is a controller on a reference (the paper's point of Case 1 and S-curve of Case
 2, a circle and a figure-eight), a plant, a condition and a seed:
 
+* plants (:data:`BENCHMARK_PLANTS`): the planar plant, the multibody robot on
+  roller-carrier wheels (``multibody``) and on 12 explicit rollers
+  (``multibody-rollers12``), and the Gazebo-style plants;
 * conditions (:data:`CONDITIONS`): ``nominal``; ``mass+20%`` and ``mass-20%``, the
   controller's model of the mass and the yaw inertia off by that factor
   (``controller_robot``); ``disturbance``, a constant wheel-torque disturbance;
@@ -30,7 +33,7 @@ import numpy as np
 from matplotlib.figure import Figure
 
 from fwmr_drake.core.cases import at_rest_z2, case_config
-from fwmr_drake.core.config import PLANTS, SimulationConfig, plant_spec
+from fwmr_drake.core.config import PLANTS, MultibodyRobotPlant, SimulationConfig
 from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.metrics import settling_time, steady_band, total_variation
 from fwmr_drake.core.model import MecanumDynamics
@@ -92,6 +95,11 @@ CONDITIONS: dict[str, Callable[[SimulationConfig], SimulationConfig]] = {
     "disturbance": _disturbed,
     "nexus": _sensed,
 }
+
+
+_ROLLERS = MultibodyRobotPlant(wheels="rollers", rollers=12)
+#: The plants: the config's, by name, and the multibody robot on 12 explicit rollers.
+BENCHMARK_PLANTS = {**PLANTS, _ROLLERS.name: _ROLLERS}
 
 
 def seeded_error(initial_error, seed: int) -> tuple[float, float, float]:
@@ -221,7 +229,7 @@ class BenchmarkStudy(Study):
 
     def __post_init__(self) -> None:
         for field_name, known in (("controllers", CONTROLLERS), ("references", REFERENCES),
-                                  ("plants", PLANTS), ("conditions", CONDITIONS)):
+                                  ("plants", BENCHMARK_PLANTS), ("conditions", CONDITIONS)):
             values = getattr(self, field_name)
             if not values:
                 raise ValueError(f"{field_name} must name at least one")
@@ -243,7 +251,7 @@ class BenchmarkStudy(Study):
         base = REFERENCES[reference](self.duration)
         error = seeded_error(base.initial_error, seed)
         config = base.with_changes(
-            case=reference, initial_error=error, plant=plant_spec(plant),
+            case=reference, initial_error=error, plant=BENCHMARK_PLANTS[plant],
             initial_z2=at_rest_z2(base.trajectory, error, base.gains) if seed else
             base.initial_z2, controller=controller_spec(controller), noise_seed=seed)
         return CONDITIONS[condition](config)
