@@ -125,7 +125,7 @@ def test_every_section_and_headline_finding_comes_from_a_result(written):
 
 
 @pytest.mark.slow
-def test_paper_without_rollers_leaves_the_long_studies_out(tmp_path):
+def test_paper_without_rollers_leaves_the_long_studies_out(tmp_path, capsys):
     studies = {name: study for name, study in report.report_studies().items()}
     long_running = {"rollers", "real_wheels", "sensing"}
     assert not long_running & set(studies)
@@ -135,6 +135,10 @@ def test_paper_without_rollers_leaves_the_long_studies_out(tmp_path):
                             spread_runs=0),
         "alpha": AlphaStudy(alphas=(0.75,))})
     text = path.read_text()
+    said = capsys.readouterr().out.splitlines()   # each study's size, then its time
+    assert [line.split(":")[0] for line in said] == ["cases", "cases", "alpha", "alpha"]
+    assert re.fullmatch(r"cases: \d+ (runs|tasks)", said[0])
+    assert re.fullmatch(r"alpha: done in \d+ s", said[3])
     _assert_tables_are_rectangular(text)
     for title in (RollerStudy.title, RealWheelStudy.title):
         assert f"## {title}\n\nNot run in this report (minutes of runs): `python run.py " \

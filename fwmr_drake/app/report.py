@@ -66,15 +66,17 @@ class Reproduction:
 def reproduce(execution: Execution | None = None, rollers: bool = False,
               studies: dict[str, Study] | None = None) -> Reproduction:
     """The runner: every study of ``studies`` (by default :func:`report_studies`) through
-    ``execution``."""
+    ``execution``, saying each study's size before it runs and its wall time after."""
     execution = execution or Execution()
     studies = report_studies(rollers) if studies is None else studies
     start = time.perf_counter()
     results, seconds = {}, {}
     for name, study in studies.items():
+        print(f"{name}: {study_size(study)}", flush=True)
         began = time.perf_counter()
         results[name] = run_study(study, execution)
         seconds[name] = time.perf_counter() - began
+        print(f"{name}: done in {seconds[name]:.0f} s", flush=True)
     not_run = {name: study for name, study in registered().items()
                if name not in studies and study.long_running}
     return Reproduction(results, seconds, time.perf_counter() - start, not_run)
