@@ -8,8 +8,12 @@ from pydrake.systems.primitives import ZeroOrderHold
 from fwmr_drake.core.bounds import lyapunov, lyapunov_rate_bound
 from fwmr_drake.core.cases import CASES, case_config
 from fwmr_drake.core.config import FiniteTimeBackstepping, plant_substeps
+from fwmr_drake.core.divergence import DivergenceError
 from fwmr_drake.core.control_law import control, predicted_control
 from fwmr_drake.core.model import DcMotorParameters, MecanumDynamics
+from fwmr_drake import FunctionController
+from fwmr_drake.core.validation import NonFiniteSignal
+from fwmr_drake.drake import diagrams
 from fwmr_drake.drake.diagrams import build_closed_loop, plant_step, simulate
 
 
@@ -229,3 +233,20 @@ def test_a_long_period_integrates_the_plant_in_substeps_of_at_most_10_ms():
     assert np.abs(run.eta - reference[:, :3]).max() < 0.05
     one_step = _fine_step_run(config, 0.5)
     assert np.abs(one_step[:, :3] - reference[:, :3]).max() > 0.5
+
+
+def test_a_state_that_its_own_port_refuses_still_ends_as_a_divergence(monkeypatch):
+    """When the state itself is no longer finite (the multibody adapter refuses its
+    input), the run still stops with one DivergenceError, of norm inf, instead of the
+    NonFiniteSignal that reading the state again would raise."""
+    config = case_config("case1", duration=2.0).with_changes(controller=FunctionController(
+        lambda t, *inputs: np.full(3, np.nan) if t > 1.0 else np.zeros(3)))
+    read_state = diagrams._Watch.state
+
+    def refusing(watch, root_context):
+        if root_context.get_time() > 1.0:
+            raise NonFiniteSignal("the state port refuses a non-finite state")
+        return read_state(watch, root_context)
+    monkeypatch.setattr(diagrams._Watch, "state", refusing)
+    with pytest.raises(DivergenceError, match=r"t = 1.0.*\|\|\(e, nu\)\|\| = inf"):
+        simulate(config)

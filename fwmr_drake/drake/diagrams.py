@@ -284,6 +284,16 @@ class _Watch:
         return PlanarState(self.port.Eval(
             self.port.get_system().GetMyContextFromRoot(root_context)))
 
+    def state_norm(self, root_context) -> float:
+        """||(e, nu)|| now (:func:`~fwmr_drake.core.divergence.state_norm`); infinite
+        where the state is no longer finite, so that its port refuses it."""
+        try:
+            state = self.state(root_context)
+        except NonFiniteSignal:
+            return float("inf")
+        eta_d = self.config.trajectory.evaluate(root_context.get_time())[0]
+        return state_norm(state.eta, state.nu, eta_d)
+
     def __call__(self, root_context) -> EventStatus:
         now = root_context.get_time()
         if now >= self.next_check:
@@ -341,10 +351,8 @@ def run_closed_loop(loop: ClosedLoop, realtime_rate: float = 0.0,
             simulator.Initialize()
             advance_with_resets(simulator, config.duration, watch.roller_reset)
     except NonFiniteSignal:
-        state = watch.state(context)
-        raise divergence_error(config, context.get_time(), state_norm(
-            state.eta, state.nu, config.trajectory.evaluate(context.get_time())[0])
-        ) from None
+        raise divergence_error(config, context.get_time(), watch.state_norm(context)
+                               ) from None
     except DivergenceError:
         raise
     except RuntimeError as error:
