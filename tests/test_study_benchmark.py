@@ -2,14 +2,18 @@
 winners, the tuning procedure's choice, and bad input."""
 
 import math
+import pickle
 
 import numpy as np
 import pytest
 
+from fwmr_drake import FunctionController
 from fwmr_drake.app.execution import Execution
 from fwmr_drake.core.cases import case_config
+from fwmr_drake.core.divergence import DivergenceError
+from fwmr_drake.drake.diagrams import SimulationFailed
 from fwmr_drake.studies.benchmark import (COLUMNS, CONDITIONS, BenchmarkMetrics,
-                                          BenchmarkStudy, seeded_error)
+                                          BenchmarkRun, BenchmarkStudy, seeded_error)
 from fwmr_drake.studies.runs import run_study
 from fwmr_drake.studies.tuning import TUNING_GRIDS, Tuning, TuningStudy
 
@@ -72,6 +76,20 @@ def test_a_failed_cell_is_kept_and_counted():
     assert benchmark.leaderboard()["pid"]["RMSE ||e||"] is None
     assert benchmark.settled_fraction("pid") == 0.0
     assert not benchmark.findings()[-1].holds
+
+
+def test_a_cell_that_diverges_is_kept_as_failed_at_its_time():
+    config = case_config("case1", duration=2.0).with_changes(controller=FunctionController(
+        lambda t, *inputs: np.full(3, np.nan) if t > 1.0 else np.zeros(3)))
+    metrics = BenchmarkRun(config).run()
+    assert 1.0 <= metrics.failed_at <= 1.0 + 0.1   # within a check interval of the NaN
+
+
+@pytest.mark.parametrize("error", [DivergenceError("the run diverged at t = 1.5 s", 1.5),
+                                   SimulationFailed(1.5, "a contact solver gave up")])
+def test_a_failed_run_s_error_reaches_the_parent_process_whole(error):
+    copy = pickle.loads(pickle.dumps(error))   # how a worker sends it
+    assert type(copy) is type(error) and str(copy) == str(error) and copy.time == 1.5
 
 
 @pytest.mark.parametrize("options, message", [

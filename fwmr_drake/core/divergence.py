@@ -21,7 +21,18 @@ DIVERGENCE_FACTOR = 1e6  # the state norm limit, over the initial one (at least 
 
 
 class DivergenceError(RuntimeError):
-    """A run whose state grew without bound or stopped being finite."""
+    """A run whose state grew without bound or stopped being finite.
+
+    Attributes:
+        time: the simulated time [s] at which it was found.
+    """
+
+    def __init__(self, message: str, time: float):
+        super().__init__(message)
+        self.time = float(time)
+
+    def __reduce__(self):   # a worker process sends it to the parent whole
+        return type(self), (str(self), self.time)
 
 
 def state_norm(eta, nu, eta_d) -> float:
@@ -61,7 +72,8 @@ def divergence_error(config: SimulationConfig, time: float, norm: float,
                      member: str = "") -> DivergenceError:
     """The error for ``config`` diverged at ``time`` with state norm ``norm``."""
     return DivergenceError(f"the run{member} diverged at t = {time:.4g} s: state norm "
-                           f"||(e, nu)|| = {norm:.3g}; likely cause: {likely_cause(config)}")
+                           f"||(e, nu)|| = {norm:.3g}; likely cause: {likely_cause(config)}",
+                           time)
 
 
 def check_state(config: SimulationConfig, limit: float, time: float, eta, nu, eta_d

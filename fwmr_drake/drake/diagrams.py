@@ -371,7 +371,10 @@ class SimulationFailed(RuntimeError):
 
     def __init__(self, time: float, message: str):
         super().__init__(f"the simulation failed at t = {time:.3f} s: {message}")
-        self.time = float(time)
+        self.time, self.reason = float(time), message
+
+    def __reduce__(self):   # a worker process sends it to the parent whole
+        return type(self), (self.time, self.reason)
 
 
 def _result(loop: ClosedLoop, context, wall_time: float) -> Result:

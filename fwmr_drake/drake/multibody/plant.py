@@ -64,12 +64,12 @@ def add_multibody_plant(builder, config: SimulationConfig) -> PlantPorts:
             robot.adapter.GetMyContextFromRoot(root_context))
         if position[2] < -FALL_DEPTH:
             centre, half = ground_extent(robot.scene_graph, ground_geometry)
+            now = root_context.get_time()
             raise DivergenceError(
-                f"the robot fell off the multibody ground at t = "
-                f"{root_context.get_time():.4g} s: chassis at ({position[0]:.1f}, "
-                f"{position[1]:.1f}, {position[2]:.2f}) m, the ground covers "
-                f"|x - {centre[0]:g}| <= {half[0]:g} m, |y - {centre[1]:g}| <= {half[1]:g} "
-                "m; likely cause: the robot left its reference path")
+                f"the robot fell off the multibody ground at t = {now:.4g} s: chassis at "
+                f"({position[0]:.1f}, {position[1]:.1f}, {position[2]:.2f}) m, the ground "
+                f"covers |x - {centre[0]:g}| <= {half[0]:g} m, |y - {centre[1]:g}| <= "
+                f"{half[1]:g} m; likely cause: the robot left its reference path", now)
 
     return PlantPorts(robot.state_output_port(), robot.wheel_speed_output_port(),
                       wheel_torque, disturbance, set_initial_state,
