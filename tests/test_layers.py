@@ -108,6 +108,25 @@ def test_the_facade_imports_nothing_eagerly():
     assert imported <= {"importlib", "__future__"}
 
 
+# Every name ``from fwmr_drake import X`` gave before the package was split into layer
+# folders; each must still resolve, whichever folder now defines it.
+NAMES_BEFORE_THE_LAYERS = (
+    "CASES", "case_config", "GazeboPlant", "Hump", "MultibodyRobotPlant", "PlanarPlant",
+    "SimulationConfig", "ControlGains", "DcMotorParameters", "MecanumDynamics",
+    "RobotParameters", "reference_demand", "Result", "CircleReference",
+    "FigureEightReference", "LissajousReference", "PointReference", "SCurveReference",
+    "StraightLineReference", "WaypointReference", "simulate_batch", "build_closed_loop",
+    "simulate", "FiniteTimeController", "DcMotorStage", "MecanumPlant", "ReferenceSource",
+    "dump_scenario", "load_scenario")
+
+
+def test_every_name_the_facade_exported_before_the_layers_still_imports():
+    import fwmr_drake
+    assert set(NAMES_BEFORE_THE_LAYERS) <= set(fwmr_drake.__all__)
+    for name in NAMES_BEFORE_THE_LAYERS:
+        assert getattr(fwmr_drake, name) is not None, name   # resolves, else AttributeError
+
+
 BLOCK_DRAKE = """
 import sys
 class BlockDrake:
