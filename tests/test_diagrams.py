@@ -235,6 +235,7 @@ def test_a_long_period_integrates_the_plant_in_substeps_of_at_most_10_ms():
     assert np.abs(one_step[:, :3] - reference[:, :3]).max() > 0.5
 
 
+@pytest.mark.slow
 def test_a_state_that_its_own_port_refuses_still_ends_as_a_divergence(monkeypatch):
     """When the state itself is no longer finite (the multibody adapter refuses its
     input), the run still stops with one DivergenceError, of norm inf, instead of the

@@ -78,6 +78,7 @@ def test_a_failed_cell_is_kept_and_counted():
     assert not benchmark.findings()[-1].holds
 
 
+@pytest.mark.slow
 def test_a_cell_that_diverges_is_kept_as_failed_at_its_time():
     config = case_config("case1", duration=2.0).with_changes(controller=FunctionController(
         lambda t, *inputs: np.full(3, np.nan) if t > 1.0 else np.zeros(3)))
