@@ -358,9 +358,9 @@ class Benchmark(StudyResult):
                  f"{', '.join(study.references)}, plants {', '.join(study.plants)}, "
                  f"conditions {', '.join(study.conditions)}, seeds "
                  f"{', '.join(map(str, study.seeds))}. Each entry is the controller's "
-                 "median over its cells (e is the pose error; a settling that never happened is left out "
-                 "of the median and counted in the settled column). Lower is better in "
-                 "every column.", ""]
+                 "median over its cells (e is the pose error; a settling that never "
+                 "happened is left out of the median and counted in the settled column). "
+                 "Lower is better in every column.", ""]
         lines += markdown_table(header, rows)
         lines += ["", "Best per column: " + ", ".join(
             f"{label}: {winner}" for label, winner in self.winners().items()

@@ -23,7 +23,7 @@ from fwmr_drake.core.validation import (require_choice, require_plain_numbers,
                                         require_positive, require_whole)
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.studies.base import (Finding, Study, StudyResult, finding_lines,
-                                     format_number, present, register)
+                                     format_number, register)
 from fwmr_drake.studies.roller_runs import require_roller_counts, roller_wheels, wheel_label
 from fwmr_drake.studies.runs import listed
 from fwmr_drake.viz.tables import markdown_table
@@ -212,24 +212,26 @@ class SensingStudy(Study):
                           for index, wheel in enumerate(wheels))
         return plants
 
-    def rows(self, plant: str) -> tuple[str, ...]:
-        """The rows the plant labelled ``plant`` runs."""
-        return PLANAR_ROWS if plant == PLANAR else MULTIBODY_ROWS
+    def layout(self, plant: str) -> tuple[tuple[str, ...], int, float]:
+        """What the plant labelled ``plant`` runs: its rows, the seeds of its rows with
+        gyro noise and each run's duration [s]."""
+        if plant == PLANAR:
+            return PLANAR_ROWS, self.seeds, self.run_duration
+        return MULTIBODY_ROWS, self.multibody_seeds, self.multibody_duration
 
     def cells(self) -> list[tuple[str, str, str, int]]:
         """(plant, law, row, seed) of every run."""
-        return [(plant, law, row, seed) for plant in self.plants for law in self.laws
-                for row in self.rows(plant)
-                for seed in range(self._seeds(plant) if LAYERS[row].sensors.gyro_noise else 1)]
-
-    def _seeds(self, plant: str) -> int:
-        return self.seeds if plant == PLANAR else self.multibody_seeds
+        cells = []
+        for plant in self.plants:
+            rows, seeds, _ = self.layout(plant)
+            cells += [(plant, law, row, seed) for law in self.laws for row in rows
+                      for seed in range(seeds if LAYERS[row].sensors.gyro_noise else 1)]
+        return cells
 
     def tasks(self) -> list[SensingRun]:
         plants = self.plants
         return [SensingRun(case_config(
-            self.case, plant=plants[plant],
-            duration=self.run_duration if plant == PLANAR else self.multibody_duration,
+            self.case, plant=plants[plant], duration=self.layout(plant)[2],
             controller=FiniteTimeBackstepping(discretization=law,
                                               observer=LAYERS[row].observer),
             sensors=LAYERS[row].sensors, noise_seed=seed))
@@ -291,12 +293,13 @@ class SensingTable(StudyResult):
     @property
     def roller_wheels(self) -> list[str]:
         """The labels of the explicit-roller wheels that ran."""
-        return [plant for plant in self.study.plants if plant.endswith("rollers")]
+        return [label for label, plant in self.study.plants.items()
+                if getattr(plant, "wheels", None) == "rollers"]
 
     def findings(self) -> list[Finding]:
-        return present(nexus_needs_an_estimator(self), kalman_gives_the_exact_state_back(self),
-                       odometry_heading_drifts_with_the_bias(self),
-                       *(rollers_with_the_observer(self, wheel) for wheel in self.roller_wheels))
+        return [nexus_needs_an_estimator(self), kalman_gives_the_exact_state_back(self),
+                odometry_heading_drifts_with_the_bias(self),
+                *(rollers_with_the_observer(self, wheel) for wheel in self.roller_wheels)]
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
         study = self.study
@@ -345,7 +348,7 @@ class SensingTable(StudyResult):
         study = self.study
         return {"case": study.case, "laws": list(study.laws), "seeds": study.seeds,
                 "multibody_seeds": study.multibody_seeds,
-                "plants": {plant: list(study.rows(plant)) for plant in study.plants},
+                "plants": {plant: list(study.layout(plant)[0]) for plant in study.plants},
                 "settling_bands": list(SETTLING_BANDS),
                 "rows": {row: {**asdict(layer.sensors), "observer": layer.observer}
                          for row, layer in LAYERS.items()},
