@@ -109,10 +109,9 @@ class WheelSlip(LeafSystem):
 
     def _calc_slip(self, context, output: BasicVector) -> None:
         results = self.contact_results_input.Eval(context)
-        poses = self.body_poses_input.Eval(context)
-        velocities = self.body_velocities_input.Eval(context)
         weighted = np.zeros((NUM_WHEELS, 2))
         load = np.zeros(NUM_WHEELS)
+        sliding = []
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
             a, b = int(info.bodyA_index()), int(info.bodyB_index())
@@ -127,10 +126,13 @@ class WheelSlip(LeafSystem):
             force = float(np.dot(info.contact_force(), n) * sign)
             if not force > 0.0:
                 continue
-            if not self._slides(info, n, force):
-                load[self._wheel_of[body]] += force
-                continue
-            point = info.contact_point()
+            load[self._wheel_of[body]] += force
+            if self._slides(info, n, force):
+                sliding.append((body, other, n, force, info.contact_point()))
+        if sliding:   # the bodies' poses and velocities, only when a contact slides
+            poses = self.body_poses_input.Eval(context)
+            velocities = self.body_velocities_input.Eval(context)
+        for body, other, n, force, point in sliding:
             velocity = (_point_velocity(poses[body], velocities[body], point)
                         - _point_velocity(poses[other], velocities[other], point))
             frame_body, axis_in_body = self._axis[body]
@@ -138,17 +140,14 @@ class WheelSlip(LeafSystem):
             across = axis - np.dot(axis, n) * n
             across /= np.linalg.norm(across)
             free = np.cross(n, across)
-            wheel = self._wheel_of[body]
-            weighted[wheel] += force * np.array([np.dot(velocity, free),
-                                                 np.dot(velocity, across)])
-            load[wheel] += force
+            weighted[self._wheel_of[body]] += force * np.array([np.dot(velocity, free),
+                                                                np.dot(velocity, across)])
         slip = np.divide(weighted, load[:, None], out=np.zeros_like(weighted),
                          where=load[:, None] > 0.0)
         slip_velocity = np.concatenate([slip[:, 0], slip[:, 1]])
         require_finite_signal("WheelSlip", "slip_velocity", slip_velocity,
                               context.get_time())
         output.SetFromVector(slip_velocity)
-
 
     def _slides(self, info, normal, normal_force: float) -> bool:
         """Whether the contact's friction force has reached the Coulomb bound."""
