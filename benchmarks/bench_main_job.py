@@ -1,12 +1,19 @@
 """Time the main job (``python run.py``) and the cold reproduction (``python run.py paper
 --no-cache``) against a plain numpy loop of the law measured in the same run.
 
-Usage: ``python benchmarks/bench_main_job.py [--skip-paper] [--repeat N]``. It runs each
-command in a fresh folder under a temporary directory, prints its wall time and its
-ratio to the loop, and exits 1 if a ratio misses its target:
+Usage: ``python benchmarks/bench_main_job.py [--skip-paper] [--floor] [--repeat N]``. It
+runs each command in a fresh folder under a temporary directory, prints its wall time
+and its ratio to the loop, and exits 1 if a ratio misses its target:
 
 * the main job within :data:`MAIN_JOB_LOOPS` loops;
 * ``run.py paper --no-cache`` within :data:`PAPER_LOOPS` loops.
+
+With ``--floor`` it also measures the main job's floor, the least wall time its work
+allows on this machine's cores: the CLI's imports in a fresh interpreter, then each of
+its runs in this process one after another, simulated with its animation and written
+(figures, CSV and metrics). With the runs spread perfectly over the processes, the job
+takes at least the imports plus the runs' total over the process count; the comparison
+figures and the summary come on top.
 
 The loop is the law's own cost with nothing around it: Case 1 for its 25 s, the law
 (:func:`fwmr_drake.core.control_law.control`) evaluated every 0.01 s and the planar model
@@ -55,6 +62,35 @@ def numpy_loop_seconds() -> float:
     return time.perf_counter() - start
 
 
+def import_seconds() -> float:
+    """The wall time of importing the CLI in a fresh interpreter."""
+    start = time.perf_counter()
+    subprocess.run([sys.executable, "-c", "import fwmr_drake.app.cli"], check=True,
+                   env=dict(os.environ, PYTHONPATH=str(ROOT)))
+    return time.perf_counter() - start
+
+
+def main_job_floor(folder: Path) -> float:
+    """The main job's floor [s] (module docstring), printing its parts."""
+    from fwmr_drake.app.cli import main_job_runs
+    from fwmr_drake.app.execution import Execution
+
+    imports = import_seconds()
+    runs = main_job_runs(out=folder)
+    work = 0.0
+    for run in runs:
+        start = time.perf_counter()
+        run.run()
+        seconds = time.perf_counter() - start
+        work += seconds
+        print(f"  {run.directory.name}: simulated and written in {seconds:.2f} s", flush=True)
+    processes = Execution(cache_dir=None).worker_count(len(runs))
+    floor = imports + work / processes
+    print(f"main job's floor: imports {imports:.1f} s + runs {work:.1f} s / {processes} "
+          f"processes = {floor:.1f} s", flush=True)
+    return floor
+
+
 def best_loop(repeat: int) -> float:
     return min(numpy_loop_seconds() for _ in range(repeat))
 
@@ -78,6 +114,8 @@ def main() -> int:
                         help="numpy loops before and after the commands; best counts")
     parser.add_argument("--skip-paper", action="store_true",
                         help="time the main job only (run.py paper --no-cache takes minutes)")
+    parser.add_argument("--floor", action="store_true",
+                        help="also measure the main job's floor, run by run")
     args = parser.parse_args()
     commands = {"main job (run.py)": ([], MAIN_JOB_LOOPS)}
     if not args.skip_paper:
@@ -90,10 +128,14 @@ def main() -> int:
         for index, (name, (arguments, _)) in enumerate(commands.items()):
             seconds[name] = command_seconds(arguments, Path(scratch) / str(index))
             print(f"{name}: {seconds[name]:.1f} s", flush=True)
+        if args.floor:
+            floor = main_job_floor(Path(scratch) / "floor")
     loop = min(loop, best_loop(args.repeat))
     print(f"numpy loop of the law, Case 1 for 25 s: {loop:.3f} s (best of "
           f"{2 * args.repeat}); load average after: {os.getloadavg()[0]:.1f}")
     met = True
+    if args.floor:
+        print(f"main job's floor: {floor / loop:.0f} numpy loops")
     for name, (_, target) in commands.items():
         ratio = seconds[name] / loop
         ok = ratio <= target
