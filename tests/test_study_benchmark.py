@@ -123,3 +123,22 @@ def test_the_shipped_defaults_are_the_tuning_s_choice():
     tuning = run_study(TuningStudy(), LOCAL)
     assert np.isfinite(tuning.target)
     assert all(finding.holds for finding in tuning.findings()), tuning.findings()
+
+
+def test_the_leaderboard_figure_marks_each_median_and_stars_each_column_s_best(small):
+    from fwmr_drake.studies.benchmark import leaderboard_figure
+    figure = leaderboard_figure(small)
+    board, winners = small.leaderboard(), small.winners()
+    controllers = list(board)
+    assert len(figure.axes) == len(COLUMNS)
+    for axes, label in zip(figure.axes, COLUMNS):
+        assert not axes.containers   # markers, not bars: no length set by the axis floor
+        assert axes.get_title() == label
+        stars = [line for line in axes.get_lines() if line.get_marker() == "*"]
+        if winners[label] is None:
+            assert not stars
+            continue
+        (star,) = stars
+        assert star.get_xdata()[0] == controllers.index(winners[label])
+        assert star.get_ydata()[0] == board[winners[label]][label]
+    assert "(e_x [m], e_y [m], e_theta [rad])" in figure._suptitle.get_text()

@@ -31,11 +31,14 @@ from typing import Callable, ClassVar, Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import LogLocator, NullFormatter
+from matplotlib.transforms import blended_transform_factory
 
 from fwmr_drake.core.cases import at_rest_z2, case_config
 from fwmr_drake.core.config import PLANTS, MultibodyRobotPlant, SimulationConfig
 from fwmr_drake.core.divergence import DivergenceError
-from fwmr_drake.core.metrics import settling_time, steady_band, total_variation
+from fwmr_drake.core.metrics import (STEADY_TAIL_FRACTION, settling_time, steady_band,
+                                     total_variation)
 from fwmr_drake.core.model import MecanumDynamics
 from fwmr_drake.core.sensors import SENSOR_PRESETS
 from fwmr_drake.core.trajectories import CircleReference, FigureEightReference
@@ -44,6 +47,7 @@ from fwmr_drake.drake.controllers import CONTROLLERS, controller_spec
 from fwmr_drake.drake.diagrams import SimulationFailed
 from fwmr_drake.studies.base import Finding, Study, StudyResult, register
 from fwmr_drake.studies.runs import simulate_many
+from fwmr_drake.viz.plots import exponent_labels
 from fwmr_drake.viz.tables import markdown_table
 
 BANDS = (1e-3, 1e-4)   # the settling bands of e the benchmark reports
@@ -376,17 +380,44 @@ class Benchmark(StudyResult):
 
 
 def leaderboard_figure(benchmark: Benchmark) -> Figure:
-    """Each controller's median of each column, one panel a column (log scale)."""
-    board = benchmark.leaderboard()
+    """Each controller's median of each column, one panel a column: a marker per
+    controller and a star on the column's best (:meth:`Benchmark.winners`), on a log
+    scale (labelled at 1, 2 and 5 of each decade) where the medians span more than a
+    decade. Markers, not bars: a bar's length on
+    a log axis is set by where the axis starts. A controller without a median in a column
+    (no cell settled, or every cell failed) is marked "none"."""
+    board, winners = benchmark.leaderboard(), benchmark.winners()
     controllers = list(board)
-    figure = Figure(figsize=(14, 6), layout="constrained")
-    panels = figure.subplots(2, 5).ravel()
-    for axes, label in zip(panels, COLUMNS):
-        values = [board[c][label] for c in controllers]
-        axes.bar(range(len(controllers)), [v if v is not None else np.nan for v in values])
-        axes.set_xticks(range(len(controllers)), controllers, rotation=45, fontsize="small")
-        if all(v is not None and v > 0 for v in values):
-            axes.set_yscale("log")
+    positions = np.arange(len(controllers))
+    figure = Figure(figsize=(14, 6.5), layout="constrained")
+    for axes, label in zip(figure.subplots(2, 5).ravel(), COLUMNS):
+        values = np.array([np.nan if board[c][label] is None else board[c][label]
+                           for c in controllers])
+        known = np.isfinite(values)
+        axes.plot(positions[known], values[known], "o", color="C0", markersize=7,
+                  linestyle="none")
+        if winners[label] is not None:
+            best = controllers.index(winners[label])
+            axes.plot(best, values[best], "*", color="C3", markeredgecolor="k",
+                      markersize=16, linestyle="none")
+        for position in positions[~known]:
+            axes.text(position, 0.05, "none", ha="center", fontsize="x-small",
+                      transform=blended_transform_factory(axes.transData, axes.transAxes))
+        shown = values[known]
+        if shown.size and shown.min() > 0.0 and shown.max() > 10.0 * shown.min():
+            axes.set_yscale("log")   # labelled at 1, 2 and 5 of each decade
+            axes.yaxis.set_major_locator(LogLocator(subs=(1.0, 2.0, 5.0)))
+            axes.yaxis.set_major_formatter(exponent_labels())
+            axes.yaxis.set_minor_formatter(NullFormatter())
+        axes.margins(y=0.12)   # the markers at the extremes whole
+        axes.set_xticks(positions, controllers, rotation=45, fontsize="small")
+        axes.set_xlim(-0.6, len(controllers) - 0.4)
         axes.set_title(label, fontsize="small")
         axes.grid(True, axis="y", alpha=0.3)
+    figure.suptitle(
+        f"Controller benchmark: each controller's median over its "
+        f"{len(benchmark.cells) // len(controllers)} cells; lower is better, a star marks "
+        "the best\n||e||: the norm of (e_x [m], e_y [m], e_theta [rad]) as numbers; tail "
+        f"band: max |e_i| over the last {STEADY_TAIL_FRACTION:.0%} of a run; TV: of "
+        "tau_bar's three components [m/s^2, m/s^2, rad/s^2], summed", fontsize="medium")
     return figure
