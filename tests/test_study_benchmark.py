@@ -110,12 +110,20 @@ def test_the_tuning_chooses_the_grid_value_closest_to_the_finite_time_law():
     settling = {name: [math.inf] * len(values) for name, values in grids.items()}
     settling["pid"][2], settling["pid"][4] = 3.2, 2.5     # 3.2 is the closest to 3.0
     settling["tvlqr"][0] = 9.0
+    settling["mpc"] = [8.0 + k for k in range(len(grids["mpc"]))]   # all settle
     tuning = Tuning(study=TuningStudy(), target=3.0, settling=settling)
     assert tuning.chosen("pid") == grids["pid"][2]
     assert tuning.chosen("tvlqr") == grids["tvlqr"][0]
     holds = {f.claim.split()[1]: f.holds for f in tuning.findings()}
     assert holds == {name: tuning.chosen(name) == grid.default
                      for name, grid in TUNING_GRIDS.items()}
+    figure = dict(tuning.figures())["tuning"]
+    for axes, (name, grid) in zip(figure.axes, TUNING_GRIDS.items()):
+        assert [label.get_text() for label in axes.get_xticklabels()] == [
+            f"{value:g}" for value in grid.values]   # every grid value, named
+        legend = [text.get_text() for text in axes.get_legend().get_texts()]
+        assert f"chosen: {tuning.chosen(name):g}" in legend
+        assert ("never settled" in legend) == (name != "mpc")
 
 
 @pytest.mark.slow

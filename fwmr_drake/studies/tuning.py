@@ -14,6 +14,8 @@ from typing import Callable, ClassVar, Iterator
 
 import numpy as np
 from matplotlib.figure import Figure
+from matplotlib.ticker import NullLocator
+from matplotlib.transforms import blended_transform_factory
 
 from fwmr_drake.core.cases import case_config
 from fwmr_drake.core.config import ControllerSpec, FiniteTimeBackstepping
@@ -125,17 +127,31 @@ class Tuning(StudyResult):
             for name, grid in TUNING_GRIDS.items()]
 
     def figures(self) -> Iterator[tuple[str, Figure]]:
-        figure = Figure(figsize=(5 * len(TUNING_GRIDS), 3.5), layout="constrained")
+        """Each baseline's settling time over its grid (a cross at the top: the run
+        never settled), the finite-time law's, and the value chosen."""
+        figure = Figure(figsize=(5 * len(TUNING_GRIDS), 3.9), layout="constrained")
         for axes, (name, grid) in zip(np.atleast_1d(figure.subplots(1, len(TUNING_GRIDS))),
                                       TUNING_GRIDS.items()):
-            values = np.array(self.settling[name])
-            axes.semilogx(grid.values, np.where(np.isfinite(values), values, np.nan), "o-")
-            axes.axhline(self.target, color="k", linewidth=0.8, label="finite-time")
-            axes.axvline(self.chosen(name), color="C3", linestyle="--", label="chosen")
+            values, chosen = np.array(self.settling[name]), self.chosen(name)
+            settled = np.isfinite(values)
+            axes.semilogx(grid.values, np.where(settled, values, np.nan), "o-",
+                          label="settling time")
+            if not settled.all():
+                axes.plot(np.array(grid.values)[~settled], np.full((~settled).sum(), 0.95),
+                          "x", color="C0", markersize=9, label="never settled",
+                          transform=blended_transform_factory(axes.transData,
+                                                              axes.transAxes))
+            axes.axhline(self.target, color="k", linewidth=0.8,
+                         label=f"finite-time law: {format_seconds(self.target)}")
+            axes.axvline(chosen, color="C3", linestyle="--", label=f"chosen: {chosen:g}")
+            axes.set_xticks(grid.values, [f"{value:g}" for value in grid.values])
+            axes.xaxis.set_minor_locator(NullLocator())
             axes.set_xlabel(grid.parameter)
             axes.set_ylabel("Case 1 settling of e to 1e-3 [s]")
             axes.set_title(name)
             axes.legend(fontsize="small")
+        figure.suptitle("Tuning of the baselines: each takes the grid value whose Case 1 "
+                        "settling time to 1e-3 is closest to the finite-time law's")
         yield "tuning", figure
 
     def section(self, figure_paths: dict[str, str]) -> list[str]:
