@@ -136,9 +136,15 @@ def test_paper_without_rollers_leaves_the_long_studies_out(tmp_path, capsys):
         "alpha": AlphaStudy(alphas=(0.75,))})
     text = path.read_text()
     said = capsys.readouterr().out.splitlines()   # each study's size, then its time
-    assert [line.split(":")[0] for line in said] == ["cases", "cases", "alpha", "alpha"]
+    assert [line.split(":")[0] for line in said] == ["cases", "cases", "alpha", "alpha",
+                                                     "findings"]
     assert re.fullmatch(r"cases: \d+ (runs|tasks)", said[0])
     assert re.fullmatch(r"alpha: done in \d+ s", said[3])
+    findings = (tmp_path / "findings.md").read_text()   # the last line: the verdicts' sum
+    held = sum(int(n) for n in re.findall(r"^(\d+) of \d+ hold\.$", findings, re.M))
+    total = sum(int(n) for n in re.findall(r"^\d+ of (\d+) hold\.$", findings, re.M))
+    assert total > 0 and said[4] == f"findings: {held} of {total} hold " \
+                                    f"({tmp_path / 'findings.md'})"
     _assert_tables_are_rectangular(text)
     for title in (RollerStudy.title, RealWheelStudy.title):
         assert f"## {title}\n\nNot run in this report (minutes of runs): `python run.py " \

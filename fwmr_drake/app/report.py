@@ -85,7 +85,8 @@ def reproduce(execution: Execution | None = None, rollers: bool = False,
 def write_report(out: Path = Path("results"), execution: Execution | None = None,
                  rollers: bool = False, studies: dict[str, Study] | None = None) -> Path:
     """Run everything (:func:`reproduce`) and write ``out/report.md``,
-    ``out/report/*.png``, ``out/report/studies.json`` and ``out/findings.md``."""
+    ``out/report/*.png``, ``out/report/studies.json`` and ``out/findings.md``; say at the
+    end how many of the findings hold."""
     reproduction = reproduce(execution, rollers, studies)
     figures_dir = out / "report"
     figures = write_figures(reproduction, figures_dir)
@@ -94,6 +95,9 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
     write_text_atomic(out / "findings.md", "\n".join(render_findings(reproduction)) + "\n")
     path = out / "report.md"
     write_text_atomic(path, "\n".join(render_report(reproduction, figures)) + "\n")
+    found = [f for findings in reproduction.findings().values() for f in findings]
+    print(f"findings: {sum(f.holds for f in found)} of {len(found)} hold "
+          f"({out / 'findings.md'})", flush=True)
     return path
 
 
