@@ -63,6 +63,14 @@ def test_initial_errors_and_period_reach_the_run(tmp_path):
     assert record["initial_error"] == [0.1, 0.2, 0.3]
 
 
+def test_a_run_that_never_settles_says_the_band_it_ends_in(tmp_path, capsys):
+    main(["case2", "--duration", "1", "--no-animation", "--out", str(tmp_path)])
+    record = json.loads((tmp_path / "metrics.json").read_text())
+    assert record["settling_time_eta"] is None   # 1 s is too short to settle
+    line = capsys.readouterr().out.strip().splitlines()[-1]
+    assert f"settling e never (band {record['steady_band_eta']:.1e})" in line
+
+
 @pytest.mark.slow
 @pytest.mark.parametrize("case, plant", [("case1", "planar"), ("case2", "gazebo"),
                                          ("case3", "multibody")])

@@ -40,7 +40,7 @@ from fwmr_drake.core.results import Result, RunRecord
 from fwmr_drake.core.validation import message_line
 from fwmr_drake.drake.diagrams import simulate
 from fwmr_drake.viz.hump_plots import comparison_figure
-from fwmr_drake.viz.tables import format_seconds
+from fwmr_drake.viz.tables import format_seconds, settling_cell
 
 RESULTS = Path("results")
 
@@ -372,8 +372,8 @@ def _print_run(record: RunRecord, out: Path, realtime: bool = False) -> None:
     config, metrics = record.config, record.metrics
     law = _law_name(config.controller)
     print(f"{config.case} alpha={config.gains.alpha:g}{law}: settling e "
-          f"{format_seconds(metrics.settling_time_eta)}, "
-          f"z2 {format_seconds(metrics.settling_time_z2)}, bound T "
+          f"{settling_cell(metrics.settling_time_eta, metrics.steady_band_eta)}, "
+          f"z2 {settling_cell(metrics.settling_time_z2, metrics.steady_band_z2)}, bound T "
           f"{format_seconds(metrics.bound_T, 4)}, TV "
           f"{', '.join(f'{v:.2f}' for v in metrics.tv_tau_bar)}, "
           + ("played at real time" if realtime else
