@@ -15,6 +15,7 @@ import dataclasses
 import re
 import time
 from dataclasses import dataclass
+from functools import cached_property
 from pathlib import Path
 
 from fwmr_drake.app.execution import Execution
@@ -57,8 +58,10 @@ class Reproduction:
         """The other results that ``result``'s findings and section use, by name."""
         return inputs_for(result.study, self.results)
 
+    @cached_property
     def findings(self) -> dict[str, list]:
-        """Every result's findings, by study name."""
+        """Every result's findings, by study name (computed once: the report, the
+        findings file and the closing line all read them)."""
         return {name: result.findings(**self.inputs(result))
                 for name, result in self.results.items()}
 
@@ -95,7 +98,7 @@ def write_report(out: Path = Path("results"), execution: Execution | None = None
     write_text_atomic(out / "findings.md", "\n".join(render_findings(reproduction)) + "\n")
     path = out / "report.md"
     write_text_atomic(path, "\n".join(render_report(reproduction, figures)) + "\n")
-    found = [f for findings in reproduction.findings().values() for f in findings]
+    found = [f for findings in reproduction.findings.values() for f in findings]
     print(f"findings: {sum(f.holds for f in found)} of {len(found)} hold "
           f"({out / 'findings.md'})", flush=True)
     return path
@@ -181,7 +184,7 @@ def write_figures(reproduction: Reproduction, directory: Path) -> dict[str, str]
 def render_report(reproduction: Reproduction, figures: dict[str, str]) -> list[str]:
     """The renderer: the lines of ``report.md`` for a reproduction whose figures were
     saved where ``figures`` says, by stem."""
-    findings = reproduction.findings()
+    findings = reproduction.findings
     lines = ["# Reproduction report: finite-time tracking of the four-wheeled mecanum robot",
              "",
              "Written by `python run.py paper`. The paper's numbers were measured in "
@@ -222,7 +225,7 @@ def render_findings(reproduction: Reproduction) -> list[str]:
              "reproduction, computed from its runs, with its verdict (\"holds\" or \"does "
              "not hold\") and the numbers that decide it. `report.md` has the tables and "
              "figures behind them.", ""]
-    for name, found in reproduction.findings().items():
+    for name, found in reproduction.findings.items():
         if not found:
             continue
         holding = sum(finding.holds for finding in found)

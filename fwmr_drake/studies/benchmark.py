@@ -383,9 +383,9 @@ def leaderboard_figure(benchmark: Benchmark) -> Figure:
     """Each controller's median of each column, one panel a column: a marker per
     controller and a star on the column's best (:meth:`Benchmark.winners`), on a log
     scale (labelled at 1, 2 and 5 of each decade) where the medians span more than a
-    decade. Markers, not bars: a bar's length on
-    a log axis is set by where the axis starts. A controller without a median in a column
-    (no cell settled, or every cell failed) is marked "none"."""
+    decade. Markers, not bars: a bar's length on a log axis is set by where the axis
+    starts. A controller without a median in a column (no cell settled, or every cell
+    failed) is marked "none"."""
     board, winners = benchmark.leaderboard(), benchmark.winners()
     controllers = list(board)
     positions = np.arange(len(controllers))
